@@ -1,0 +1,1 @@
+"""Parameter and robustness campaigns: case specifications and their execution on Dask."""

@@ -1,0 +1,1 @@
+"""Contracts shared by every system: Protocols, the registry, results, progress. No physics."""

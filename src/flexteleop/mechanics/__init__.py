@@ -1,0 +1,1 @@
+"""Mechanics shared by the teleoperated systems: the Cosserat rod and tube kinematics."""

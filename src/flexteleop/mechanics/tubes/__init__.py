@@ -1,0 +1,1 @@
+"""Concentric tube mechanics: the closed-form torsion-free pair and the N-tube torsional model."""

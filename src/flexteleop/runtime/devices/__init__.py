@@ -1,0 +1,1 @@
+"""Devices the runtime loop talks to (master devices over the network)."""
