@@ -19,8 +19,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from flexteleop.ctr import PAPER_SEC4E_INITIAL_JOINTS, PAPER_SEC4E_TARGET_Z, TubePair
-from flexteleop.ctr_teleop import (
+from flexteleop.ctr import (
     BackboneShapeSensor,
     CtrGains,
     CtrSlave,
@@ -29,6 +28,11 @@ from flexteleop.ctr_teleop import (
     settling_time,
     simulate_ctr_teleop,
     step_trajectory,
+)
+from flexteleop.mechanics.tubes.pair import (
+    PAPER_SEC4E_INITIAL_JOINTS,
+    PAPER_SEC4E_TARGET_Z,
+    TubePair,
 )
 from flexteleop.plotting.ctr import plot_tip_z
 

@@ -19,7 +19,12 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from flexteleop import UnreachableTargetError
-from flexteleop.ctr import TubePair, backbone, forward_kinematics, inverse_kinematics
+from flexteleop.mechanics.tubes.pair import (
+    TubePair,
+    backbone,
+    forward_kinematics,
+    inverse_kinematics,
+)
 
 
 def check(label: str, measured: float, analytic: float, unit: str) -> None:

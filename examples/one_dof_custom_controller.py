@@ -24,10 +24,10 @@ from matplotlib.figure import Figure
 from scipy.linalg import expm
 
 from flexteleop import ParameterError, register_controller, simulate_1dof
-from flexteleop.analysis import absolute_stability, transparency
-from flexteleop.analysis.steady_state import measured_stiffness
-from flexteleop.controllers import Measurement, ProposedController, make_controller
-from flexteleop.models import Constant, LinearSpring, Plant1DOF, TeleoperatorParams
+from flexteleop.onedof import Constant, LinearSpring, Plant1DOF, TeleoperatorParams
+from flexteleop.onedof.analysis import absolute_stability, transparency
+from flexteleop.onedof.analysis.steady_state import measured_stiffness
+from flexteleop.onedof.controllers import Measurement, ProposedController, make_controller
 
 
 @register_controller

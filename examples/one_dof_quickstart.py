@@ -20,12 +20,11 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from flexteleop.analysis import transmitted_impedance
-from flexteleop.analysis.force_displacement import force_displacement
-from flexteleop.analysis.steady_state import measured_stiffness
-from flexteleop.models import LinearSpring, Sinusoid, TeleoperatorParams
-from flexteleop.plotting.teleop_1dof import plot_force_displacement
-from flexteleop.simulation import simulate_1dof
+from flexteleop.onedof import LinearSpring, Sinusoid, TeleoperatorParams, simulate_1dof
+from flexteleop.onedof.analysis import transmitted_impedance
+from flexteleop.onedof.analysis.force_displacement import force_displacement
+from flexteleop.onedof.analysis.steady_state import measured_stiffness
+from flexteleop.plotting.onedof_teleop import plot_force_displacement
 
 
 def check(label: str, measured: float, analytic: float, unit: str) -> None:

@@ -18,10 +18,14 @@ from pathlib import Path
 import numpy as np
 
 from flexteleop import SimulationDivergedError
-from flexteleop.analysis import absolute_stability, stability_map, transparency, twoport_response
-from flexteleop.models import Constant, LinearSpring, TeleoperatorParams
-from flexteleop.plotting.analysis_1dof import new_figure, plot_stability_map
-from flexteleop.simulation import simulate_1dof
+from flexteleop.onedof import Constant, LinearSpring, TeleoperatorParams, simulate_1dof
+from flexteleop.onedof.analysis import (
+    absolute_stability,
+    stability_map,
+    transparency,
+    twoport_response,
+)
+from flexteleop.plotting.onedof_analysis import new_figure, plot_stability_map
 
 
 def check(label: str, measured: float, analytic: float, unit: str) -> None:

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
-from flexteleop.rod import Rod, solve_rod
+from flexteleop.mechanics.rod import Rod, solve_rod
 
 
 def check(label: str, measured: float, analytic: float, unit: str) -> None:

@@ -26,7 +26,7 @@ import importlib
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
-from .errors import (
+from flexteleop.errors import (
     ConvergenceError,
     FlexTeleopError,
     ParameterError,
@@ -36,7 +36,7 @@ from .errors import (
     UnknownNameError,
     UnreachableTargetError,
 )
-from .models import ControllerGains, MasterParams, SlaveParams, TeleoperatorParams
+from flexteleop.onedof.params import ControllerGains, MasterParams, SlaveParams, TeleoperatorParams
 
 try:
     __version__ = version("flexteleop")
@@ -48,43 +48,43 @@ _LAZY: dict[str, str] = {
     **dict.fromkeys(
         ["LinearSpring", "UnilateralSpring", "KelvinVoigt", "Sinusoid", "Step", "Ramp",
          "Constant", "SampledForce", "Plant1DOF"],
-        "flexteleop.models",
+        "flexteleop.onedof",
     ),
     **dict.fromkeys(
         ["CONTROLLERS", "ProposedController", "ConventionalController", "Measurement",
          "make_controller", "register_controller"],
-        "flexteleop.controllers",
+        "flexteleop.onedof.controllers",
     ),
     **dict.fromkeys(
         ["simulate_1dof", "SimulationResult", "Scenario", "load_scenario"],
-        "flexteleop.simulation",
+        "flexteleop.onedof",
     ),
-    "FeedforwardController": "flexteleop.controllers",
+    "FeedforwardController": "flexteleop.onedof.controllers",
     **dict.fromkeys(
         ["transparency", "absolute_stability", "twoport_response", "stability_map",
          "stiffness_limit_vs_rate", "palpation", "InclusionTissue"],
-        "flexteleop.analysis",
+        "flexteleop.onedof.analysis",
     ),
     **dict.fromkeys(
         ["analytic_steady_state", "measured_stiffness", "proposed_transmitted_stiffness",
          "conventional_transmitted_stiffness"],
-        "flexteleop.analysis.steady_state",
+        "flexteleop.onedof.analysis.steady_state",
     ),
-    "slowest_stable_rate": "flexteleop.analysis.digital_rate",
+    "slowest_stable_rate": "flexteleop.onedof.analysis.digital_rate",
     **dict.fromkeys(
         ["Rod", "RodSolution", "RodSolver", "solve_rod", "estimate_curvature",
          "CurvatureEstimate", "CurvatureEstimator", "compare_one_pass", "tube_stiffness"],
-        "flexteleop.rod",
+        "flexteleop.mechanics.rod",
     ),
     **dict.fromkeys(
         ["Tube", "TubePair", "JointLimits", "forward_kinematics", "inverse_kinematics",
          "backbone"],
-        "flexteleop.ctr",
+        "flexteleop.mechanics.tubes.pair",
     ),
     **dict.fromkeys(
         ["simulate_ctr_teleop", "PositionExchangeCtrController", "ConventionalCtrController",
          "CtrSlave", "BackboneShapeSensor", "CtrScenario"],
-        "flexteleop.ctr_teleop",
+        "flexteleop.ctr",
     ),
 }
 

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ParameterError
+from flexteleop.errors import ParameterError
 
 __all__ = [
     "as_finite_array",

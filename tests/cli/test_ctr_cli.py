@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from flexteleop.cli.main import main
-from flexteleop.ctr import (
+from flexteleop.mechanics.tubes.pair import (
     PAPER_SEC4E_INITIAL_JOINTS,
     JointLimits,
     Tube,

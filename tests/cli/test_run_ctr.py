@@ -8,7 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from flexteleop.cli.main import cli, main
-from flexteleop.ctr_teleop._scenario import FIG11_COLUMNS
+from flexteleop.ctr.scenario import FIG11_COLUMNS
 
 # the short test scenario (name "ctr_short", 10 ms), renamed "press"
 PRESS = (Path(__file__).parents[1] / "data" / "ctr_short.toml").read_text().replace(

@@ -7,11 +7,11 @@ import sys
 import pytest
 from click.testing import CliRunner
 
-from flexteleop.analysis.steady_state import (
+from flexteleop.cli.main import cli, main
+from flexteleop.onedof.analysis.steady_state import (
     conventional_transmitted_stiffness,
     proposed_transmitted_stiffness,
 )
-from flexteleop.cli.main import cli, main
 
 
 def _json(args):

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from flexteleop.figures import FigureConfig, get_figure
-from flexteleop.io.tables import UNIT_SUFFIXES
+from flexteleop.files.tables import UNIT_SUFFIXES
 
 NAMES = ["transparency", "passivity", "gain-tradeoff", "stability-map", "digital-stability",
          "palpation", "force-scale-free"]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flexteleop.figures import FigureConfig, figure_names, get_figure
-from flexteleop.io import write_csv
+from flexteleop.files import write_csv
 
 
 @pytest.fixture(scope="module")

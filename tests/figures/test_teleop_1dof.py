@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from flexteleop.analysis.force_displacement import dynamic_stiffness, least_squares_slope
-from flexteleop.analysis.steady_state import (
+from flexteleop.figures import FigureConfig, figure_names, get_figure
+from flexteleop.onedof import TeleoperatorParams
+from flexteleop.onedof.analysis.force_displacement import dynamic_stiffness, least_squares_slope
+from flexteleop.onedof.analysis.steady_state import (
     conventional_transmitted_stiffness,
     proposed_transmitted_stiffness,
 )
-from flexteleop.figures import FigureConfig, figure_names, get_figure
-from flexteleop.models import TeleoperatorParams
 
 PAPER = TeleoperatorParams.paper()
 

@@ -14,12 +14,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ..errors import UnknownNameError
+from flexteleop.errors import UnknownNameError
 
 __all__ = ["BENCHMARKS", "BenchRow", "bench_names", "run_benchmarks", "time_call"]
 
 _BENCH_MODULES: tuple[str, ...] = (
-    "flexteleop.bench.teleop_1dof",
+    "flexteleop.bench.onedof",
     "flexteleop.bench.rod_ctr",
 )
 

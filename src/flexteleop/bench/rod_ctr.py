@@ -6,7 +6,7 @@ Rows (medians per call, each with a scipy reference timed in the same run):
 * exact rod solve, warm-started from the previous ticks (the 1 kHz loop's case: the
   load ramps by +0.1 % per call and jumps back every 8 calls);
 * one-pass rod solve (paper's approximation);
-* CTR inverse kinematics (``flexteleop.ctr.inverse_kinematics_fast``);
+* CTR inverse kinematics (``flexteleop.mechanics.tubes.pair.inverse_kinematics_fast``);
 * full controller model step: measured shape → û → exact rod solve → IK;
 * the real controller tick, ``PositionExchangeCtrController.step`` (Figs. 11-12 set-up:
   readings recorded from the first 200 ticks of the closed loop, 21-station noise-free
@@ -15,14 +15,14 @@ Rows (medians per call, each with a scipy reference timed in the same run):
 
 The rod is the paper's Sec. IV-E tube pair at its initial joints (tip at z = 42 mm),
 loaded by a tip force of 0.05 N (load parameter |F| L²/EI ≈ 0.3). The exact solves use
-the :class:`~flexteleop.rod.RodSolver` default tolerance (1e-10 rad on the tip frame).
+the :class:`~flexteleop.mechanics.rod.RodSolver` default tolerance (1e-10 rad on the tip frame).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .registry import BenchRow, register_suite, time_call
+from flexteleop.bench.registry import BenchRow, register_suite, time_call
 
 _SUITE = "rod-ctr"
 _N = 100
@@ -30,8 +30,8 @@ _F = np.array([0.02, 0.01, 0.04]) * (0.05 / np.linalg.norm([0.02, 0.01, 0.04]))
 
 
 def _setup():  # type: ignore[no-untyped-def]
-    from ..ctr import PAPER_SEC4E_INITIAL_JOINTS, TubePair, backbone
-    from ..rod import CurvatureEstimator, Rod, RodSolver
+    from flexteleop.mechanics.rod import CurvatureEstimator, Rod, RodSolver
+    from flexteleop.mechanics.tubes.pair import PAPER_SEC4E_INITIAL_JOINTS, TubePair, backbone
 
     pair = TubePair.paper_sec4e()
     joints = np.asarray(PAPER_SEC4E_INITIAL_JOINTS, dtype=float)
@@ -45,9 +45,9 @@ def _setup():  # type: ignore[no-untyped-def]
 @register_suite(_SUITE)
 def suite(repeats: int) -> list[BenchRow]:
     """Time the rod solves, the CTR IK and the full controller model step."""
-    from ..ctr import inverse_kinematics_fast, inverse_kinematics_numeric
-    from ..rod import RodSolver
-    from ..rod._reference import solve_rod_scipy
+    from flexteleop.bench._reference_rod import solve_rod_scipy
+    from flexteleop.mechanics.rod import RodSolver
+    from flexteleop.mechanics.tubes.pair import inverse_kinematics_fast, inverse_kinematics_numeric
 
     pair, joints, bb, rod, est, _, _ = _setup()
     ref_reps = max(3, repeats // 10)
@@ -100,7 +100,7 @@ def suite(repeats: int) -> list[BenchRow]:
         return inverse_kinematics_fast(pair, step_solver.out_p[-1], joints)
 
     def step_ref() -> np.ndarray:
-        from ..rod import Rod
+        from flexteleop.mechanics.rod import Rod
 
         u = est.curvature(positions).copy()
         sol = solve_rod_scipy(Rod(length, rod.stiffness, u, _N), F)
@@ -116,13 +116,17 @@ def suite(repeats: int) -> list[BenchRow]:
 
 def _record_closed_loop(n_ticks: int):  # type: ignore[no-untyped-def]
     """Readings of the Figs. 11-12 closed loop (the controller's inputs), first n ticks."""
-    from ..ctr import PAPER_SEC4E_INITIAL_JOINTS, PAPER_SEC4E_TARGET_Z, TubePair
-    from ..ctr_teleop import (
+    from flexteleop.ctr import (
         BackboneShapeSensor,
         CtrSlave,
         PositionExchangeCtrController,
         PositionSourceMaster,
         step_trajectory,
+    )
+    from flexteleop.mechanics.tubes.pair import (
+        PAPER_SEC4E_INITIAL_JOINTS,
+        PAPER_SEC4E_TARGET_Z,
+        TubePair,
     )
 
     pair = TubePair.paper_sec4e()
@@ -146,7 +150,7 @@ def _record_closed_loop(n_ticks: int):  # type: ignore[no-untyped-def]
 
 def _controller_step_row(repeats: int) -> BenchRow:
     """Median of the real ``PositionExchangeCtrController.step`` over recorded readings."""
-    from ..ctr_teleop import PositionExchangeCtrController
+    from flexteleop.ctr import PositionExchangeCtrController
 
     pair, log = _record_closed_loop(200)
     ctrl = PositionExchangeCtrController(pair)

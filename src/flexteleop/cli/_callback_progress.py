@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable, Iterator
 
-from ._common import is_quiet
+from flexteleop.cli._common import is_quiet
 
 __all__ = ["callback_progress"]
 

@@ -8,9 +8,9 @@ from typing import Any, TypeVar
 import click
 import numpy as np
 
-from .._validation import as_vector, check_finite
-from ..errors import ParameterError
-from ..io import dumps_json
+from flexteleop._validation import as_vector, check_finite
+from flexteleop.errors import ParameterError
+from flexteleop.files import dumps_json
 
 __all__ = [
     "emit_json",

@@ -16,14 +16,14 @@ from typing import Any
 import click
 import numpy as np
 
-from ..errors import ParameterError
-from ._common import emit_json, is_quiet, parse_assignments, progress
+from flexteleop.cli._common import emit_json, is_quiet, parse_assignments, progress
+from flexteleop.errors import ParameterError
 
 _CONTROLLERS = ("proposed", "conventional", "feedforward")
 
 
 def _setup(params: tuple[str, ...]) -> tuple[Any, float, float]:
-    from ..models import TeleoperatorParams
+    from flexteleop.onedof import TeleoperatorParams
 
     ov = parse_assignments(params)
     ke = ov.pop("ke", 500.0)
@@ -57,8 +57,8 @@ def _common(fn: Callable[..., Any]) -> Callable[..., Any]:
 def _write(out: Path | None, name: str, fig: Any, table: dict[str, Any]) -> None:
     if out is None:
         return
-    from ..cli.reproduce import _save_png
-    from ..io import write_csv
+    from flexteleop.cli.reproduce import _save_png
+    from flexteleop.files import write_csv
 
     out.mkdir(parents=True, exist_ok=True)
     _save_png(out / f"{name}.png", fig)
@@ -88,8 +88,8 @@ def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None
                  out: Path | None, omega_min: float | None, omega_max: float | None,
                  n_omega: int, tolerance_db: float) -> None:
     """Transmitted impedance |Zt| = |fh/p|, ratio Zt/Ze and the transparency bandwidth."""
-    from ..analysis.passivity import default_omega_range, frequency_grid
-    from ..analysis.transparency import transparency as run
+    from flexteleop.onedof.analysis.passivity import default_omega_range, frequency_grid
+    from flexteleop.onedof.analysis.transparency import transparency as run
 
     p, ke, be = _setup(params)
     lo, hi = default_omega_range(rate_hz)
@@ -98,7 +98,7 @@ def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None
             derivative=derivative, tau_d_s=tau_d_s, omega=w,  # type: ignore[arg-type]
             tolerance_db=tolerance_db)
     if out is not None:
-        from ..plotting.analysis_1dof import plot_transparency
+        from flexteleop.plotting.onedof_analysis import plot_transparency
 
         fig = plot_transparency([r])[0].figure
         _write(out, "transparency", fig, {
@@ -132,14 +132,14 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
               out: Path | None, omega_min: float | None, omega_max: float | None,
               n_omega: int) -> None:
     """Llewellyn's absolute stability criterion (eta) of the teleoperator two-port."""
-    from ..analysis.passivity import absolute_stability
+    from flexteleop.onedof.analysis.passivity import absolute_stability
 
     p, _, _ = _setup(params)
     r = absolute_stability(p, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
                            derivative=derivative, tau_d_s=tau_d_s,  # type: ignore[arg-type]
                            omega_min=omega_min, omega_max=omega_max, n_omega=n_omega)
     if out is not None:
-        from ..plotting.analysis_1dof import plot_eta
+        from flexteleop.plotting.onedof_analysis import plot_eta
 
         fig = plot_eta([r])[0].figure
         _write(out, "passivity", fig, {
@@ -167,7 +167,7 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
 
 
 def _range(text: str, name: str) -> tuple[float, float]:
-    from ._common import parse_vector
+    from flexteleop.cli._common import parse_vector
 
     lo, hi = parse_vector(name, text, 2)
     if not 0.0 < lo < hi:
@@ -191,7 +191,7 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
                   out: Path | None, x_name: str, x_range: str, y_name: str, y_range: str,
                   n_points: int, no_absolute: bool, n_omega: int) -> None:
     """Stable / absolutely stable regions over two parameters (e.g. kc3, kc4 or kc1, ke)."""
-    from ..analysis.stability import stability_map as run
+    from flexteleop.onedof.analysis.stability import stability_map as run
 
     if n_points < 2:
         raise ParameterError("--n", f"must be >= 2, got {n_points}")
@@ -220,7 +220,7 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
         table["absolutely_stable_bool"] = m.absolutely_stable.ravel()
         table["min_eta_1"] = m.min_eta.ravel()
     if out is not None:
-        from ..plotting.analysis_1dof import plot_stability_map
+        from flexteleop.plotting.onedof_analysis import plot_stability_map
 
         _write(out, "stability_map", plot_stability_map(m)[0].figure, table)
     data = {
@@ -265,7 +265,10 @@ def _unit(name: str) -> str:
 def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rates_hz: str,
                       delay_s: float, as_json: bool, out: Path | None) -> None:
     """Largest stable environment stiffness vs controller rate; slowest stable rate."""
-    from ..analysis.stability import rate_stability_threshold, stiffness_limit_vs_rate
+    from flexteleop.onedof.analysis.stability import (
+        rate_stability_threshold,
+        stiffness_limit_vs_rate,
+    )
 
     p, ke, be = _setup(params)
     try:
@@ -282,7 +285,7 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
                                   progress=tick)
     slow = {c: rate_stability_threshold(p, ke=ke, be=be, controller=c) for c in names}
     if out is not None:
-        from ..plotting.analysis_1dof import plot_stiffness_limit
+        from flexteleop.plotting.onedof_analysis import plot_stiffness_limit
 
         table = {"rate_Hz": lim.rate_hz}
         for c, v in lim.ke_max_N_per_m.items():
@@ -333,8 +336,8 @@ def palpation(controllers: tuple[str, ...], params: tuple[str, ...], background:
               inclusion: float, radius: float, center: float, profile: str, n_sites: int,
               weber_fraction: float, as_json: bool, out: Path | None) -> None:
     """Felt stiffness across a tissue with a stiff inclusion; is it detectable?"""
-    from ..analysis.palpation import InclusionTissue
-    from ..analysis.palpation import palpation as run
+    from flexteleop.onedof.analysis.palpation import InclusionTissue
+    from flexteleop.onedof.analysis.palpation import palpation as run
 
     p, _, _ = _setup(params)
     if n_sites < 1:
@@ -344,7 +347,7 @@ def palpation(controllers: tuple[str, ...], params: tuple[str, ...], background:
     r = run(p, tissue, sites, controllers=tuple(controllers or _CONTROLLERS),
             weber_fraction=weber_fraction)
     if out is not None:
-        from ..plotting.analysis_1dof import plot_palpation
+        from flexteleop.plotting.onedof_analysis import plot_palpation
 
         table = {"site_m": r.sites_m, "ke_N_per_m": r.ke_N_per_m}
         for c, v in r.kt_N_per_m.items():

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import click
 
-from ..bench import bench_names, run_benchmarks
-from ._common import emit_json
+from flexteleop.bench import bench_names, run_benchmarks
+from flexteleop.cli._common import emit_json
 
 
 def _us(x: float | None) -> str:

@@ -14,12 +14,12 @@ from typing import TYPE_CHECKING
 import click
 import numpy as np
 
-from .._validation import check_nonnegative, check_positive
-from ..errors import ParameterError
-from ._common import emit_json, parse_vector
+from flexteleop._validation import check_nonnegative, check_positive
+from flexteleop.cli._common import emit_json, parse_vector
+from flexteleop.errors import ParameterError
 
 if TYPE_CHECKING:
-    from ..ctr import TubePair
+    from flexteleop.mechanics.tubes.pair import TubePair
 
 DEFAULT_TUBE_LENGTH_M = 1.0
 
@@ -33,7 +33,7 @@ def _pair(
     length_max: float | None = None,
 ) -> TubePair:
     # Imported here, not at module level: keeps `flexteleop --help` free of numba.
-    from ..ctr import NITI_POISSON_RATIO, JointLimits, Tube, TubePair
+    from flexteleop.mechanics.tubes.pair import NITI_POISSON_RATIO, JointLimits, Tube, TubePair
 
     ei = parse_vector("--bending-stiffness", bending, 2)
     kb = parse_vector("--precurvature", precurvature, 2)
@@ -91,7 +91,7 @@ def ctr() -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 def fk(bending, precurvature, torsional, tube_length, theta, length, nodes, as_json) -> None:
     """Forward kinematics: curvature, tip position (eq. 13) and tip frame."""
-    from ..ctr import backbone, forward_kinematics, resultant_curvature
+    from flexteleop.mechanics.tubes.pair import backbone, forward_kinematics, resultant_curvature
 
     ext = check_nonnegative("--length", length)
     if tube_length is None:
@@ -145,7 +145,7 @@ def ik(bending, precurvature, torsional, tube_length, tip, length_max, length_mi
     An unreachable target exits with status 1 and its reason on stderr, unless
     --nearest is given.
     """
-    from ..ctr import inverse_kinematics
+    from flexteleop.mechanics.tubes.pair import inverse_kinematics
 
     pair = _pair(bending, precurvature, torsional, tube_length, length_min, length_max)
     target = parse_vector("--tip", tip, 3)

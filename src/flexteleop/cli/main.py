@@ -13,7 +13,7 @@ import sys
 
 import click
 
-from ..errors import FlexTeleopError
+from flexteleop.errors import FlexTeleopError
 
 # name -> (module, attribute, one-line help). Keep in sync with README's CLI table.
 _COMMANDS: dict[str, tuple[str, str, str]] = {

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import click
 
-from .. import __version__
-from ..figures import FigureConfig, FigureResult, figure_names, get_figure
-from ..io import write_bytes_atomic, write_csv, write_json, write_text_atomic
-from ._common import emit_json, is_quiet
+from flexteleop import __version__
+from flexteleop.cli._common import emit_json, is_quiet
+from flexteleop.figures import FigureConfig, FigureResult, figure_names, get_figure
+from flexteleop.files import write_bytes_atomic, write_csv, write_json, write_text_atomic
 
 _REPORT_HEADER = """# flexteleop: reproduction report
 
@@ -60,7 +60,7 @@ def reproduce(
     out: Path, seed: int, as_json: bool, list_only: bool, figures: tuple[str, ...]
 ) -> None:
     """Reproduce FIGURES (default: all) into OUT, with summary.json and REPORT.md."""
-    from ..figures.registry import FIGURES
+    from flexteleop.figures.registry import FIGURES
 
     names = list(figures) or figure_names()
     if list_only:

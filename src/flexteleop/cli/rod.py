@@ -5,8 +5,8 @@ from __future__ import annotations
 import click
 import numpy as np
 
-from ..errors import ParameterError
-from ._common import emit_json, parse_vector
+from flexteleop.cli._common import emit_json, parse_vector
+from flexteleop.errors import ParameterError
 
 
 @click.command()
@@ -37,7 +37,7 @@ def rod(
 
     All quantities SI. Prints the tip position and frame; --json adds convergence data.
     """
-    from ..rod import Rod, solve_rod
+    from flexteleop.mechanics.rod import Rod, solve_rod
 
     K = parse_vector("--stiffness", stiffness, 3)
     if np.any(K <= 0.0):

@@ -16,11 +16,11 @@ from typing import Any
 import click
 import numpy as np
 
-from .._validation import check_positive
-from ..io import write_bytes_atomic, write_csv, write_json, write_npz
-from ..simulation.scenario import Scenario, load_scenario
-from ._callback_progress import callback_progress
-from ._common import emit_json, is_quiet
+from flexteleop._validation import check_positive
+from flexteleop.cli._callback_progress import callback_progress
+from flexteleop.cli._common import emit_json, is_quiet
+from flexteleop.files import write_bytes_atomic, write_csv, write_json, write_npz
+from flexteleop.onedof.scenario import Scenario, load_scenario
 
 
 def _summary_1dof(sc: Scenario, res: Any) -> dict[str, Any]:
@@ -59,7 +59,7 @@ def _finite_or_none(x: float) -> float | None:
 
 
 def _summary_ctr(sc: Any, res: Any, wall_time_s: float) -> dict[str, Any]:
-    from ..ctr_teleop._scenario import ctr_run_metrics
+    from flexteleop.ctr.scenario import ctr_run_metrics
 
     m = ctr_run_metrics(res, sc.settling_fraction)
     return {
@@ -104,14 +104,14 @@ def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
     """Simulate and build (columns, summary, png bytes, one-line message); writes nothing."""
     title = f"{sc.name}: {sc.description}" if sc.description else sc.name
     if isinstance(sc, Scenario):
-        from ..plotting.teleop_1dof import plot_run
+        from flexteleop.plotting.onedof_teleop import plot_run
 
         with callback_progress(f"simulating {sc.name}") as cb:
             res = sc.run(progress=cb)
         msg = f"{res.message}; {res.n_steps} steps in {res.wall_time_s:.3g} s"
         return res.to_columns(), _summary_1dof(sc, res), _png(plot_run(res, title=title)), msg
-    from ..ctr_teleop._scenario import ctr_result_columns
-    from ..plotting.ctr_run import plot_ctr_run
+    from flexteleop.ctr.scenario import ctr_result_columns
+    from flexteleop.plotting.ctr_run import plot_ctr_run
 
     t0 = time.perf_counter()
     with callback_progress(f"simulating {sc.name}") as cb:

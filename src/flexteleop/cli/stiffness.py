@@ -1,6 +1,6 @@
 """``flexteleop stiffness``: transmitted stiffness of the 1-DOF teleoperator.
 
-Sets the closed form (conventions.md, flexteleop.analysis.steady_state) beside a
+Sets the closed form (conventions.md, flexteleop.onedof.analysis.steady_state) beside a
 simulation that holds a constant operator force until steady state.
 """
 
@@ -8,17 +8,17 @@ from __future__ import annotations
 
 import click
 
-from ..analysis.steady_state import (
+from flexteleop.cli._callback_progress import callback_progress
+from flexteleop.cli._common import emit_json, parse_assignments
+from flexteleop.errors import ParameterError, UnknownNameError
+from flexteleop.onedof.analysis.steady_state import (
     analytic_steady_state,
     linear_steady_state,
     measured_stiffness,
 )
-from ..controllers.base import get_controller_class
-from ..errors import ParameterError, UnknownNameError
-from ..models.environment import LinearSpring
-from ..models.params import PAPER_PARAMETER_NAMES, TeleoperatorParams
-from ._callback_progress import callback_progress
-from ._common import emit_json, parse_assignments
+from flexteleop.onedof.controllers.base import get_controller_class
+from flexteleop.onedof.environment import LinearSpring
+from flexteleop.onedof.params import PAPER_PARAMETER_NAMES, TeleoperatorParams
 
 
 @click.command()

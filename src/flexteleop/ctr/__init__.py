@@ -1,77 +1,131 @@
-"""Kinematics of a variable-curvature concentric tube pair (paper Sec. IV-B).
+"""Position-exchange teleoperation of a concentric tube robot (paper Sec. IV-D/E).
 
-Public API: parameters (:class:`Tube`, :class:`JointLimits`, :class:`TubePair`),
-forward kinematics (:func:`resultant_curvature`, :func:`forward_kinematics`,
-:func:`backbone`, :func:`tip_jacobian`), closed-form inverse kinematics
-(:func:`inverse_kinematics`), and unvalidated fast paths for a 1 kHz control loop
-(:func:`inverse_kinematics_fast`, :func:`tip_position_fast`, and the numba kernels
-:func:`ik_core`, :func:`ik_select_core`, :func:`tip_position_core`,
-:func:`tip_jacobian_core` taking :attr:`TubePair.kernel_params`).
-Joint vectors are ``[θ1, θ2, l]`` (rad, rad, m). See ``docs/ctr-kinematics.md``.
+Parts, each replaceable through a Protocol (see ``docs/ctr-teleop.md``):
 
-Examples
---------
->>> from flexteleop.ctr import TubePair, forward_kinematics, inverse_kinematics
->>> from flexteleop.ctr import PAPER_SEC4E_INITIAL_JOINTS
->>> pair = TubePair.paper_sec4e()
->>> tip = forward_kinematics(pair, PAPER_SEC4E_INITIAL_JOINTS).position
->>> round(float(tip[2]), 12)
-0.042
->>> res = inverse_kinematics(pair, tip + [0.0, 0.0, 0.008], reference=PAPER_SEC4E_INITIAL_JOINTS)
->>> res.reached
-True
+* plant: :class:`CtrSlave` (joint drives + Cosserat backbone + tissue contact);
+* sensor: :class:`BackboneShapeSensor` (backbone stations + joint encoders);
+* master: :class:`PositionSourceMaster`, :class:`DynamicMaster`;
+* environment: :class:`FreeSpace`, :class:`PlaneTissue`, :class:`SphereTissue` with
+  :class:`UniformStiffness` or :class:`InclusionStiffness`;
+* controllers: :class:`PositionExchangeCtrController` (the paper's),
+  :class:`ConventionalCtrController` (joint-space position exchange);
+* analysis: :func:`simulate_ctr_teleop`, :func:`steady_state`,
+  :func:`transmitted_stiffness`;
+* scenario files (``kind = "ctr"``): :class:`CtrScenario`, :func:`parse_ctr_scenario`,
+  :func:`ctr_result_columns`, :func:`ctr_run_metrics` (load them with
+  :func:`flexteleop.onedof.load_scenario`; format in ``docs/scenarios.md``).
 """
 
-from ._forward import (
-    Backbone,
-    TipPose,
-    backbone,
-    forward_kinematics,
-    forward_kinematics_many,
-    resultant_curvature,
-    tip_jacobian,
-    tip_position_fast,
+from __future__ import annotations
+
+from flexteleop.ctr.analysis.palpation import (
+    JONES_HUNTER_THRESHOLD,
+    PalpationSurvey,
+    palpation_survey,
 )
-from ._inverse import (
-    IKResult,
-    inverse_kinematics,
-    inverse_kinematics_fast,
-    inverse_kinematics_numeric,
+from flexteleop.ctr.analysis.steady_state import (
+    SteadyState,
+    StiffnessResult,
+    steady_state,
+    transmitted_stiffness,
 )
-from ._kernels import IK_STATUS, ik_core, ik_select_core, tip_jacobian_core, tip_position_core
-from ._params import (
-    NITI_POISSON_RATIO,
-    PAPER_SEC4E_INITIAL_JOINTS,
-    PAPER_SEC4E_INITIAL_TIP_Z,
-    PAPER_SEC4E_TARGET_Z,
-    JointLimits,
-    Tube,
-    TubePair,
+from flexteleop.ctr.controllers.position_exchange import (
+    ControllerCounters,
+    ConventionalCtrController,
+    CtrGains,
+    PositionExchangeCtrController,
 )
+from flexteleop.ctr.environment import (
+    FreeSpace,
+    InclusionStiffness,
+    PlaneTissue,
+    SphereTissue,
+    StiffnessMap,
+    UniformStiffness,
+)
+from flexteleop.ctr.interfaces import (
+    Contact,
+    CtrCommand,
+    CtrController,
+    Environment,
+    JointCommand,
+    Master,
+    MasterReading,
+    ShapeReading,
+    ShapeSensor,
+    Slave,
+    SlaveBackbone,
+)
+from flexteleop.ctr.kinematics import IKChoice, kinematic_tip, solve_ik_nearest, tip_jacobian
+from flexteleop.ctr.master import DynamicMaster, PositionSourceMaster, step_trajectory
+from flexteleop.ctr.plant import (
+    CtrSlave,
+    JointDynamics,
+    MasslessJoints,
+    SlaveState,
+    euler_buckling_load,
+)
+from flexteleop.ctr.scenario import (
+    CtrRunMetrics,
+    CtrScenario,
+    ctr_result_columns,
+    ctr_run_metrics,
+    parse_ctr_scenario,
+    waypoint_trajectory,
+)
+from flexteleop.ctr.sensor import BackboneShapeSensor, validate_reading
+from flexteleop.ctr.simulate import CtrSimulationResult, settling_time, simulate_ctr_teleop
 
 __all__ = [
-    "IK_STATUS",
-    "NITI_POISSON_RATIO",
-    "PAPER_SEC4E_INITIAL_JOINTS",
-    "PAPER_SEC4E_INITIAL_TIP_Z",
-    "PAPER_SEC4E_TARGET_Z",
-    "Backbone",
-    "IKResult",
-    "JointLimits",
-    "TipPose",
-    "Tube",
-    "TubePair",
-    "backbone",
-    "forward_kinematics",
-    "forward_kinematics_many",
-    "ik_core",
-    "ik_select_core",
-    "inverse_kinematics",
-    "inverse_kinematics_fast",
-    "inverse_kinematics_numeric",
-    "resultant_curvature",
+    "JONES_HUNTER_THRESHOLD",
+    "BackboneShapeSensor",
+    "Contact",
+    "ControllerCounters",
+    "ConventionalCtrController",
+    "CtrCommand",
+    "CtrController",
+    "CtrGains",
+    "CtrRunMetrics",
+    "CtrScenario",
+    "CtrSimulationResult",
+    "CtrSlave",
+    "DynamicMaster",
+    "Environment",
+    "FreeSpace",
+    "IKChoice",
+    "InclusionStiffness",
+    "JointCommand",
+    "JointDynamics",
+    "MasslessJoints",
+    "Master",
+    "MasterReading",
+    "PalpationSurvey",
+    "PlaneTissue",
+    "PositionExchangeCtrController",
+    "PositionSourceMaster",
+    "ShapeReading",
+    "ShapeSensor",
+    "Slave",
+    "SlaveBackbone",
+    "SlaveState",
+    "SphereTissue",
+    "SteadyState",
+    "StiffnessMap",
+    "StiffnessResult",
+    "UniformStiffness",
+    "ctr_result_columns",
+    "ctr_run_metrics",
+    "euler_buckling_load",
+    "kinematic_tip",
+    "palpation_survey",
+    "parse_ctr_scenario",
+    "settling_time",
+    "simulate_ctr_teleop",
+    "solve_ik_nearest",
+    "steady_state",
+    "step_trajectory",
     "tip_jacobian",
-    "tip_jacobian_core",
-    "tip_position_core",
-    "tip_position_fast",
+    "transmitted_stiffness",
+    "validate_reading",
+    "waypoint_trajectory",
 ]

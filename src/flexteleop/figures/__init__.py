@@ -5,6 +5,13 @@ A figure function takes a :class:`FigureConfig` and returns a :class:`FigureResu
 ``reproduce`` command dispatches from :data:`FIGURES`.
 """
 
-from .registry import FIGURES, FigureConfig, FigureResult, figure_names, get_figure, register
+from flexteleop.figures.registry import (
+    FIGURES,
+    FigureConfig,
+    FigureResult,
+    figure_names,
+    get_figure,
+    register,
+)
 
 __all__ = ["FIGURES", "FigureConfig", "FigureResult", "figure_names", "get_figure", "register"]

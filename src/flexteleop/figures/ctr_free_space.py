@@ -3,8 +3,8 @@
 Every parameter comes from the shipped scenario ``fig11.toml`` (the file is the single
 source): the master (ideal position source, "no mass and damping") jumps from the
 initial tip position (z = 42 mm) to z = 50 mm keeping x and y, at t = 0; massless
-joints, the tube pair of :meth:`flexteleop.ctr.TubePair.paper_sec4e`, gains
-:meth:`flexteleop.ctr_teleop.CtrGains.paper_sec4e`, controller at 1 kHz, noise-free
+joints, the tube pair of :meth:`flexteleop.mechanics.tubes.pair.TubePair.paper_sec4e`, gains
+:meth:`flexteleop.ctr.CtrGains.paper_sec4e`, controller at 1 kHz, noise-free
 shape sensor with 21 stations. See ``docs/ctr-teleop.md`` and ``docs/scenarios.md``.
 """
 
@@ -15,15 +15,15 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..ctr_teleop import CtrSimulationResult, MasslessJoints
-from ..ctr_teleop._scenario import (
+from flexteleop.ctr import CtrSimulationResult, MasslessJoints
+from flexteleop.ctr.scenario import (
     FIG11_COLUMNS,
     CtrScenario,
     ctr_result_columns,
     ctr_run_metrics,
 )
-from ..simulation.scenario import load_scenario
-from .registry import FigureConfig, FigureResult, register
+from flexteleop.figures.registry import FigureConfig, FigureResult, register
+from flexteleop.onedof.scenario import load_scenario
 
 __all__ = ["fig11", "fig11_scenario", "fig12", "free_space_run"]
 
@@ -81,7 +81,7 @@ def fig11(config: FigureConfig) -> FigureResult:
     """Tip displacement along z with the master's (paper Fig. 11)."""
     from matplotlib.figure import Figure
 
-    from ..plotting.ctr import plot_tip_z
+    from flexteleop.plotting.ctr import plot_tip_z
 
     sc = fig11_scenario(config.seed)
     res = free_space_run(config.seed)
@@ -132,7 +132,7 @@ def fig12(config: FigureConfig) -> FigureResult:
     """Backbone snapshots, side view x-z (paper Fig. 12)."""
     from matplotlib.figure import Figure
 
-    from ..plotting.ctr import plot_shape_trajectory
+    from flexteleop.plotting.ctr import plot_shape_trajectory
 
     sc = fig11_scenario(config.seed)
     res = free_space_run(config.seed)

@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..ctr import PAPER_SEC4E_INITIAL_JOINTS, TubePair
-from ..ctr_teleop import (
+from flexteleop.ctr import (
     JONES_HUNTER_THRESHOLD,
     ConventionalCtrController,
     InclusionStiffness,
@@ -22,7 +21,8 @@ from ..ctr_teleop import (
     kinematic_tip,
     palpation_survey,
 )
-from .registry import FigureConfig, FigureResult, register
+from flexteleop.figures.registry import FigureConfig, FigureResult, register
+from flexteleop.mechanics.tubes.pair import PAPER_SEC4E_INITIAL_JOINTS, TubePair
 
 __all__ = ["ctr_palpation", "palpation_run"]
 
@@ -54,7 +54,7 @@ def ctr_palpation(config: FigureConfig) -> FigureResult:
     """Felt normal stiffness at four sites, two controllers, against the tissue."""
     from matplotlib.figure import Figure
 
-    from ..plotting.ctr import plot_palpation
+    from flexteleop.plotting.ctr import plot_palpation
 
     sv = palpation_run()
     fig = Figure(figsize=(7.2, 4.4), layout="constrained")

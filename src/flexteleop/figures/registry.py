@@ -11,14 +11,14 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import UnknownNameError
+from flexteleop.errors import UnknownNameError
 
 __all__ = ["FIGURES", "FigureConfig", "FigureResult", "figure_names", "get_figure", "register"]
 
 # Modules that define figures, in report order. Each registers its figures on import.
 _FIGURE_MODULES: tuple[str, ...] = (
-    "flexteleop.figures.teleop_1dof",
-    "flexteleop.figures.analysis_1dof",
+    "flexteleop.figures.onedof_teleop",
+    "flexteleop.figures.onedof_analysis",
     "flexteleop.figures.ctr_free_space",
     "flexteleop.figures.ctr_palpation",
 )

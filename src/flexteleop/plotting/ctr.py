@@ -1,6 +1,6 @@
 """Drawing of CTR teleoperation results (Figs. 11-12 and the palpation survey).
 
-Compute elsewhere (:mod:`flexteleop.ctr_teleop`); these functions only draw, in mm,
+Compute elsewhere (:mod:`flexteleop.ctr`); these functions only draw, in mm,
 on a given ``Axes`` or a new headless ``matplotlib.figure.Figure``.
 """
 

@@ -1,7 +1,7 @@
 """Drawing of one CTR teleoperation run (``flexteleop run`` of a ``kind = "ctr"`` scenario).
 
 Only draws (positions in mm, forces in mN); the numbers come from
-:class:`flexteleop.ctr_teleop.CtrSimulationResult`.
+:class:`flexteleop.ctr.CtrSimulationResult`.
 """
 
 from __future__ import annotations

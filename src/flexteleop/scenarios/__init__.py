@@ -1,1 +1,1 @@
-"""Scenario files shipped with flexteleop (TOML; see flexteleop.simulation.scenario)."""
+"""Scenario files shipped with flexteleop (TOML; see flexteleop.onedof.scenario)."""

@@ -1,7 +1,7 @@
 """Pieces shared by every scenario parser: reading the TOML, typed key checks, errors.
 
-Both scenario kinds (``flexteleop.simulation.scenario`` for 1-DOF runs,
-``flexteleop.ctr_teleop`` for the concentric tube robot) validate through
+Both scenario kinds (``flexteleop.onedof.scenario`` for 1-DOF runs,
+``flexteleop.ctr`` for the concentric tube robot) validate through
 :class:`ScenarioReader`, so every problem is reported the same way: a
 :class:`~flexteleop.errors.ScenarioError` whose message starts with the file, then
 ``[section] key:``.
@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..errors import FlexTeleopError, ScenarioError
+from flexteleop.errors import FlexTeleopError, ScenarioError
 
 __all__ = [
     "KINDS",
@@ -277,7 +277,7 @@ def read_operator(rd: ScenarioReader, section: str, fields: Mapping[str, Any],
                   ) -> Any:
     """A 1-DOF operator force profile from a table with ``type`` (``OPERATORS``) and the
     fields of that class; a ``samples`` profile reads ``csv`` (relative to ``base_dir``)."""
-    from ..models.operator import OPERATORS, SampledForce
+    from flexteleop.onedof.operator import OPERATORS, SampledForce
 
     fields = dict(fields)
     op_type = rd.string(section, "type",

@@ -1,0 +1,77 @@
+"""Benchmark suite ``teleop-1dof``: a 10 s paper run (fh = 2 sin(πt) N, ke = 500 N/m).
+
+Rows:
+
+* continuous proposed controller on the 1 ms output grid (exact discretisation + numba)
+  against scipy ``solve_ivp`` (Radau, analytic Jacobian, rtol 1e-8) integrating the
+  *same* continuous closed-loop matrices to the same output times;
+* digital proposed controller at 1 kHz. The paper's gains are unstable at 1 kHz (they
+  need > 5.3 kHz, see the fig3 report), so this row uses kc2 = 50 N·s/m (spectral
+  radius 0.998); reference: the per-tick Python path (``controller.step()`` + exact
+  plant step) that a real-time loop would run;
+* digital proposed controller with the paper's gains at 10 kHz (stable).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from flexteleop.bench.registry import BenchRow, register_suite, time_call
+from flexteleop.onedof.closed_loop import continuous_closed_loop, digital_closed_loop
+from flexteleop.onedof.controllers.base import make_controller
+from flexteleop.onedof.environment import LinearSpring
+from flexteleop.onedof.operator import Sinusoid
+from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.plant import Plant1DOF
+from flexteleop.onedof.sensor import measure_positions
+from flexteleop.onedof.simulate import simulate_1dof
+
+DURATION_S = 10.0
+
+
+def _solve_ivp_reference(params: TeleoperatorParams, env: LinearSpring, op: Sinusoid) -> None:
+    cl = continuous_closed_loop(Plant1DOF(params), make_controller("proposed", params))
+    a, bh, b0 = cl.with_contact(env.ke, 0.0, env.surface)
+    t_eval = np.arange(int(DURATION_S * 1000) + 1) * 1e-3
+    omega, amp = op.omega, op.amplitude
+    solve_ivp(lambda t, z: a @ z + bh * (amp * np.sin(omega * t)) + b0, (0.0, DURATION_S),
+              np.zeros(a.shape[0]), method="Radau", jac=lambda t, z: a, t_eval=t_eval,
+              rtol=1e-8, atol=1e-12)
+
+
+def _step_loop(params: TeleoperatorParams, env: LinearSpring, op: Sinusoid, rate: float) -> None:
+    ctrl = make_controller("proposed", params, rate_hz=rate)
+    dcl = digital_closed_loop(Plant1DOF(params), ctrl)
+    phi, gu, g0, g1, g = dcl.plant_step(env.ke, 0.0, env.surface)
+    n = int(DURATION_S * rate)
+    t = np.arange(n + 1) / rate
+    fh = op(t)
+    x = np.zeros(6)
+    ctrl.reset()
+    for k in range(n):
+        u = np.array(ctrl.step(measure_positions(x)))
+        x = phi @ x + gu @ u + g0 * fh[k] + g1 * fh[k + 1] + g
+
+
+@register_suite("teleop-1dof")
+def suite(repeats: int) -> list[BenchRow]:
+    """Time the 10 s paper runs (see module docstring)."""
+    paper = TeleoperatorParams.paper()
+    slow_ok = paper.with_overrides({"kc2": 50.0})
+    env, op = LinearSpring(500.0), Sinusoid(2.0, 0.5)
+    rows = []
+    ours = time_call(lambda: simulate_1dof(paper, env, op, duration_s=DURATION_S), repeats)
+    ref = time_call(lambda: _solve_ivp_reference(paper, env, op), max(1, repeats // 10), 1)
+    rows.append(BenchRow("teleop-1dof", "continuous proposed, paper gains, 10 s", ours,
+                         "scipy solve_ivp Radau (same closed-loop matrices)", ref, 5e-3))
+    ours = time_call(lambda: simulate_1dof(slow_ok, env, op, duration_s=DURATION_S,
+                                           rate_hz=1000.0), repeats)
+    ref = time_call(lambda: _step_loop(slow_ok, env, op, 1000.0), max(1, repeats // 10), 1)
+    rows.append(BenchRow("teleop-1dof", "digital 1 kHz proposed, kc2=50, 10 s", ours,
+                         "per-tick controller.step() loop in Python", ref, 5e-3))
+    ours = time_call(lambda: simulate_1dof(paper, env, op, duration_s=DURATION_S,
+                                           rate_hz=10_000.0), repeats)
+    rows.append(BenchRow("teleop-1dof", "digital 10 kHz proposed, paper gains, 10 s", ours,
+                         target_s=5e-2))
+    return rows

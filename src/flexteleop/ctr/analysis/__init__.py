@@ -1,0 +1,1 @@
+"""Analyses of the CTR teleoperator: steady states, transmitted stiffness, palpation."""

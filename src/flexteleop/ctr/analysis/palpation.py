@@ -1,0 +1,160 @@
+"""Palpation survey: the stiffness the operator feels at several tissue sites.
+
+At each site the master is pushed ``indentation`` past the tissue surface along the
+inward normal; :func:`~flexteleop.ctr.transmitted_stiffness` gives the 3×3
+stiffness the operator feels, and its normal component is compared with the local
+tissue stiffness. An inclusion is *detectable* when the felt normal stiffness on it
+differs from the background's by at least the human stiffness discrimination threshold
+(Weber fraction ≈ 23 %, Jones & Hunter 1990, the paper's ref. [10]).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from flexteleop._validation import as_finite_array, as_vector, check_positive
+from flexteleop.ctr.analysis.steady_state import StiffnessResult, transmitted_stiffness
+from flexteleop.ctr.interfaces import Array, Environment
+from flexteleop.ctr.kinematics import solve_ik_nearest
+from flexteleop.mechanics.tubes.pair import TubePair
+
+__all__ = ["JONES_HUNTER_THRESHOLD", "PalpationSurvey", "palpation_survey"]
+
+#: Stiffness discrimination threshold (Weber fraction) of Jones & Hunter (1990), ref. [10].
+JONES_HUNTER_THRESHOLD = 0.23
+
+
+@dataclass(frozen=True)
+class PalpationSurvey:
+    """Felt stiffness at each site, per controller.
+
+    Parameters
+    ----------
+    sites : ndarray, shape (k, 3)
+        Surface points pressed, m.
+    normal : ndarray, shape (3,)
+        Outward surface normal (the master presses along ``−normal``).
+    tissue_stiffness : ndarray, shape (k,)
+        Local tissue stiffness at the contact point of each site, N/m.
+    felt_normal : dict of str to ndarray, shape (k,)
+        Normal component ``nᵀ K n`` of the felt stiffness, N/m, per controller.
+    force_ratio : dict of str to ndarray, shape (k,)
+        ``|fh| / |fe|`` (operator force over tissue force) at each site, per controller.
+    tip_offset : dict of str to ndarray, shape (k,)
+        Tangential distance between the tip and the master at steady state, m.
+    results : dict of str to list of StiffnessResult
+        Full results (3×3 stiffness, steady states).
+    inclusion : ndarray of bool, shape (k,)
+        Sites flagged as on the inclusion.
+    """
+
+    sites: Array
+    normal: Array
+    tissue_stiffness: Array
+    felt_normal: dict[str, Array]
+    force_ratio: dict[str, Array]
+    tip_offset: dict[str, Array]
+    results: dict[str, list[StiffnessResult]]
+    inclusion: NDArray[np.bool_]
+
+    def contrast(self, name: str) -> float:
+        """Relative felt-stiffness contrast, inclusion vs background, for ``name`` (1)."""
+        k = self.felt_normal[name]
+        k_bg = float(np.mean(k[~self.inclusion]))
+        return float((np.mean(k[self.inclusion]) - k_bg) / k_bg)
+
+    def tissue_contrast(self) -> float:
+        """The same contrast for the tissue itself (1)."""
+        k = self.tissue_stiffness
+        k_bg = float(np.mean(k[~self.inclusion]))
+        return float((np.mean(k[self.inclusion]) - k_bg) / k_bg)
+
+    def detectable(self, name: str, threshold: float = JONES_HUNTER_THRESHOLD) -> bool:
+        """True if ``|contrast(name)| >= threshold``."""
+        return abs(self.contrast(name)) >= threshold
+
+
+def palpation_survey(
+    pair: TubePair,
+    controllers: Mapping[str, object],
+    environment: Environment,
+    sites: ArrayLike,
+    normal: ArrayLike,
+    joints0: ArrayLike,
+    *,
+    indentation: float = 2e-3,
+    inclusion: Sequence[bool] | None = None,
+    delta: float = 2e-4,
+    progress: object = None,
+) -> PalpationSurvey:
+    """Press at each site with each controller and measure the felt stiffness.
+
+    Parameters
+    ----------
+    pair : TubePair
+        Slave tube pair.
+    controllers : mapping of str to controller
+        Controllers with ``static_command`` (e.g. proposed and conventional).
+    environment : Environment
+        Tissue.
+    sites : array_like, shape (k, 3)
+        Surface points, m.
+    normal : array_like, shape (3,)
+        Outward surface normal at the sites.
+    joints0 : array_like, shape (3,)
+        Starting joints of the first steady state, rad, rad, m.
+    indentation : float
+        Master displacement past the surface along ``−normal``, m.
+    inclusion : sequence of bool, optional
+        Which sites lie on the inclusion (default: stiffness above the mean).
+    delta : float
+        Finite-difference step, m.
+    progress : callable, optional
+        ``progress(done, total)``.
+    """
+    pts = as_finite_array("sites", sites, (None, 3))
+    n = as_vector("normal", normal, 3)
+    n = n / np.linalg.norm(n)
+    depth = check_positive("indentation", indentation)
+    felt: dict[str, Array] = {}
+    ratio: dict[str, Array] = {}
+    offset: dict[str, Array] = {}
+    results: dict[str, list[StiffnessResult]] = {}
+    k_tissue = np.array([environment.contact(pt - 1e-9 * n).stiffness for pt in pts])
+    total = len(controllers) * len(pts)
+    done = 0
+    for name, ctrl in controllers.items():
+        res_list: list[StiffnessResult] = []
+        ref = as_vector("joints0", joints0, 3)
+        for pt in pts:
+            p = pt - depth * n
+            # Start from the kinematic solution at the master position (a previous site's
+            # joints may lie in the basin of another, spurious, rest state).
+            guess = solve_ik_nearest(pair, p, ref).joints
+            r = transmitted_stiffness(pair, ctrl, environment, p, guess, delta=delta)  # type: ignore[arg-type]
+            res_list.append(r)
+            done += 1
+            if callable(progress):
+                progress(done, total)
+        results[name] = res_list
+        felt[name] = np.array([r.along(n) for r in res_list])
+        ratio[name] = np.array([
+            float(np.linalg.norm(r.base.operator_force))
+            / max(float(np.linalg.norm(r.base.tip_force)), 1e-300)
+            for r in res_list
+        ])
+        offset[name] = np.array([
+            float(np.linalg.norm((r.base.tip - r.base.master_position)
+                                 - np.dot(r.base.tip - r.base.master_position, n) * n))
+            for r in res_list
+        ])
+    incl = (
+        np.asarray(inclusion, dtype=bool)
+        if inclusion is not None
+        else k_tissue > 0.5 * (k_tissue.min() + k_tissue.max())
+    )
+    return PalpationSurvey(pts, n, k_tissue, felt, ratio, offset, results, incl)

@@ -1,0 +1,444 @@
+"""Closed-loop poles, stability maps and digital stability limits (1-DOF).
+
+All pole computations are batched: the closed-loop matrices of a whole grid of
+parameter sets are stacked and their eigenvalues computed by one ``numpy.linalg.eigvals``
+call; absolute stability over a grid uses batched frequency responses (row by row, to
+bound memory). With a linear environment the poles decide stability exactly, for the
+continuous and for the digital (ZOH + discrete controller) closed loop.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from flexteleop._validation import as_finite_array, check_nonnegative, check_positive
+from flexteleop.errors import ParameterError
+from flexteleop.onedof.analysis.passivity import default_omega_range, frequency_grid, min_eta_batch
+from flexteleop.onedof.linear import (
+    _PLANT_NAMES,
+    Derivative,
+    closed_loop_eigenvalues,
+    get_linear_controller,
+    is_stable,
+    refuse_continuous_delay,
+    stability_margin,
+)
+from flexteleop.onedof.params import TeleoperatorParams
+
+__all__ = [
+    "PoleResult",
+    "StabilityMap",
+    "StiffnessLimit",
+    "closed_loop_poles",
+    "max_stable_stiffness",
+    "rate_stability_threshold",
+    "stability_map",
+    "stable_batch",
+    "stiffness_limit_vs_rate",
+]
+
+Progress = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class PoleResult:
+    """Closed-loop poles with a linear environment.
+
+    Attributes
+    ----------
+    poles : ndarray, shape (n,), complex
+        ``s`` in rad/s (continuous) or ``z`` (digital).
+    discrete : bool
+    stable : bool
+    margin : float
+        ``max Re s`` (1/s) or ``max |z|``.
+    """
+
+    poles: NDArray[np.complex128]
+    discrete: bool
+    stable: bool
+    margin: float
+
+
+def stable_batch(
+    params: TeleoperatorParams,
+    *,
+    controller: str = "proposed",
+    rate_hz: float | None = None,
+    delay_s: float = 0.0,
+    derivative: Derivative = "exact",
+    tau_d_s: float = 1e-3,
+    ke: ArrayLike = 500.0,
+    be: ArrayLike = 0.0,
+    overrides: Mapping[str, ArrayLike] | None = None,
+) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Stability of many closed loops at once (batched eigenvalues).
+
+    Parameters
+    ----------
+    params : TeleoperatorParams
+    controller, rate_hz, delay_s, derivative, tau_d_s
+        See :func:`~flexteleop.onedof.linear.controller_matrix`; in continuous
+        time ``delay_s`` must be 0 (poles of a delayed continuous loop are not computed).
+    ke, be : array_like
+        Environment stiffness (N/m) and damping (N·s/m), broadcast with ``overrides``.
+    overrides : mapping, optional
+        Parameter arrays.
+
+    Returns
+    -------
+    stable : ndarray of bool, shape G
+    margin : ndarray, shape G
+        Spectral abscissa (1/s) or spectral radius.
+    """
+    refuse_continuous_delay(rate_hz, delay_s)
+    ev, discrete = closed_loop_eigenvalues(
+        params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
+        derivative=derivative, tau_d_s=tau_d_s, ke=ke, be=be, overrides=overrides)
+    return is_stable(ev, discrete), stability_margin(ev, discrete)
+
+
+def closed_loop_poles(
+    params: TeleoperatorParams,
+    *,
+    ke: float = 500.0,
+    be: float = 0.0,
+    controller: str = "proposed",
+    rate_hz: float | None = None,
+    delay_s: float = 0.0,
+    derivative: Derivative = "exact",
+    tau_d_s: float = 1e-3,
+) -> PoleResult:
+    """Poles of the teleoperator closed by ``fe = −ke q2 − be q̇2`` (operator force-free).
+
+    Examples
+    --------
+    >>> from flexteleop.onedof import TeleoperatorParams
+    >>> r = closed_loop_poles(TeleoperatorParams.paper(), rate_hz=1000.0)
+    >>> r.discrete, r.stable
+    (True, False)
+    """
+    ke = check_nonnegative("ke", ke)
+    refuse_continuous_delay(rate_hz, delay_s)
+    ev, discrete = closed_loop_eigenvalues(
+        params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
+        derivative=derivative, tau_d_s=tau_d_s, ke=ke, be=be)
+    return PoleResult(ev, discrete, bool(is_stable(ev, discrete)),
+                      float(stability_margin(ev, discrete)))
+
+
+@dataclass(frozen=True)
+class StabilityMap:
+    """Stability over a grid of two parameters.
+
+    Attributes
+    ----------
+    x_name, y_name : str
+        Paper names of the swept parameters (``ke`` for the environment).
+    x_values, y_values : ndarray, shapes (nx,), (ny,)
+        Grid values, SI units.
+    stable : ndarray of bool, shape (ny, nx)
+        Closed loop with the environment stable.
+    margin : ndarray, shape (ny, nx)
+        Spectral abscissa ``max Re s`` (1/s) or spectral radius ``max |z|``.
+    absolutely_stable : ndarray of bool, shape (ny, nx), or None
+        Llewellyn's criterion on the map's frequency grid (``None`` if not computed).
+    min_eta : ndarray, shape (ny, nx), or None
+        Smallest resolved ``η`` on that grid.
+    omega_rad_s : ndarray, shape (n,), or None
+        Frequency grid used for the absolute-stability map, rad/s.
+    controller : str
+    rate_hz : float or None
+    delay_s : float
+    ke_N_per_m : float
+        Environment stiffness when it is not a map axis, N/m.
+    """
+
+    x_name: str
+    x_values: NDArray[np.float64]
+    y_name: str
+    y_values: NDArray[np.float64]
+    stable: NDArray[np.bool_]
+    margin: NDArray[np.float64]
+    absolutely_stable: NDArray[np.bool_] | None
+    min_eta: NDArray[np.float64] | None
+    omega_rad_s: NDArray[np.float64] | None
+    controller: str
+    rate_hz: float | None
+    delay_s: float
+    ke_N_per_m: float
+
+    @property
+    def stable_fraction(self) -> float:
+        """Fraction of grid points with a stable closed loop."""
+        return float(self.stable.mean())
+
+
+def _axis(name: str, values: ArrayLike) -> NDArray[np.float64]:
+    if name not in (*_PLANT_NAMES, "ke", "be"):
+        from flexteleop.errors import UnknownNameError
+
+        raise UnknownNameError("parameter", name, [*_PLANT_NAMES, "ke", "be"])
+    v = as_finite_array(name, values, (None,))
+    if v.size < 2:
+        raise ParameterError(name, "a map axis needs at least 2 values")
+    return v
+
+
+def stability_map(
+    params: TeleoperatorParams,
+    x: tuple[str, ArrayLike],
+    y: tuple[str, ArrayLike],
+    *,
+    ke: float = 500.0,
+    be: float = 0.0,
+    controller: str = "proposed",
+    rate_hz: float | None = None,
+    delay_s: float = 0.0,
+    derivative: Derivative = "exact",
+    tau_d_s: float = 1e-3,
+    absolute: bool = True,
+    omega: ArrayLike | None = None,
+    n_omega: int = 200,
+    progress: Progress | None = None,
+) -> StabilityMap:
+    """Stable / unstable (and absolutely stable or not) over a 2-D parameter grid.
+
+    Parameters
+    ----------
+    params : TeleoperatorParams
+    x, y : (str, array_like)
+        Parameter name (paper symbol, or ``ke``) and its values (SI), e.g.
+        ``("kc3", np.logspace(1, 4, 200))``.
+    ke, be : float
+        Environment (N/m, N·s/m) unless swept.
+    controller, rate_hz, delay_s, derivative, tau_d_s
+        As elsewhere.
+    absolute : bool
+        Also evaluate Llewellyn's criterion (independent of ``ke``).
+    omega : array_like, optional
+        Frequency grid for the criterion, rad/s (default: ``n_omega`` log points over
+        :func:`~flexteleop.onedof.analysis.passivity.default_omega_range`).
+    progress : callable, optional
+        ``progress(done, total)`` after each row of the map.
+
+    Returns
+    -------
+    StabilityMap
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexteleop.onedof import TeleoperatorParams
+    >>> m = stability_map(TeleoperatorParams.paper(), ("kc3", [100.0, 1000.0]),
+    ...                   ("kc4", [100.0, 300.0]), n_omega=50)
+    >>> m.stable.shape
+    (2, 2)
+    """
+    get_linear_controller(controller)
+    xn, xv = x[0], _axis(x[0], x[1])
+    yn, yv = y[0], _axis(y[0], y[1])
+    if xn == yn:
+        raise ParameterError(yn, "the two map axes must be different parameters")
+    ke = check_positive("ke", ke)
+    nx, ny = xv.size, yv.size
+    stable = np.zeros((ny, nx), dtype=bool)
+    margin = np.zeros((ny, nx))
+    abs_ok = np.zeros((ny, nx), dtype=bool) if absolute else None
+    min_eta = np.zeros((ny, nx)) if absolute else None
+    if absolute:
+        lo, hi = default_omega_range(rate_hz)
+        w = frequency_grid(lo, hi, n_omega) if omega is None else as_finite_array(
+            "omega", omega, (None,))
+    else:
+        w = None
+    for j in range(ny):
+        ov: dict[str, ArrayLike] = {xn: xv, yn: np.full(nx, yv[j])}
+        env = {"ke": ov.pop("ke", ke), "be": ov.pop("be", be)}
+        st, mg = stable_batch(params, controller=controller, rate_hz=rate_hz,
+                              delay_s=delay_s, derivative=derivative, tau_d_s=tau_d_s,
+                              overrides=ov, **env)  # type: ignore[arg-type]
+        stable[j], margin[j] = st, mg
+        if absolute and w is not None and abs_ok is not None and min_eta is not None:
+            me, ok = min_eta_batch(params, w, ov, controller=controller, rate_hz=rate_hz,
+                                   delay_s=delay_s, derivative=derivative, tau_d_s=tau_d_s)
+            ops = _open_port_batch(params, ov, controller, rate_hz, delay_s, derivative,
+                                   tau_d_s)
+            min_eta[j], abs_ok[j] = np.broadcast_to(me, (nx,)), np.broadcast_to(ok & ops, (nx,))
+        if progress is not None:
+            progress(j + 1, ny)
+    return StabilityMap(xn, xv, yn, yv, stable, margin, abs_ok, min_eta, w, controller,
+                        rate_hz, float(delay_s), ke)
+
+
+def _open_port_batch(
+    params: TeleoperatorParams,
+    ov: Mapping[str, ArrayLike],
+    controller: str,
+    rate_hz: float | None,
+    delay_s: float,
+    derivative: Derivative,
+    tau_d_s: float,
+) -> NDArray[np.bool_]:
+    ev, discrete = closed_loop_eigenvalues(
+        params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
+        derivative=derivative, tau_d_s=tau_d_s, overrides=ov, deflate_translation=True)
+    return is_stable(ev, discrete)
+
+
+def max_stable_stiffness(
+    params: TeleoperatorParams,
+    *,
+    controller: str = "proposed",
+    rate_hz: float | None = None,
+    delay_s: float = 0.0,
+    derivative: Derivative = "exact",
+    tau_d_s: float = 1e-3,
+    be: float = 0.0,
+    ke_range: tuple[float, float] = (1.0, 1e8),
+    n_scan: int = 81,
+    rtol: float = 1e-6,
+) -> float:
+    """Largest ``ke`` such that the loop is stable for every ``ke' ∈ [ke_lo, ke]``.
+
+    A log scan of ``ke_range`` finds the first unstable stiffness; bisection (in log)
+    refines the boundary to ``rtol``.
+
+    Returns
+    -------
+    float
+        N/m. ``0.0`` if already unstable at ``ke_lo``; ``inf`` if stable over the whole
+        range.
+    """
+    lo, hi = (check_positive("ke_range", v) for v in ke_range)
+    if not lo < hi:
+        raise ParameterError("ke_range", f"must be increasing, got {ke_range}")
+    kes = np.logspace(math.log10(lo), math.log10(hi), n_scan)
+    kw = dict(controller=controller, rate_hz=rate_hz, delay_s=delay_s,
+              derivative=derivative, tau_d_s=tau_d_s, be=be)
+    st, _ = stable_batch(params, ke=kes, **kw)  # type: ignore[arg-type]
+    if not st[0]:
+        return 0.0
+    bad = np.nonzero(~st)[0]
+    if bad.size == 0:
+        return math.inf
+    a, b = math.log(kes[bad[0] - 1]), math.log(kes[bad[0]])
+    while b - a > rtol:
+        mid = 0.5 * (a + b)
+        ok, _ = stable_batch(params, ke=math.exp(mid), **kw)  # type: ignore[arg-type]
+        if bool(ok):
+            a = mid
+        else:
+            b = mid
+    return math.exp(a)
+
+
+@dataclass(frozen=True)
+class StiffnessLimit:
+    """Largest stable environment stiffness against controller rate.
+
+    Attributes
+    ----------
+    rate_hz : ndarray, shape (n,)
+    ke_max_N_per_m : dict of str to ndarray, shape (n,)
+        Per controller; 0 = unstable already at the softest stiffness, inf = stable up
+        to the scan's upper end.
+    delay_s : float
+    ke_range : (float, float)
+        Scanned stiffness range, N/m.
+    continuous_ke_max_N_per_m : dict of str to float
+        The same limit with the continuous controller (no delay).
+    """
+
+    rate_hz: NDArray[np.float64]
+    ke_max_N_per_m: dict[str, NDArray[np.float64]]
+    delay_s: float
+    ke_range: tuple[float, float]
+    continuous_ke_max_N_per_m: dict[str, float]
+
+
+def stiffness_limit_vs_rate(
+    params: TeleoperatorParams,
+    rates_hz: ArrayLike,
+    *,
+    controllers: tuple[str, ...] = ("proposed", "conventional", "feedforward"),
+    delay_s: float = 0.0,
+    ke_range: tuple[float, float] = (1.0, 1e8),
+    progress: Progress | None = None,
+) -> StiffnessLimit:
+    """:func:`max_stable_stiffness` for each rate and controller (digital, exact poles).
+
+    Parameters
+    ----------
+    rates_hz : array_like, shape (n,)
+        Controller rates, Hz (each must make ``delay_s`` a whole number of periods).
+    """
+    rates = as_finite_array("rates_hz", rates_hz, (None,))
+    out: dict[str, NDArray[np.float64]] = {}
+    total = len(controllers) * rates.size
+    done = 0
+    for c in controllers:
+        vals = np.empty(rates.size)
+        for i, r in enumerate(rates):
+            vals[i] = max_stable_stiffness(params, controller=c, rate_hz=float(r),
+                                           delay_s=delay_s, ke_range=ke_range)
+            done += 1
+            if progress is not None:
+                progress(done, total)
+        out[c] = vals
+    cont = {c: max_stable_stiffness(params, controller=c, ke_range=ke_range)
+            for c in controllers}
+    return StiffnessLimit(rates, out, float(delay_s), ke_range, cont)
+
+
+def rate_stability_threshold(
+    params: TeleoperatorParams,
+    *,
+    ke: float = 500.0,
+    be: float = 0.0,
+    controller: str = "proposed",
+    rate_range: tuple[float, float] = (50.0, 1e6),
+    n_scan: int = 61,
+    rtol: float = 1e-6,
+) -> float:
+    """Lowest controller rate from which the digital loop (no delay) stays stable, Hz.
+
+    A float from the batched closed-loop poles of :func:`stable_batch` (any controller
+    the linear analysis knows). Not to be confused with
+    :func:`flexteleop.onedof.analysis.digital_rate.slowest_stable_rate` (also exported as
+    ``flexteleop.slowest_stable_rate``), the simulation engineer's independent scan
+    that returns a :class:`~flexteleop.onedof.analysis.digital_rate.DigitalRateResult`; the
+    tests check that both find the same rate.
+
+    Scans ``rate_range`` downwards from its top (which must be stable) and bisects the
+    first unstable rate. ``inf`` if unstable even at the top; the bottom of the range if
+    stable throughout.
+    """
+    lo, hi = (check_positive("rate_range", v) for v in rate_range)
+    rates = np.logspace(math.log10(hi), math.log10(lo), n_scan)
+
+    def ok(r: float) -> bool:
+        st, _ = stable_batch(params, controller=controller, rate_hz=r, ke=ke, be=be)
+        return bool(st)
+
+    if not ok(float(rates[0])):
+        return math.inf
+    prev = float(rates[0])
+    for r in rates[1:]:
+        if not ok(float(r)):
+            a, b = math.log(float(r)), math.log(prev)
+            while b - a > rtol:
+                mid = 0.5 * (a + b)
+                if ok(math.exp(mid)):
+                    b = mid
+                else:
+                    a = mid
+            return math.exp(b)
+        prev = float(r)
+    return lo
+

@@ -1,0 +1,53 @@
+"""Force-scale-free variant of the proposed controller (feed-forward of the link force).
+
+Defined in ``docs/analysis-1dof.md``::
+
+    fm  = −kc1 (p − q2) − kc2 (ṗ − q̇2)                     eq. (3), unchanged
+    qd1 = q2 − fm/kl,  q̇d1 = q̇2 − ḟm/kl                     eq. (4), unchanged
+    fs  = −kc3 (q1 − qd1) − kc4 (q̇1 − q̇d1) − fm             eq. (5) + feed-forward
+
+At steady state the actuator must supply the link force ``fl = −fm``; feeding it
+forward removes the force scale ``1 + kl/kc3`` of eq. (8): ``fh = −fe`` and
+``1/kt = 1/kc1 + 1/ke``. Digital: the same ``fm_{k−N}`` the slave already receives for
+``qd1`` is fed forward. Only measured quantities are used (no force sensor).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexteleop.onedof.controllers.base import Measurement, register_controller
+from flexteleop.onedof.controllers.position_exchange import ProposedController
+
+__all__ = ["FeedforwardController"]
+
+
+@register_controller
+class FeedforwardController(ProposedController):
+    """The proposed controller plus the feed-forward ``−fm`` on the slave actuator.
+
+    Examples
+    --------
+    >>> from flexteleop.onedof import TeleoperatorParams
+    >>> c = FeedforwardController.from_params(TeleoperatorParams.paper())
+    >>> fm, fs = c.output(np.zeros(0), Measurement(0.001, 0, 0, 0, 0, 0, 0, 0, 0))
+    >>> fm, round(fs, 9)   # proposed gives fs = 7.5; the feed-forward adds −fm = +5
+    (-5.0, 12.5)
+    """
+
+    name = "feedforward"
+
+    def _ct_output(self, xi: NDArray[np.float64], meas: Measurement) -> tuple[float, float]:
+        fm, fs = super()._ct_output(xi, meas)
+        return fm, fs - fm
+
+    def _tick(
+        self, mem: NDArray[np.float64], y: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        n = self.delay_samples
+        _, sfm = self._slices()
+        # fm as received at the slave this tick (the value ProposedController uses for qd1)
+        u, new = super()._tick(mem, y)
+        fm_del = u[0] if n == 0 else mem[sfm][n - 1]
+        return np.array([u[0], u[1] - fm_del]), new

@@ -1,0 +1,425 @@
+"""Deterministic time simulation of the 1-DOF teleoperator: :func:`simulate_1dof`.
+
+How it integrates (no hand-written Runge–Kutta):
+
+* Between grid points the closed loop is linear in each contact regime, so it is
+  advanced by its **exact discretisation** (``scipy.linalg.expm``): ZOH on the digital
+  controller's forces, first-order hold on ``fh`` (see
+  :mod:`flexteleop.onedof.closed_loop` for why). The grid is the controller's
+  ticks (digital) or ``output_dt_s`` (continuous, default 1 ms). The recursion runs in a
+  cached numba kernel, so a 10 s run at 1 kHz costs well under a millisecond.
+* A unilateral environment switches regime when the tip crosses the surface. The
+  kernel stops at any grid interval whose end lies in another regime, and that one
+  interval is integrated by ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10) with a
+  terminal event on ``q2 = surface``, restarted in the new regime at the event. A
+  contact shorter than one grid interval that starts and ends inside it is not seen.
+* Divergence: a non-finite state, or a plant position/velocity beyond
+  :data:`DIVERGENCE_BOUND` (SI), raises :class:`SimulationDivergedError` with the time.
+  NaN is never returned.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+from flexteleop._validation import check_nonnegative, check_positive
+from flexteleop.errors import (
+    ConvergenceError,
+    ParameterError,
+    SimulationDivergedError,
+    UnknownNameError,
+)
+from flexteleop.files import write_csv, write_npz
+from flexteleop.onedof.closed_loop import (
+    PiecewiseAffineMap,
+    continuous_closed_loop,
+    digital_closed_loop,
+)
+from flexteleop.onedof.controllers.base import DERIVATIVES, make_controller
+from flexteleop.onedof.environment import ContactLaw, Environment1DOF
+from flexteleop.onedof.operator import OperatorForce
+from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.plant import DQ2, Q2, Plant1DOF
+from flexteleop.onedof.sensor import measure
+
+__all__ = ["DIVERGENCE_BOUND", "SimulationResult", "delay_in_samples", "simulate_1dof"]
+
+#: A plant position (m) or velocity (m/s) beyond this magnitude means divergence.
+DIVERGENCE_BOUND: float = 1e3
+
+_COLUMNS: tuple[str, ...] = (
+    "t_s", "p_m", "v_m_s", "q1_m", "v1_m_s", "q2_m", "v2_m_s",
+    "fh_N", "fe_N", "fm_N", "fs_N",
+)
+
+
+@dataclass
+class SimulationResult:
+    """Time series of one run (time first, all arrays shape (n_samples,), SI).
+
+    Attributes
+    ----------
+    t_s : time, s.
+    p_m, v_m_s : master position (m) and velocity ṗ (m/s).
+    q1_m, v1_m_s : slave actuator position (m) and velocity (m/s).
+    q2_m, v2_m_s : slave tip position (m) and velocity (m/s).
+    fh_N : operator force on the master, N.
+    fe_N : force the environment applies to the tip, N (negative while pressing in).
+    fm_N, fs_N : master and slave actuator forces, N (digital: the value held from t_k).
+    status : int
+        0 = success (divergence raises instead).
+    message : str
+        Human-readable outcome.
+    controller, rate_hz, delay_s, derivative : run settings (rate_hz None = continuous).
+    spectral_radius : float
+        Largest ``|eig|`` of the closed-loop map over one grid step, over the contact
+        regimes (> 1 means unstable for a linear environment).
+    n_steps, n_switch_intervals, n_events, nfev, wall_time_s : counters.
+    """
+
+    t_s: NDArray[np.float64]
+    p_m: NDArray[np.float64]
+    v_m_s: NDArray[np.float64]
+    q1_m: NDArray[np.float64]
+    v1_m_s: NDArray[np.float64]
+    q2_m: NDArray[np.float64]
+    v2_m_s: NDArray[np.float64]
+    fh_N: NDArray[np.float64]
+    fe_N: NDArray[np.float64]
+    fm_N: NDArray[np.float64]
+    fs_N: NDArray[np.float64]
+    status: int = 0
+    message: str = "success"
+    controller: str = "proposed"
+    rate_hz: float | None = None
+    delay_s: float = 0.0
+    derivative: str = "exact"
+    spectral_radius: float = math.nan
+    n_steps: int = 0
+    n_switch_intervals: int = 0
+    n_events: int = 0
+    nfev: int = 0
+    wall_time_s: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """True when ``status == 0``."""
+        return self.status == 0
+
+    def to_columns(self) -> dict[str, NDArray[np.float64]]:
+        """The time series as unit-suffixed columns (``t_s, p_m, v_m_s, ...``)."""
+        return {name: getattr(self, name) for name in _COLUMNS}
+
+    def save_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Write :meth:`to_columns` to a CSV file atomically."""
+        return write_csv(path, self.to_columns())
+
+    def save_npz(self, path: str | os.PathLike[str]) -> Path:
+        """Write :meth:`to_columns` to a compressed NPZ file atomically."""
+        return write_npz(path, self.to_columns())
+
+
+def delay_in_samples(delay_s: float, rate_hz: float | None) -> int:
+    """Convert a delay to whole samples; it must be a whole number of periods.
+
+    Raises
+    ------
+    ParameterError
+        If ``delay_s`` is negative, non-finite, not a multiple of the period, or
+        non-zero for a continuous-time controller.
+    """
+    d = check_nonnegative("delay_s", delay_s)
+    if rate_hz is None:
+        if d:
+            raise ParameterError("delay_s", "a delay needs a digital controller (give rate_hz)")
+        return 0
+    n = d * rate_hz
+    nr = round(n)
+    if abs(n - nr) > 1e-6 * max(1.0, nr):
+        raise ParameterError(
+            "delay_s", f"must be a whole number of periods (1/rate_hz); got {n:.6g} periods"
+        )
+    return int(nr)
+
+
+class _Stats:
+    def __init__(self) -> None:
+        self.nfev = 0
+        self.n_events = 0
+
+
+def _integrate_contact(
+    f: Callable[[float, NDArray[np.float64], float], NDArray[np.float64]],
+    t0: float,
+    t1: float,
+    z0: NDArray[np.float64],
+    law: ContactLaw,
+    stats: _Stats,
+) -> NDArray[np.float64]:
+    """Integrate ``ż = f(t, z, fe)`` over [t0, t1] with a unilateral law, exactly switching.
+
+    Within a regime, ``fe`` is the law's linear force clipped to push only (contact) or
+    zero (free); a terminal event on ``q2 = surface`` restarts integration in the other
+    regime. The event direction is tied to the regime, so a restart at the surface
+    cannot re-trigger the event it starts on.
+    """
+    t, z = t0, np.array(z0, dtype=np.float64)
+    delta0 = z[Q2] - law.surface
+    contact = delta0 > 0.0 or (delta0 == 0.0 and z[DQ2] > 0.0)
+    scale = max(1e-9, float(np.max(np.abs(z))))
+    for _ in range(1000):
+        def rhs(tt: float, zz: NDArray[np.float64], c: bool = contact) -> NDArray[np.float64]:
+            fe = min(0.0, -law.ke * (zz[Q2] - law.surface) - law.be * zz[DQ2]) if c else 0.0
+            return f(tt, zz, fe)
+
+        def surface_event(tt: float, zz: NDArray[np.float64]) -> float:
+            return float(zz[Q2] - law.surface)
+
+        surface_event.terminal = True  # type: ignore[attr-defined]
+        surface_event.direction = -1.0 if contact else 1.0  # type: ignore[attr-defined]
+        sol = solve_ivp(rhs, (t, t1), z, method="DOP853", rtol=1e-10, atol=1e-13 * scale,
+                        events=surface_event)
+        stats.nfev += int(sol.nfev)
+        if sol.status == 1 and sol.t_events[0].size:
+            stats.n_events += 1
+            t, z = float(sol.t_events[0][0]), np.array(sol.y_events[0][0])
+            contact = not contact
+            if t >= t1:
+                return z
+            continue
+        if sol.status != 0:
+            raise ConvergenceError(f"solve_ivp failed in a contact interval: {sol.message}")
+        return np.asarray(sol.y[:, -1])
+    raise ConvergenceError("more than 1000 contact switches in one grid interval")
+
+
+def _check_inputs(
+    params: TeleoperatorParams, environment: Environment1DOF, operator: OperatorForce
+) -> ContactLaw:
+    if not isinstance(params, TeleoperatorParams):
+        raise ParameterError("params", f"must be TeleoperatorParams, got {type(params).__name__}")
+    if not hasattr(environment, "contact_law"):
+        raise ParameterError("environment", f"not an environment: {environment!r}")
+    if not callable(operator):
+        raise ParameterError("operator", f"not a force profile: {operator!r}")
+    return environment.contact_law()
+
+
+def _run(
+    pam: PiecewiseAffineMap,
+    z0: NDArray[np.float64],
+    fh: NDArray[np.float64],
+    t: NDArray[np.float64],
+    law: ContactLaw,
+    fallback: Callable[[int, NDArray[np.float64]], NDArray[np.float64]],
+    progress: Callable[[float], object] | None,
+    stride: int,
+) -> tuple[NDArray[np.float64], int]:
+    """Advance from ``z0`` over the grid ``t``; return every ``stride``-th state and #switches.
+
+    Works chunk by chunk in a reused buffer so that long, finely sampled runs (a digital
+    controller at 100 kHz for minutes) only store the rows that are output.
+    """
+    from flexteleop.onedof import _kernels  # numba is imported on first use, not with flexteleop
+
+    n = t.size - 1
+    out = np.empty((n // stride + 1, z0.size))
+    out[0] = z0
+    chunk = min(n, max(2000, min(200_000, n // 20)))
+    chunk = max(stride, (chunk // stride) * stride)
+    buf = np.empty((chunk + 1, z0.size))
+    k, n_switch, z_cur = 0, 0, z0
+    while k < n:
+        m = min(chunk, n - k)
+        buf[0] = z_cur
+        fh_c = np.ascontiguousarray(fh[k: k + m + 1])
+        j = 0
+        while j < m:
+            jj, status = _kernels.run_piecewise_affine(
+                pam.phi, pam.g0, pam.g1, pam.g, fh_c, buf, j, m, Q2, DQ2,
+                law.unilateral, law.ke, law.be, law.surface, DIVERGENCE_BOUND, 6,
+            )
+            if status == _kernels.DIVERGED:
+                raise SimulationDivergedError(
+                    "simulation diverged: closed loop unstable", t[k + jj + 1])
+            if status == _kernels.SWITCH:
+                znew = fallback(k + jj, buf[jj])
+                if not np.all(np.isfinite(znew)) or np.max(np.abs(znew[:6])) > DIVERGENCE_BOUND:
+                    raise SimulationDivergedError(
+                        "simulation diverged in a contact interval", t[k + jj + 1])
+                buf[jj + 1] = znew
+                n_switch += 1
+                jj += 1
+            j = jj
+        # buffer rows 1..m whose global index k + r is a multiple of stride
+        rows = np.arange(stride - k % stride, m + 1, stride)
+        out[(k + rows) // stride] = buf[rows]
+        z_cur = buf[m].copy()
+        k += m
+        if progress is not None:
+            progress(k / n)
+    return out, n_switch
+
+
+def simulate_1dof(
+    params: TeleoperatorParams,
+    environment: Environment1DOF,
+    operator: OperatorForce,
+    *,
+    controller: str = "proposed",
+    duration_s: float,
+    rate_hz: float | None = None,
+    delay_s: float = 0.0,
+    derivative: str = "exact",
+    tau_d_s: float = 1e-3,
+    output_dt_s: float | None = None,
+    progress: Callable[[float], object] | None = None,
+) -> SimulationResult:
+    """Simulate plant + environment + operator + controller from rest at zero.
+
+    Parameters
+    ----------
+    params : TeleoperatorParams
+        Master, slave and gains.
+    environment : Environment1DOF
+        E.g. :class:`~flexteleop.onedof.LinearSpring` (the paper's ``ke``).
+    operator : OperatorForce
+        ``fh(t)``, N.
+    controller : str
+        A name in :data:`~flexteleop.onedof.controllers.CONTROLLERS` (``"proposed"``,
+        ``"conventional"``).
+    duration_s : float
+        Simulated time, s (> 0). The run ends at the last grid point <= duration_s.
+    rate_hz : float or None
+        Digital controller rate, Hz; ``None`` = continuous-time controller.
+    delay_s : float
+        Master–slave communication delay, s; a whole number of periods (digital only).
+    derivative : {"exact", "filtered"}
+        How the continuous proposed controller forms ``ḟm`` (docs/controllers-1dof.md).
+    tau_d_s : float
+        Filtered-derivative time constant, s.
+    output_dt_s : float or None
+        Output (and, in continuous time, integration grid) step, s. Default 1 ms
+        (continuous) or one period (digital; must then be a whole number of periods).
+    progress : callable(fraction) or None
+        Called with the completed fraction in [0, 1] during the run.
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    ParameterError, UnknownNameError
+        Bad settings.
+    SimulationDivergedError
+        The closed loop blew up; ``time_s`` says when.
+
+    Examples
+    --------
+    >>> from flexteleop.onedof import LinearSpring, Constant
+    >>> r = simulate_1dof(TeleoperatorParams.paper(), LinearSpring(500.0), Constant(1.0),
+    ...                   duration_s=20.0, output_dt_s=0.01)
+    >>> round(float(r.fh_N[-1] / r.p_m[-1]), 3)   # 1/kt = 1/kc1 + 1/(ke (1 + kl/kc3))
+    714.286
+    """
+    wall0 = time.perf_counter()
+    law = _check_inputs(params, environment, operator)
+    duration = check_positive("duration_s", duration_s)
+    if derivative not in DERIVATIVES:
+        raise UnknownNameError("derivative", str(derivative), DERIVATIVES)
+    if rate_hz is not None:
+        rate_hz = check_positive("rate_hz", rate_hz)
+    n_delay = delay_in_samples(delay_s, rate_hz)
+    plant = Plant1DOF(params)
+    ctrl = make_controller(controller, params, rate_hz=rate_hz, delay_samples=n_delay,
+                           derivative=derivative, tau_d_s=tau_d_s)
+    stats = _Stats()
+    x0 = np.zeros(6)
+
+    if rate_hz is None:
+        h = 1e-3 if output_dt_s is None else check_positive("output_dt_s", output_dt_s)
+        n = int(math.floor(duration / h + 1e-9))
+        if n < 1:
+            raise ParameterError("duration_s", f"shorter than one output step ({h} s)")
+        cl = continuous_closed_loop(plant, ctrl)
+        pam = cl.discretize(law, h)
+        t = np.arange(n + 1, dtype=np.float64) * np.float64(h)
+        fh = np.asarray(operator(t), dtype=np.float64)
+        z0 = np.zeros(cl.Az.shape[0])
+        z0[6:] = ctrl.initial_state(measure(x0, plant.A @ x0))
+
+        def f_cont(tt: float, zz: NDArray[np.float64], fe: float, k: int) -> NDArray[np.float64]:
+            fh_t = fh[k] + (fh[k + 1] - fh[k]) * (tt - t[k]) / h  # the FOH model of fh
+            return cl.Az @ zz + cl.bh * fh_t + cl.be * fe
+
+        def fallback(k: int, zk: NDArray[np.float64]) -> NDArray[np.float64]:
+            return _integrate_contact(lambda tt, zz, fe: f_cont(tt, zz, fe, k),
+                                      t[k], t[k + 1], zk, law, stats)
+
+        z, n_switch = _run(pam, z0, fh, t, law, fallback, progress, 1)
+        t_out, fh_out = t, fh
+        x = z[:, :6]
+        fe = law.force(x[:, Q2], x[:, DQ2]) + 0.0  # no negative zeros in files
+        u = z @ cl.Ku.T + np.outer(fh, cl.kuh) + np.outer(fe, cl.kue)
+    else:
+        period = 1.0 / rate_hz
+        stride = 1
+        if output_dt_s is not None:
+            ratio = check_positive("output_dt_s", output_dt_s) / period
+            stride = round(ratio)
+            if stride < 1 or abs(ratio - stride) > 1e-6 * max(1.0, stride):
+                raise ParameterError("output_dt_s", "must be a whole number of periods")
+        n = int(math.floor(duration * rate_hz + 1e-9))
+        if n < 1:
+            raise ParameterError("duration_s", f"shorter than one period ({period} s)")
+        dcl = digital_closed_loop(plant, ctrl)
+        pam = dcl.discretize(law)
+        lti = dcl.controller
+        t = np.arange(n + 1, dtype=np.float64) * np.float64(period)
+        fh = np.asarray(operator(t), dtype=np.float64)
+        z0 = np.zeros(6 + lti.A.shape[0])
+        z0[6:] = dcl.E @ x0
+        a_p, b_p = plant.A, plant.B
+
+        def fallback(k: int, zk: NDArray[np.float64]) -> NDArray[np.float64]:
+            u_k = dcl.Ku @ zk  # held over the period (ZOH)
+            x_k, xi_k = zk[:6], zk[6:]
+
+            def f_plant(tt: float, xx: NDArray[np.float64], fe: float) -> NDArray[np.float64]:
+                fh_t = fh[k] + (fh[k + 1] - fh[k]) * (tt - t[k]) / period
+                return a_p @ xx + b_p @ np.array([u_k[0], u_k[1], fh_t, fe])
+
+            x_next = _integrate_contact(f_plant, t[k], t[k + 1], x_k, law, stats)
+            xi_next = lti.A @ xi_k + lti.B @ x_k[[0, 2, 4]]
+            return np.concatenate([x_next, xi_next])
+
+        z, n_switch = _run(pam, z0, fh, t, law, fallback, progress, stride)
+        t_out, fh_out = t[::stride], fh[::stride]
+        x = z[:, :6]
+        fe = law.force(x[:, Q2], x[:, DQ2]) + 0.0  # no negative zeros in files
+        u = z @ dcl.Ku.T
+
+    rho = max(float(np.max(np.abs(np.linalg.eigvals(phi)))) for phi in pam.phi)
+    msg = "success"
+    if rho > 1.0 + 1e-9 and not law.unilateral:
+        msg = f"finished, but the closed loop is unstable (spectral radius {rho:.6g} > 1)"
+    return SimulationResult(
+        t_s=t_out, p_m=x[:, 0], v_m_s=x[:, 1], q1_m=x[:, 2], v1_m_s=x[:, 3],
+        q2_m=x[:, 4], v2_m_s=x[:, 5], fh_N=fh_out, fe_N=fe, fm_N=u[:, 0], fs_N=u[:, 1],
+        status=0, message=msg, controller=controller,
+        rate_hz=rate_hz, delay_s=float(delay_s), derivative=derivative, spectral_radius=rho,
+        n_steps=n, n_switch_intervals=n_switch, n_events=stats.n_events, nfev=stats.nfev,
+        wall_time_s=time.perf_counter() - wall0,
+    )
