@@ -1,7 +1,7 @@
 """The bridge from the time-domain controller registry to the frequency-domain analysis.
 
 Two independent implementations of each built-in controller must agree: the
-hand-written operator form (``LINEAR_CONTROLLERS``) and the matrices derived by probing
+hand-written operator form (``ControllerBase.operator_form``) and the matrices derived by probing
 the time-domain controller's own per-sample formulas (``linear_structure()``). A
 user-defined variant, known only to ``CONTROLLERS``, must then be analysable, and its
 linear DC stiffness must match a time simulation and its own closed form.
@@ -108,7 +108,7 @@ def test_bridged_continuous_closed_loop_matches(controller: str, derivative: str
     import dataclasses
 
     import flexteleop.onedof.linear as lin
-    model = dataclasses.replace(lin.LINEAR_CONTROLLERS[controller],
+    model = dataclasses.replace(lin.get_linear_controller(controller),
                                 derived_from=CONTROLLERS[controller])
     br = lin._bridged_continuous_matrices(model, param_arrays(p, ke=500.0), derivative,
                                           1e-3)[0]
@@ -125,7 +125,7 @@ def test_bridged_fir_matches(controller: str, n_delay: int) -> None:
     import flexteleop.onedof.linear as lin
     p = TeleoperatorParams.paper()
     G_op = controller_fir(p, controller=controller, rate_hz=1000.0, delay_s=n_delay * 1e-3)
-    model = dataclasses.replace(lin.LINEAR_CONTROLLERS[controller],
+    model = dataclasses.replace(lin.get_linear_controller(controller),
                                 derived_from=CONTROLLERS[controller])
     G_br = lin._bridged_fir(model, param_arrays(p), 1000.0, n_delay * 1e-3)
     assert G_br.shape == G_op.shape

@@ -7,7 +7,6 @@ import scipy.signal
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof import TeleoperatorParams
 from flexteleop.onedof.linear import (
-    LINEAR_CONTROLLERS,
     continuous_model,
     controller_fir,
     delay_samples,
@@ -19,10 +18,11 @@ from flexteleop.onedof.linear import (
 )
 
 P = TeleoperatorParams.paper()
+BUILTIN_CONTROLLERS = ["proposed", "conventional", "feedforward"]
 W = np.array([0.3, 2.0, 17.0, 150.0, 900.0])
 
 
-@pytest.mark.parametrize("controller", list(LINEAR_CONTROLLERS))
+@pytest.mark.parametrize("controller", BUILTIN_CONTROLLERS)
 @pytest.mark.parametrize("derivative", ["exact", "filtered"])
 def test_state_space_matches_dynamic_stiffness(controller, derivative):
     # Two implementations: python-control's frequency response of the hand-built state
@@ -88,7 +88,7 @@ def _spec_controller(name, ys, T, N, g, kl):
     return np.array(out)
 
 
-@pytest.mark.parametrize("controller", list(LINEAR_CONTROLLERS))
+@pytest.mark.parametrize("controller", BUILTIN_CONTROLLERS)
 @pytest.mark.parametrize("n_delay", [0, 2])
 def test_fir_matches_spec_transcription(controller, n_delay):
     rate = 2000.0

@@ -136,7 +136,7 @@ def test_printed_sign_of_eq4_pushes_against_the_operator():
     try:
         ss = linear_steady_state(PAPER, 500.0, "printed-sign-eq4")
     finally:
-        CONTROLLERS.pop("printed-sign-eq4")
+        CONTROLLERS.remove("printed-sign-eq4")
     # Steady state: fh = +(1 + kl/kc3) fe, i.e. fe > 0 while the operator pushes in:
     # the tip is pulled out of the tissue (q2 < 0), against the operator.
     assert ss.force_ratio == pytest.approx(-(1.0 + KL / G.kc3), rel=1e-9)
@@ -153,7 +153,7 @@ def test_a_variant_controller_is_one_class():
         c = make_controller("test-scale-free", PAPER, rate_hz=1e4)
         assert isinstance(c, DigitalController)
     finally:
-        CONTROLLERS.pop("test-scale-free")
+        CONTROLLERS.remove("test-scale-free")
 
 
 def test_redefining_a_controller_replaces_it_but_a_name_clash_is_refused():
@@ -173,7 +173,7 @@ def test_redefining_a_controller_replaces_it_but_a_name_clash_is_refused():
             class Clash(ProposedController):
                 name = "proposed"
     finally:
-        CONTROLLERS.pop("test-variant", None)
+        CONTROLLERS.remove("test-variant")
     assert get_controller_class("proposed") is ProposedController
 
 

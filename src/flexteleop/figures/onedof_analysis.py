@@ -24,7 +24,7 @@ from flexteleop.onedof.analysis.stability import (
     stiffness_limit_vs_rate,
 )
 from flexteleop.onedof.analysis.transparency import transparency
-from flexteleop.onedof.linear import LINEAR_CONTROLLERS, param_arrays
+from flexteleop.onedof.linear import get_linear_controller, param_arrays
 from flexteleop.onedof.params import TeleoperatorParams
 
 CONTROLLERS = ("proposed", "conventional", "feedforward")
@@ -90,7 +90,7 @@ def figure_transparency(config: FigureConfig) -> FigureResult:
     for key, r in zip([*CONTROLLERS, "proposed_20kHz", "proposed_passive_gains"], res,
                       strict=True):
         i = int(np.argmin(np.abs(w - PAPER_OMEGA)))
-        formula = LINEAR_CONTROLLERS[r.controller].kt_formula(
+        formula = get_linear_controller(r.controller).kt_formula(
             param_arrays(p if key != "proposed_passive_gains"
                          else p.with_overrides(PASSIVE_GAINS)), KE)
         summary[key] = {
@@ -246,12 +246,12 @@ def figure_gain_tradeoff(config: FigureConfig) -> FigureResult:
     for i in range(0, n, 500):
         sub = {k: v[i:i + 500] for k, v in g.items()}
         me[i:i + 500], ok[i:i + 500] = min_eta_batch(p, w, sub, controller="proposed")
-    kt = LINEAR_CONTROLLERS["proposed"].kt_formula(param_arrays(p, g), KE)
+    kt = get_linear_controller("proposed").kt_formula(param_arrays(p, g), KE)
     err = np.abs(kt / KE - 1.0)
     ref = min_eta_batch(p, w, {}, controller="proposed")
     pas = min_eta_batch(p, w, PASSIVE_GAINS, controller="proposed")
-    kt_p = float(LINEAR_CONTROLLERS["proposed"].kt_formula(param_arrays(p), KE))
-    kt_g = float(LINEAR_CONTROLLERS["proposed"].kt_formula(
+    kt_p = float(get_linear_controller("proposed").kt_formula(param_arrays(p), KE))
+    kt_g = float(get_linear_controller("proposed").kt_formula(
         param_arrays(p.with_overrides(PASSIVE_GAINS)), KE))
     marks = [(abs(kt_p / KE - 1), float(ref[0]), "paper gains"),
              (abs(kt_g / KE - 1), float(pas[0]), "chosen gains")]
@@ -426,7 +426,7 @@ def figure_palpation(config: FigureConfig) -> FigureResult:
             checks.append({"site_m": float(x), "ke_N_per_m": ke, "controller": c,
                            "kt_sim_N_per_m": kt,
                            "kt_formula_N_per_m": float(
-                               LINEAR_CONTROLLERS[c].kt_formula(param_arrays(p), ke)),
+                               get_linear_controller(c).kt_formula(param_arrays(p), ke)),
                            "backend": be})
     summary = {
         "tissue": {"background_N_per_m": r.tissue.background,
@@ -480,7 +480,7 @@ def figure_force_scale_free(config: FigureConfig) -> FigureResult:
     artists = []
     table: dict[str, Any] = {"ke_N_per_m": kes}
     for c in CONTROLLERS:
-        kt = LINEAR_CONTROLLERS[c].kt_formula(pa, kes)
+        kt = get_linear_controller(c).kt_formula(pa, kes)
         table[f"kt_{c}_N_per_m"] = kt
         artists.append(ax.loglog(kes, kt, label=f"{c}: kt")[0])
     ax.loglog(kes, kes, "k:", label="kt = ke")
@@ -494,9 +494,9 @@ def figure_force_scale_free(config: FigureConfig) -> FigureResult:
     abg = absolute_stability(p.with_overrides(PASSIVE_GAINS), controller="feedforward")
     tr = {c: transparency(p, ke=KE, controller=c) for c in ("proposed", "feedforward")}
     summary: dict[str, Any] = {
-        c: {"kt_formula_N_per_m": float(LINEAR_CONTROLLERS[c].kt_formula(pa, KE)),
+        c: {"kt_formula_N_per_m": float(get_linear_controller(c).kt_formula(pa, KE)),
             "kt_sim_N_per_m": sims[c][0],
-            "force_ratio_formula": float(LINEAR_CONTROLLERS[c].force_ratio_formula(pa)),
+            "force_ratio_formula": float(get_linear_controller(c).force_ratio_formula(pa)),
             "force_ratio_sim": sims[c][1], "backend": sims[c][2],
             "bandwidth_rad_s": tr[c].bandwidth_rad_s,
             "absolutely_stable": ab[c].absolutely_stable, "min_eta": ab[c].min_eta}

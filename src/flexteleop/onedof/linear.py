@@ -25,7 +25,9 @@ the 2×3 matrix ``K`` is built from three *operators*:
     the derivative the proposed slave law takes of ``fm`` inside ``q̇d1``: ``s``
     (``derivative="exact"``), ``s/(τd s + 1)`` (``"filtered"``), ``(1 − z⁻¹)/T`` (digital).
 
-The controller definitions (:data:`LINEAR_CONTROLLERS`) use only ``+``, ``−`` and ``*``
+Each controller class writes its law once more in this form
+(:attr:`~flexteleop.onedof.controllers.ControllerBase.operator_form`, beside its
+time-domain law, with a test that the two agree). The forms use only ``+``, ``−`` and ``*``
 on these operators, so the same lines give the frequency response (complex operators),
 the continuous state-space coefficients (the entries are polynomials of degree ≤ 2 in
 ``s``, recovered exactly from values at a few points) and the digital FIR coefficients
@@ -63,15 +65,14 @@ from numpy.typing import ArrayLike, NDArray
 from flexteleop._validation import check_nonnegative, check_positive
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof.controllers.base import (
-    CONTROLLERS,
     ContinuousControllerLTI,
     ControllerBase,
     DigitalControllerLTI,
+    resolve_controller_class,
 )
 from flexteleop.onedof.params import PAPER_PARAMETER_NAMES, ControllerGains, TeleoperatorParams
 
 __all__ = [
-    "LINEAR_CONTROLLERS",
     "OUTPUT_NAMES",
     "STATE_NAMES",
     "ContinuousModel",
@@ -106,65 +107,6 @@ OUTPUT_NAMES: tuple[str, ...] = (
 Row = list[Any]  # three operator-valued entries: coefficients of p, q1, q2
 
 
-# --------------------------------------------------------------------------------------
-# Controller definitions (docs/controllers-1dof.md), written once in operator form
-# --------------------------------------------------------------------------------------
-
-
-def _proposed_family(g: Any, d: Any, e: Any, dfm: Any, feedforward: bool) -> list[Row]:
-    pd_m = g.kc1 + g.kc2 * d
-    # eq. (3): fm = −kc1 (p − q2) − kc2 (ṗ − q̇2); q2 is measured at the slave site and
-    # reaches the master through the delay e.
-    fm = [-pd_m, 0.0 * d, pd_m * e]
-    # eq. (4) re-derived (conventions.md): qd1 = q2 − e·fm/kl, hence
-    # q1 − qd1 = (q1 − q2) + e·fm/kl and q̇1 − q̇d1 = d(q1 − q2) + dfm·e·fm/kl.
-    pos = [e * fm[0] / g.kl, 1.0 + e * fm[1] / g.kl, -1.0 + e * fm[2] / g.kl]
-    vel = [
-        dfm * e * fm[0] / g.kl,
-        d + dfm * e * fm[1] / g.kl,
-        -d + dfm * e * fm[2] / g.kl,
-    ]
-    # eq. (5): fs = −kc3 (q1 − qd1) − kc4 (q̇1 − q̇d1)
-    fs = [-g.kc3 * a - g.kc4 * b for a, b in zip(pos, vel, strict=True)]
-    if feedforward:
-        # Force-scale-free variant (docs/analysis-1dof.md): the actuator also supplies
-        # the desired link force −fm (as received at the slave site), so that at steady
-        # state fl = −fm exactly.
-        fs = [f - e * m for f, m in zip(fs, fm, strict=True)]
-    return [fm, fs]
-
-
-def _proposed(g: Any, d: Any, e: Any, dfm: Any) -> list[Row]:
-    return _proposed_family(g, d, e, dfm, feedforward=False)
-
-
-def _feedforward(g: Any, d: Any, e: Any, dfm: Any) -> list[Row]:
-    return _proposed_family(g, d, e, dfm, feedforward=True)
-
-
-def _conventional(g: Any, d: Any, e: Any, dfm: Any) -> list[Row]:
-    # Symmetric PD coupling of p and the joint position q1 (paper ref. [8]):
-    # fm = −(kc1 + kc2 d)(p − e q1),  fs = −(kc1 + kc2 d)(q1 − e p).
-    pd = g.kc1 + g.kc2 * d
-    zero = 0.0 * d
-    return [[-pd, pd * e, zero], [pd * e, -pd, zero]]
-
-
-def _kt_proposed(p: Any, ke: Any) -> Any:
-    # 1/kt = 1/kc1 + 1/(ke (1 + kl/kc3))   (paper, after eq. (11))
-    return 1.0 / (1.0 / p.kc1 + 1.0 / (ke * (1.0 + p.kl / p.kc3)))
-
-
-def _kt_conventional(p: Any, ke: Any) -> Any:
-    # 1/kt = 1/kc1 + 1/kl + 1/ke   (paper Sec. II-C, conventional controller)
-    return 1.0 / (1.0 / p.kc1 + 1.0 / p.kl + 1.0 / ke)
-
-
-def _kt_feedforward(p: Any, ke: Any) -> Any:
-    # 1/kt = 1/kc1 + 1/ke   (derived in docs/analysis-1dof.md)
-    return 1.0 / (1.0 / p.kc1 + 1.0 / ke)
-
-
 @dataclass(frozen=True)
 class LinearControllerModel:
     """A 1-DOF controller in operator form (see the module docstring).
@@ -190,7 +132,7 @@ class LinearControllerModel:
         Highest power of ``s`` in ``K(s)`` with ``derivative="exact"``.
     derived_from : type, optional
         ``None`` for a hand-written operator form. For a controller known only to
-        :data:`flexteleop.onedof.controllers.CONTROLLERS` (the *bridge*, see
+        the controller registry (the *bridge*, see
         :func:`get_linear_controller`) its class: ``K`` then comes from the class's own
         :meth:`~flexteleop.onedof.controllers.ControllerBase.linear_structure`, ``matrix`` is
         not available, and ``kt_formula`` / ``force_ratio_formula`` are no closed forms
@@ -212,57 +154,32 @@ class LinearControllerModel:
         return self.derived_from is None
 
 
-#: The controllers the linear analysis knows. ``"proposed"`` (the paper's) is the default.
-LINEAR_CONTROLLERS: dict[str, LinearControllerModel] = {
-    "proposed": LinearControllerModel(
-        "proposed",
-        "paper's position exchange, eqs. (3)-(5)",
-        _proposed,
-        lambda g: -g.kc4 / g.kl,
-        _kt_proposed,
-        lambda g: 1.0 + g.kl / g.kc3,  # eq. (8)
-        2,
-    ),
-    "conventional": LinearControllerModel(
-        "conventional",
-        "symmetric PD between p and q1 (paper ref. [8])",
-        _conventional,
-        lambda g: 0.0 * g.kc4,
-        _kt_conventional,
-        lambda g: 1.0 + 0.0 * g.kc1,
-        1,
-    ),
-    "feedforward": LinearControllerModel(
-        "feedforward",
-        "proposed + feed-forward of the desired link force -fm (no force scale)",
-        _feedforward,
-        lambda g: -g.kc4 / g.kl,
-        _kt_feedforward,
-        lambda g: 1.0 + 0.0 * g.kc1,
-        2,
-    ),
-}
+def get_linear_controller(controller: str | type[ControllerBase]) -> LinearControllerModel:
+    """Return the linear model of a controller (a registered name or a class).
 
-
-def get_linear_controller(name: str) -> LinearControllerModel:
-    """Return the linear model of controller ``name``.
-
-    A name in :data:`LINEAR_CONTROLLERS` gives its operator form. Any other name
-    registered with :func:`flexteleop.onedof.controllers.register_controller` is *bridged*:
-    its ``K`` is built from the class's derived linear structure
+    A class that defines its operator form (:attr:`ControllerBase.operator_form` and the
+    closed-form steady state) is analysed from it; any other
+    :class:`~flexteleop.onedof.controllers.ControllerBase` subclass is *bridged*: its
+    ``K`` is built from the class's derived linear structure
     (:func:`bridged_controller_model`), so every analysis function accepts it.
 
     Raises
     ------
     UnknownNameError
-        If ``name`` is in neither registry.
+        If a name is not registered (or a ``module:Class`` path does not import).
     """
-    model = LINEAR_CONTROLLERS.get(name)
-    if model is not None:
-        return model
-    if name in CONTROLLERS:
-        return bridged_controller_model(name)
-    raise UnknownNameError("controller", name, sorted({*LINEAR_CONTROLLERS, *CONTROLLERS}))
+    cls = resolve_controller_class(controller)
+    if not cls.has_operator_form():
+        return bridged_controller_model(cls)
+    return LinearControllerModel(
+        cls.name,
+        cls.description,
+        cls.operator_form,  # type: ignore[arg-type]
+        cls.fm_derivative_gain,
+        cls.steady_state_stiffness,
+        cls.steady_state_force_ratio,
+        cls.max_degree_s,
+    )
 
 
 def _check_derivative(derivative: str) -> None:
@@ -474,7 +391,7 @@ def controller_matrix(
     omega : array_like, shape (n,)
         Angular frequencies, rad/s (>= 0).
     controller : str
-        A name in :data:`LINEAR_CONTROLLERS`.
+        A registered name, a ``module:Class`` path or a controller class.
     rate_hz : float, optional
         Controller rate, Hz; ``None`` selects the continuous controller.
     delay_s : float
@@ -575,7 +492,7 @@ def inv3_entries(D: NDArray[np.complex128]) -> NDArray[np.complex128]:
 
 
 # --------------------------------------------------------------------------------------
-# Bridge: any controller of flexteleop.onedof.controllers.CONTROLLERS, from its linear structure
+# Bridge: any controller class, from its derived linear structure
 # --------------------------------------------------------------------------------------
 
 
@@ -587,13 +504,11 @@ def _not_operator_form(name: str) -> Callable[..., Any]:
     return matrix
 
 
-def bridged_controller_model(name: str) -> LinearControllerModel:
-    """Linear model of a controller registered only in the controller registry.
+def bridged_controller_model(controller: str | type[ControllerBase]) -> LinearControllerModel:
+    """Linear model of a controller class from its derived linear structure.
 
-    (:data:`~flexteleop.onedof.controllers.CONTROLLERS`.)
-
-    ``K`` is built from the controller's own derived linear structure
-    (:meth:`~flexteleop.onedof.controllers.ControllerBase.linear_structure`), evaluated per
+    ``K`` is built from the controller's own
+    :meth:`~flexteleop.onedof.controllers.ControllerBase.linear_structure`, evaluated per
     parameter set (see :func:`bridged_controller_matrix`). ``kt_formula`` and
     ``force_ratio_formula`` are not closed forms: they solve the linear model at
     ``ω = 0`` (the force ratio with the tip clamped, ``ke → ∞``).
@@ -601,19 +516,17 @@ def bridged_controller_model(name: str) -> LinearControllerModel:
     Raises
     ------
     UnknownNameError
-        If ``name`` is not registered.
+        If a name is not registered.
     """
-    if name not in CONTROLLERS:
-        raise UnknownNameError("controller", name, sorted({*LINEAR_CONTROLLERS, *CONTROLLERS}))
-    cls = CONTROLLERS[name]
+    cls = resolve_controller_class(controller)
     return LinearControllerModel(
-        name,
+        cls.name,
         f"{cls.__module__}.{cls.__qualname__}: K from its linear_structure(); "
         "DC values from the linear model at ω → 0 (no closed form)",
-        _not_operator_form(name),
+        _not_operator_form(cls.name),
         lambda g: 0.0 * np.asarray(g.kc4),
-        lambda g, ke: _bridged_dc(name, g, ke)[0],
-        lambda g: _bridged_dc(name, g, None)[1],
+        lambda g, ke: _bridged_dc(cls, g, ke)[0],
+        lambda g: _bridged_dc(cls, g, None)[1],
         -1,
         derived_from=cls,
     )
@@ -643,8 +556,8 @@ def _bridged_structures(
             raise ParameterError(
                 "delay_s", f"controller {model.name!r} is analysed from its own linear "
                 "structure, which has no continuous-time delay; give rate_hz (digital "
-                "controllers implement the delay in samples) or define an operator form "
-                "in LINEAR_CONTROLLERS")
+                "controllers implement the delay in samples) or define the class's "
+                "operator_form")
         n_delay = 0
     else:
         n_delay = delay_samples(delay_s, rate_hz)
@@ -691,7 +604,7 @@ def bridged_controller_matrix(
     params: TeleoperatorParams,
     omega: ArrayLike,
     *,
-    controller: str,
+    controller: str | type[ControllerBase],
     rate_hz: float | None = None,
     delay_s: float = 0.0,
     derivative: Derivative = "exact",
@@ -700,8 +613,8 @@ def bridged_controller_matrix(
 ) -> NDArray[Any]:
     """:func:`controller_matrix` computed from the *time-domain* controller's structure.
 
-    Works for every name in :data:`~flexteleop.onedof.controllers.CONTROLLERS` (also those with
-    an operator form, which is how the tests cross-check the two implementations).
+    Works for every controller class (also those with an operator form, which is how
+    the tests cross-check the two implementations).
     Continuous time: ``K(s) = (D + C (sI − A)⁻¹ B) [I; sI; s²I]`` from
     :class:`~flexteleop.onedof.controllers.ContinuousControllerLTI` (the measured derivatives and
     accelerations become ``s x``, ``s² x``); no delay. Digital:
@@ -716,8 +629,6 @@ def bridged_controller_matrix(
     ndarray, shape (*G, n, 2, 3), complex
         Rows ``fm, fs`` (N), columns ``p, q1, q2`` (m).
     """
-    if controller not in CONTROLLERS:
-        raise UnknownNameError("controller", controller, sorted(CONTROLLERS))
     model = bridged_controller_model(controller)
     w = _omega(omega)
     pa = param_arrays(params, overrides)
@@ -738,7 +649,7 @@ def _response(
     return K * zoh[..., None, None]
 
 
-def _bridged_dc(name: str, g: Any, ke: Any) -> tuple[Any, Any]:
+def _bridged_dc(cls: type[ControllerBase], g: Any, ke: Any) -> tuple[Any, Any]:
     """``kt`` (with ``ke``) and the clamped-tip force ratio from the model at ``ω = 0``.
 
     ``g`` is a :func:`param_arrays` namespace (plant and gains). ``Dyn(0) = Kl − Bu K(0)
@@ -746,7 +657,7 @@ def _bridged_dc(name: str, g: Any, ke: Any) -> tuple[Any, Any]:
     rows ``p, q1`` (``fh`` in) and row ``q2`` (``fe`` out). ``K(0)`` is the same for the
     continuous and the digital controller (``z = 1`` is ``s = 0``).
     """
-    model = bridged_controller_model(name)
+    model = bridged_controller_model(cls)
     K0 = _bridged_K(model, g, np.zeros(1), None, 0.0, "exact", 1e-3)[..., 0, :, :].real
     _, _, Kl = _plant(SimpleNamespace(**{**vars(g), "ke": None}))
     dyn = Kl - _BU @ K0
@@ -995,7 +906,7 @@ def continuous_model(
     ----------
     params : TeleoperatorParams
     controller : str
-        A name in :data:`LINEAR_CONTROLLERS`.
+        A registered name, a ``module:Class`` path or a controller class.
     derivative : {"exact", "filtered"}
     tau_d_s : float
         Filter time constant, s (> 0).

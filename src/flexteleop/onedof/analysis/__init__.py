@@ -39,7 +39,6 @@ from flexteleop.onedof.analysis.twoport import (
     twoport_response,
 )
 from flexteleop.onedof.linear import (
-    LINEAR_CONTROLLERS,
     ContinuousModel,
     DigitalModel,
     bridged_controller_matrix,
@@ -52,7 +51,6 @@ from flexteleop.onedof.linear import (
 
 __all__ = [
     "JONES_HUNTER_WEBER_FRACTION",
-    "LINEAR_CONTROLLERS",
     "AbsoluteStabilityResult",
     "ContinuousModel",
     "DigitalModel",

@@ -29,12 +29,17 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
 from flexteleop._validation import check_positive
 from flexteleop.errors import ConvergenceError, ParameterError, SimulationDivergedError
 from flexteleop.onedof.controllers.base import get_controller_class, make_controller
+from flexteleop.onedof.controllers.position_exchange import (
+    ConventionalController,
+    ProposedController,
+)
 from flexteleop.onedof.environment import Environment1DOF, LinearSpring
 from flexteleop.onedof.operator import Constant
 from flexteleop.onedof.params import TeleoperatorParams
@@ -69,14 +74,18 @@ def proposed_transmitted_stiffness(kc1: float, kc3: float, kl: float, ke: float)
     >>> round(proposed_transmitted_stiffness(5000.0, 300.0, 200.0, 500.0), 3)
     714.286
     """
-    kc1, kc3 = check_positive("kc1", kc1), check_positive("kc3", kc3)
-    kl, ke = check_positive("kl", kl), check_positive("ke", ke)
-    return 1.0 / (1.0 / kc1 + 1.0 / (ke * proposed_force_ratio(kc3, kl)))
+    g = _gains(kc1=kc1, kc3=kc3, kl=kl)
+    return float(ProposedController.steady_state_stiffness(g, check_positive("ke", ke)))
 
 
 def proposed_force_ratio(kc3: float, kl: float) -> float:
     """``fh / (−fe) = 1 + kl/kc3`` at steady state, eq. (8) (dimensionless)."""
-    return 1.0 + check_positive("kl", kl) / check_positive("kc3", kc3)
+    return float(ProposedController.steady_state_force_ratio(_gains(kc3=kc3, kl=kl)))
+
+
+def _gains(**values: float) -> SimpleNamespace:
+    # The closed forms live with their controller class (one definition); check here.
+    return SimpleNamespace(**{k: check_positive(k, v) for k, v in values.items()})
 
 
 def conventional_transmitted_stiffness(
@@ -92,8 +101,11 @@ def conventional_transmitted_stiffness(
     >>> round(conventional_transmitted_stiffness(5000.0, 200.0, 500.0), 3)
     138.889
     """
-    ka = check_positive("kc1", kc1)
-    kb = ka if kc1_slave is None else check_positive("kc1_slave", kc1_slave)
+    if kc1_slave is None:
+        g = _gains(kc1=kc1, kl=kl)
+        return float(ConventionalController.steady_state_stiffness(g, check_positive("ke", ke)))
+    # unequal gains (ka on the master, kb on the slave): no controller class has them
+    ka, kb = check_positive("kc1", kc1), check_positive("kc1_slave", kc1_slave)
     kl, ke = check_positive("kl", kl), check_positive("ke", ke)
     return 1.0 / (1.0 / ka + (kb / ka) * (1.0 / kl + 1.0 / ke))
 

@@ -22,12 +22,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import ClassVar, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from flexteleop._validation import check_positive
+from flexteleop.core.registry import Registry, import_object
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof.params import ControllerGains, TeleoperatorParams
 
@@ -44,6 +45,7 @@ __all__ = [
     "get_controller_class",
     "make_controller",
     "register_controller",
+    "resolve_controller_class",
 ]
 
 #: Order of the measurement vector of a continuous-time controller.
@@ -130,6 +132,15 @@ class DigitalControllerLTI:
     period_s: float
 
 
+#: The hooks that define a controller's time-domain law.
+_LAW_HOOKS = ("_ct_n_states", "_ct_initial", "_ct_output", "_ct_derivative", "_memory_size",
+              "_initial_memory", "_tick")
+
+
+def _defining_class(cls: type, attr: str) -> type:
+    return next(k for k in cls.__mro__ if attr in vars(k))
+
+
 @runtime_checkable
 class ContinuousController(Protocol):
     """A continuous-time 1-DOF controller (see module docstring)."""
@@ -191,6 +202,60 @@ class ControllerBase:
     """
 
     name: ClassVar[str] = "base"
+    #: One line for listings (``flexteleop analyze --help``, docs).
+    description: ClassVar[str] = ""
+    #: Highest power of ``s`` in the operator form's ``K(s)`` with the exact ``ḟm``.
+    max_degree_s: ClassVar[int] = -1
+
+    # -- linear form, written beside the law it describes ---------------------------------
+    # The hooks below are the controller's *operator form* (onedof/linear.py, module
+    # docstring): the same law as ``_ct_output``/``_tick`` written with the operators
+    # d, e and dfm, so that it broadcasts over arrays of gains (stability maps evaluate
+    # thousands of gain sets at once). A subclass that leaves ``operator_form`` as None
+    # is analysed from its derived ``linear_structure()`` instead (slower, same answer).
+    # tests/onedof/test_controllers_linear_form.py checks that each operator form agrees
+    # with the time-domain law of its class.
+
+    @staticmethod
+    def operator_form(g: Any, d: Any, e: Any, dfm: Any) -> list[list[Any]] | None:
+        """``[[fm_p, fm_q1, fm_q2], [fs_p, fs_q1, fs_q2]]`` in operators d, e, dfm.
+
+        ``g`` has attributes ``kc1..kc4, kl`` (floats or broadcasting arrays). The base
+        class has none (returns None): the analysis then derives ``K`` from
+        :meth:`linear_structure`.
+        """
+        return None
+
+    @staticmethod
+    def fm_derivative_gain(g: Any) -> Any:
+        """Coefficient ``γ`` of ``dfm·e·fm`` in ``fs`` (0: ``fs`` never differentiates ``fm``)."""
+        return 0.0 * np.asarray(g.kc4)
+
+    @staticmethod
+    def steady_state_stiffness(g: Any, ke: Any) -> Any:
+        """Closed-form steady-state transmitted stiffness ``kt``, N/m (None: no closed form)."""
+        return None
+
+    @staticmethod
+    def steady_state_force_ratio(g: Any) -> Any:
+        """Closed-form steady-state ``fh/(−fe)`` (None: no closed form)."""
+        return None
+
+    @classmethod
+    def has_operator_form(cls) -> bool:
+        """True if the operator form and closed forms describe *this* class's law.
+
+        A subclass that changes the time-domain law (any ``_ct_*``/``_tick`` hook) below
+        the class that wrote the operator form inherits a form that no longer describes
+        it; it is then analysed from its derived :meth:`linear_structure`.
+        """
+        owner = _defining_class(cls, "operator_form")
+        if owner is ControllerBase or cls.max_degree_s < 0:
+            return False
+        for name in ("steady_state_stiffness", "steady_state_force_ratio"):
+            if _defining_class(cls, name) is ControllerBase:
+                return False
+        return all(issubclass(owner, _defining_class(cls, hook)) for hook in _LAW_HOOKS)
 
     def __init__(
         self,
@@ -340,9 +405,17 @@ class ControllerBase:
         raise NotImplementedError
 
 
+def _same_definition(old: type[ControllerBase], new: type[ControllerBase]) -> bool:
+    return (old.__module__, old.__qualname__) == (new.__module__, new.__qualname__)
+
+
 #: Controller name -> class (a :class:`ControllerBase` subclass). Add a variant with
 #: :func:`register_controller`.
-CONTROLLERS: dict[str, type[ControllerBase]] = {}
+CONTROLLERS: Registry[type[ControllerBase]] = Registry(
+    "controller",
+    modules=("flexteleop.onedof.controllers.position_exchange",
+             "flexteleop.onedof.controllers.feedforward"),
+)
 
 
 def register_controller(cls: type[ControllerBase]) -> type[ControllerBase]:
@@ -356,26 +429,55 @@ def register_controller(cls: type[ControllerBase]) -> type[ControllerBase]:
     ParameterError
         If ``cls.name`` is already taken by a class of another module or name.
     """
-    old = CONTROLLERS.get(cls.name)
-    if old is not None and old is not cls and (
-        (old.__module__, old.__qualname__) != (cls.__module__, cls.__qualname__)
-    ):
-        raise ParameterError(
-            "name", f"controller name {cls.name!r} is taken by {old.__module__}.{old.__qualname__}"
-        )
-    CONTROLLERS[cls.name] = cls
-    return cls
+    return CONTROLLERS.add(cls.name, cls, cls.description, same=_same_definition)
+
+
+def resolve_controller_class(controller: str | type[ControllerBase] | ControllerBase,
+                             ) -> type[ControllerBase]:
+    """The controller class named by ``controller``.
+
+    Parameters
+    ----------
+    controller : str, ControllerBase subclass or instance
+        A registered name (``"proposed"``), a ``package.module:ClassName`` path (a
+        user's class, registered or not), a class, or an instance (its class).
+
+    Raises
+    ------
+    UnknownNameError
+        Unknown name, or a path that does not import to a ControllerBase subclass.
+    """
+    if isinstance(controller, ControllerBase):
+        return type(controller)
+    if isinstance(controller, type):
+        if not issubclass(controller, ControllerBase):
+            raise UnknownNameError("controller", controller.__qualname__,
+                                   ["a ControllerBase subclass", *CONTROLLERS])
+        return controller
+    if not isinstance(controller, str):
+        raise ParameterError("controller", "must be a name, a ControllerBase subclass or an "
+                             f"instance, got {type(controller).__name__}")
+    if ":" in controller:
+        obj = import_object(controller, kind="controller")
+        if not (isinstance(obj, type) and issubclass(obj, ControllerBase)):
+            raise UnknownNameError("controller", controller, ["a ControllerBase subclass"])
+        return obj
+    return CONTROLLERS[controller]
 
 
 def get_controller_class(name: str) -> type[ControllerBase]:
-    """Look up a controller class; raise :class:`UnknownNameError` if unknown."""
-    if name not in CONTROLLERS:
-        raise UnknownNameError("controller", name, list(CONTROLLERS))
-    return CONTROLLERS[name]
+    """Look up a controller class by name or ``module:Class`` path.
+
+    Raises
+    ------
+    UnknownNameError
+        If unknown.
+    """
+    return resolve_controller_class(name)
 
 
 def make_controller(
-    name: str,
+    name: str | type[ControllerBase],
     params: TeleoperatorParams,
     *,
     rate_hz: float | None = None,
@@ -391,7 +493,7 @@ def make_controller(
     >>> c.is_digital, c.period_s
     (True, 0.001)
     """
-    cls = get_controller_class(name)
+    cls = resolve_controller_class(name)
     return cls.from_params(
         params, rate_hz=rate_hz, delay_samples=delay_samples, derivative=derivative,
         tau_d_s=tau_d_s,

@@ -14,11 +14,26 @@ forward removes the force scale ``1 + kl/kc3`` of eq. (8): ``fh = −fe`` and
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
 from flexteleop.onedof.controllers.base import Measurement, register_controller
-from flexteleop.onedof.controllers.position_exchange import ProposedController
+from flexteleop.onedof.controllers.position_exchange import (
+    ProposedController,
+    Row,
+    proposed_operator_form,
+)
+
+
+def _feedforward_form(g: Any, d: Any, e: Any, dfm: Any) -> list[Row]:
+    return proposed_operator_form(g, d, e, dfm, feedforward=True)
+
+
+def _feedforward_kt(g: Any, ke: Any) -> Any:
+    # 1/kt = 1/kc1 + 1/ke   (derived in docs/analysis-1dof.md)
+    return 1.0 / (1.0 / g.kc1 + 1.0 / ke)
 
 __all__ = ["FeedforwardController"]
 
@@ -37,6 +52,10 @@ class FeedforwardController(ProposedController):
     """
 
     name = "feedforward"
+    description = "proposed + feed-forward of the desired link force -fm (no force scale)"
+    operator_form = staticmethod(_feedforward_form)
+    steady_state_stiffness = staticmethod(_feedforward_kt)
+    steady_state_force_ratio = staticmethod(lambda g: 1.0 + 0.0 * g.kc1)
 
     def _ct_output(self, xi: NDArray[np.float64], meas: Measurement) -> tuple[float, float]:
         fm, fs = super()._ct_output(xi, meas)

@@ -8,12 +8,69 @@ matrices used by the fast simulator are derived from these same lines
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
 from flexteleop.onedof.controllers.base import ControllerBase, Measurement, register_controller
 
-__all__ = ["ConventionalController", "ProposedController"]
+__all__ = ["ConventionalController", "ProposedController", "proposed_operator_form"]
+
+Row = list[Any]  # three operator-valued entries: coefficients of p, q1, q2
+
+
+def proposed_operator_form(g: Any, d: Any, e: Any, dfm: Any, *, feedforward: bool) -> list[Row]:
+    """Eqs. (3)–(5) in operator form (onedof/linear.py): ``[fm, fs] = K x``, x = [p, q1, q2].
+
+    ``feedforward=True`` adds the feed-forward of the desired link force −fm
+    (:class:`~flexteleop.onedof.controllers.FeedforwardController`).
+    """
+    pd_m = g.kc1 + g.kc2 * d
+    # eq. (3): fm = −kc1 (p − q2) − kc2 (ṗ − q̇2); q2 is measured at the slave site and
+    # reaches the master through the delay e.
+    fm = [-pd_m, 0.0 * d, pd_m * e]
+    # eq. (4) re-derived (conventions.md): qd1 = q2 − e·fm/kl, hence
+    # q1 − qd1 = (q1 − q2) + e·fm/kl and q̇1 − q̇d1 = d(q1 − q2) + dfm·e·fm/kl.
+    pos = [e * fm[0] / g.kl, 1.0 + e * fm[1] / g.kl, -1.0 + e * fm[2] / g.kl]
+    vel = [
+        dfm * e * fm[0] / g.kl,
+        d + dfm * e * fm[1] / g.kl,
+        -d + dfm * e * fm[2] / g.kl,
+    ]
+    # eq. (5): fs = −kc3 (q1 − qd1) − kc4 (q̇1 − q̇d1)
+    fs = [-g.kc3 * a - g.kc4 * b for a, b in zip(pos, vel, strict=True)]
+    if feedforward:
+        # The actuator also supplies the desired link force −fm (as received at the
+        # slave site), so that at steady state fl = −fm exactly.
+        fs = [f - e * m for f, m in zip(fs, fm, strict=True)]
+    return [fm, fs]
+
+
+def _proposed_form(g: Any, d: Any, e: Any, dfm: Any) -> list[Row]:
+    return proposed_operator_form(g, d, e, dfm, feedforward=False)
+
+
+def _proposed_kt(g: Any, ke: Any) -> Any:
+    # 1/kt = 1/kc1 + 1/(ke (1 + kl/kc3))   (paper, after eq. (11))
+    return 1.0 / (1.0 / g.kc1 + 1.0 / (ke * _proposed_force_ratio(g)))
+
+
+def _proposed_force_ratio(g: Any) -> Any:
+    return 1.0 + g.kl / g.kc3  # eq. (8)
+
+
+def _conventional_form(g: Any, d: Any, e: Any, dfm: Any) -> list[Row]:
+    # Symmetric PD coupling of p and the joint position q1 (paper ref. [8]):
+    # fm = −(kc1 + kc2 d)(p − e q1),  fs = −(kc1 + kc2 d)(q1 − e p).
+    pd = g.kc1 + g.kc2 * d
+    zero = 0.0 * d
+    return [[-pd, pd * e, zero], [pd * e, -pd, zero]]
+
+
+def _conventional_kt(g: Any, ke: Any) -> Any:
+    # 1/kt = 1/kc1 + 1/kl + 1/ke   (paper Sec. II-C, conventional controller)
+    return 1.0 / (1.0 / g.kc1 + 1.0 / g.kl + 1.0 / ke)
 
 
 def _delayed(
@@ -59,6 +116,16 @@ class ProposedController(ControllerBase):
     """
 
     name = "proposed"
+    description = "paper's position exchange, eqs. (3)-(5)"
+    max_degree_s = 2
+    operator_form = staticmethod(_proposed_form)
+    steady_state_stiffness = staticmethod(_proposed_kt)
+    steady_state_force_ratio = staticmethod(_proposed_force_ratio)
+
+    @staticmethod
+    def fm_derivative_gain(g: Any) -> Any:
+        """``γ = −kc4/kl``: eq. (5) differentiates ``fm`` through ``q̇d1``."""
+        return -g.kc4 / g.kl
 
     # -- continuous time ----------------------------------------------------------------
     def _ct_n_states(self) -> int:
@@ -148,6 +215,11 @@ class ConventionalController(ControllerBase):
     """
 
     name = "conventional"
+    description = "symmetric PD between p and q1 (paper ref. [8])"
+    max_degree_s = 1
+    operator_form = staticmethod(_conventional_form)
+    steady_state_stiffness = staticmethod(_conventional_kt)
+    steady_state_force_ratio = staticmethod(lambda g: 1.0 + 0.0 * g.kc1)
 
     def _ct_n_states(self) -> int:
         return 0
