@@ -8,13 +8,12 @@ ratio is meaningful on whatever machine runs it.
 
 from __future__ import annotations
 
-import importlib
 import statistics
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from flexteleop.errors import UnknownNameError
+from flexteleop.core.registry import Registry
 
 __all__ = ["BENCHMARKS", "BenchRow", "bench_names", "run_benchmarks", "time_call"]
 
@@ -60,41 +59,24 @@ class BenchRow:
 
 
 SuiteFunction = Callable[[int], list[BenchRow]]
-BENCHMARKS: dict[str, SuiteFunction] = {}
-_loaded = False
+#: suite name -> suite function; each bench module registers on import.
+BENCHMARKS: Registry[SuiteFunction] = Registry("benchmark suite", _BENCH_MODULES)
 
 
 def register_suite(name: str) -> Callable[[SuiteFunction], SuiteFunction]:
     """Decorator adding a benchmark suite under ``name``."""
-
-    def deco(fn: SuiteFunction) -> SuiteFunction:
-        BENCHMARKS[name] = fn
-        return fn
-
-    return deco
-
-
-def _load() -> None:
-    global _loaded
-    if not _loaded:
-        for mod in _BENCH_MODULES:
-            importlib.import_module(mod)
-        _loaded = True
+    return BENCHMARKS.decorator(name)
 
 
 def bench_names() -> list[str]:
     """Registered suite names."""
-    _load()
-    return list(BENCHMARKS)
+    return BENCHMARKS.names()
 
 
 def run_benchmarks(names: list[str] | None = None, repeats: int = 50) -> list[BenchRow]:
     """Run the named suites (all if ``None``) and return their rows."""
-    _load()
     rows: list[BenchRow] = []
-    for name in names or list(BENCHMARKS):
-        if name not in BENCHMARKS:
-            raise UnknownNameError("benchmark suite", name, list(BENCHMARKS))
+    for name in names or BENCHMARKS.names():
         rows.extend(BENCHMARKS[name](repeats))
     return rows
 

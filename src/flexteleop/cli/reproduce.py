@@ -65,7 +65,7 @@ def reproduce(
     names = list(figures) or figure_names()
     if list_only:
         for name in figure_names():
-            click.echo(f"{name:16s} {FIGURES[name][1]}")
+            click.echo(f"{name:16s} {FIGURES.description(name)}")
         return
     fns = [(name, get_figure(name)) for name in names]  # unknown names fail before any work
     config = FigureConfig(progress=not is_quiet(), seed=seed)
@@ -73,7 +73,7 @@ def reproduce(
     sections: list[str] = []
     for name, fn in fns:
         if not is_quiet():
-            click.echo(f"[{name}] {FIGURES[name][1]}", err=True)
+            click.echo(f"[{name}] {FIGURES.description(name)}", err=True)
         result = fn(config)
         write_figure(out, result)
         summary[name] = result.summary

@@ -6,12 +6,11 @@ first use so that ``import flexteleop`` stays fast and does not import matplotli
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from flexteleop.errors import UnknownNameError
+from flexteleop.core.registry import Registry
 
 __all__ = ["FIGURES", "FigureConfig", "FigureResult", "figure_names", "get_figure", "register"]
 
@@ -70,40 +69,20 @@ class FigureResult:
 
 FigureFunction = Callable[[FigureConfig], FigureResult]
 
-#: name -> (figure function, one-line description). Filled by :func:`register`.
-FIGURES: dict[str, tuple[FigureFunction, str]] = {}
-_loaded = False
+#: name -> figure function, in report order; each figure module registers on import.
+FIGURES: Registry[FigureFunction] = Registry("figure", _FIGURE_MODULES)
 
 
 def register(name: str, description: str) -> Callable[[FigureFunction], FigureFunction]:
     """Decorator adding a figure function to :data:`FIGURES` under ``name``."""
-
-    def deco(fn: FigureFunction) -> FigureFunction:
-        if name in FIGURES and FIGURES[name][0] is not fn:
-            raise ValueError(f"figure {name!r} registered twice")
-        FIGURES[name] = (fn, description)
-        return fn
-
-    return deco
-
-
-def _load() -> None:
-    global _loaded
-    if not _loaded:
-        for mod in _FIGURE_MODULES:
-            importlib.import_module(mod)
-        _loaded = True
+    return FIGURES.decorator(name, description)
 
 
 def figure_names() -> list[str]:
     """All registered figure names, in report order."""
-    _load()
-    return list(FIGURES)
+    return FIGURES.names()
 
 
 def get_figure(name: str) -> FigureFunction:
     """Return the figure function for ``name``; raise :class:`UnknownNameError` if unknown."""
-    _load()
-    if name not in FIGURES:
-        raise UnknownNameError("figure", name, list(FIGURES))
-    return FIGURES[name][0]
+    return FIGURES[name]

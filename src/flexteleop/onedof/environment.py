@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import check_finite, check_nonnegative, check_positive
-from flexteleop.errors import UnknownNameError
+from flexteleop.core.registry import Registry
 
 __all__ = [
     "ENVIRONMENTS",
@@ -213,12 +213,11 @@ class FreeSpace(_EnvBase):
 
 
 #: Environment type name (as written in scenario files) -> class.
-ENVIRONMENTS: dict[str, type] = {
-    "spring": LinearSpring,
-    "unilateral_spring": UnilateralSpring,
-    "kelvin_voigt": KelvinVoigt,
-    "free": FreeSpace,
-}
+ENVIRONMENTS: Registry[type] = Registry("environment")
+ENVIRONMENTS.add("spring", LinearSpring)
+ENVIRONMENTS.add("unilateral_spring", UnilateralSpring)
+ENVIRONMENTS.add("kelvin_voigt", KelvinVoigt)
+ENVIRONMENTS.add("free", FreeSpace)
 
 
 def make_environment(kind: str, **fields: object) -> Environment1DOF:
@@ -229,6 +228,4 @@ def make_environment(kind: str, **fields: object) -> Environment1DOF:
     UnknownNameError
         If ``kind`` is not in :data:`ENVIRONMENTS`.
     """
-    if kind not in ENVIRONMENTS:
-        raise UnknownNameError("environment", kind, list(ENVIRONMENTS))
     return ENVIRONMENTS[kind](**fields)  # type: ignore[no-any-return]

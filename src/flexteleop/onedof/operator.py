@@ -18,7 +18,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import check_finite, check_nonnegative, check_positive
-from flexteleop.errors import ParameterError, ScenarioError, UnknownNameError
+from flexteleop.core.registry import Registry
+from flexteleop.errors import ParameterError, ScenarioError
 
 __all__ = [
     "OPERATORS",
@@ -239,13 +240,12 @@ class SampledForce:
 
 
 #: Operator type name (as written in scenario files) -> class.
-OPERATORS: dict[str, type] = {
-    "sinusoid": Sinusoid,
-    "step": Step,
-    "ramp": Ramp,
-    "constant": Constant,
-    "samples": SampledForce,
-}
+OPERATORS: Registry[type] = Registry("operator")
+OPERATORS.add("sinusoid", Sinusoid)
+OPERATORS.add("step", Step)
+OPERATORS.add("ramp", Ramp)
+OPERATORS.add("constant", Constant)
+OPERATORS.add("samples", SampledForce)
 
 
 def make_operator(kind: str, **fields: object) -> OperatorForce:
@@ -256,10 +256,9 @@ def make_operator(kind: str, **fields: object) -> OperatorForce:
     UnknownNameError
         If ``kind`` is not in :data:`OPERATORS`.
     """
-    if kind not in OPERATORS:
-        raise UnknownNameError("operator", kind, list(OPERATORS))
+    cls = OPERATORS[kind]
     if kind == "samples":
         if set(fields) != {"csv"}:
             raise ParameterError("csv", "a 'samples' operator takes exactly one field, csv")
         return SampledForce.from_csv(fields["csv"])  # type: ignore[arg-type]
-    return OPERATORS[kind](**fields)  # type: ignore[no-any-return]
+    return cls(**fields)  # type: ignore[no-any-return]
