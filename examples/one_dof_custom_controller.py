@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from scipy.linalg import expm
 
 from flexteleop import ParameterError, register_controller, simulate_1dof
-from flexteleop.onedof import Constant, LinearSpring, Plant1DOF, TeleoperatorParams
+from flexteleop.onedof import Constant, LinearSpring, LoopSpec, Plant1DOF, TeleoperatorParams
 from flexteleop.onedof.analysis import absolute_stability, transparency
 from flexteleop.onedof.analysis.steady_state import measured_stiffness
 from flexteleop.onedof.controllers import Measurement, ProposedController, make_controller
@@ -61,22 +61,30 @@ out = parser.parse_args().out or Path(tempfile.mkdtemp(prefix="flexteleop-"))
 params, ke, a = TeleoperatorParams.paper(), 500.0, PartialFeedforward.alpha
 g, kl = params.gains, params.slave.kl
 ratio = (kl + g.kc3) / (g.kc3 + a * kl)
-static = measured_stiffness(params, LinearSpring(ke), controller=PartialFeedforward.name)
+static = measured_stiffness(
+    LoopSpec.from_options(params, controller=PartialFeedforward.name, environment=LinearSpring(ke))
+)
 check("force ratio fh/(-fe)", static.force_ratio, ratio, "1")
 check("kt", static.kt_N_per_m, 1.0 / (1.0 / g.kc1 + 1.0 / (ke * ratio)), "N/m")
 # The frequency-domain tools take the registered name too: K is derived from the
 # controller's own linear structure (docs/analysis-1dof.md, "Analysing your own controller").
-tr = transparency(params, ke=ke, controller=PartialFeedforward.name)
+tr = transparency(LoopSpec.from_options(params, controller=PartialFeedforward.name), ke=ke)
 check("Zt(0) linear model", tr.kt_dc_N_per_m, 1.0 / (1.0 / g.kc1 + 1.0 / (ke * ratio)), "N/m")
-llew = absolute_stability(params, controller=PartialFeedforward.name)
+llew = absolute_stability(LoopSpec.from_options(params, controller=PartialFeedforward.name))
 print(f"transparency bandwidth (±{tr.tolerance_db:g} dB) {tr.bandwidth_rad_s:.4g} rad/s; "
       f"min eta {llew.min_eta:.3g} at {llew.omega_min_eta_rad_s:.3g} rad/s: "
       f"absolutely stable {llew.absolutely_stable}")
 print("Measurement fields:", [f.name for f in dataclasses.fields(Measurement)])
 
 rate_hz, duration_s, force_N = 10_000.0, 1.0, 1.0  # paper gains need > 5.3 kHz
-ref = simulate_1dof(params, LinearSpring(ke), Constant(force_N), rate_hz=rate_hz,
-                    controller=PartialFeedforward.name, duration_s=duration_s)
+ref = simulate_1dof(
+    LoopSpec.from_options(
+        params,
+        controller=PartialFeedforward.name,
+        rate_hz=rate_hz,
+        environment=LinearSpring(ke),
+    ),
+    Constant(force_N), duration_s=duration_s)
 a_env, b_env, _ = Plant1DOF(params).with_environment(ke)  # inputs [fm, fs, fh]
 aug = np.zeros((9, 9))
 aug[:6, :6], aug[:6, 6:] = a_env, b_env

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from flexteleop.onedof import LinearSpring, Sinusoid, TeleoperatorParams, simulate_1dof
+from flexteleop.onedof import LinearSpring, LoopSpec, Sinusoid, TeleoperatorParams, simulate_1dof
 from flexteleop.onedof.analysis import transmitted_impedance
 from flexteleop.onedof.analysis.force_displacement import force_displacement
 from flexteleop.onedof.analysis.steady_state import measured_stiffness
@@ -46,13 +46,17 @@ formulas = {
 }
 fig = Figure(figsize=(11.0, 4.2), layout="constrained")
 for ax, (name, (kt, ratio)) in zip(fig.subplots(1, 2), formulas.items(), strict=True):
-    static = measured_stiffness(params, env, controller=name, force_N=1.0)
+    static = measured_stiffness(
+        LoopSpec.from_options(params, controller=name, environment=env), force_N=1.0
+    )
     check(f"{name} kt static", static.kt_N_per_m, kt, "N/m")
     check(f"{name} force ratio fh/(-fe)", static.force_ratio, ratio, "1")
 
-    run = simulate_1dof(params, env, fh, controller=name, duration_s=24.0)
+    run = simulate_1dof(
+        LoopSpec.from_options(params, controller=name, environment=env),
+        fh, duration_s=24.0)
     fd = force_displacement(run, t_start_s=12.0)  # 6 whole periods after the transient
-    zt = transmitted_impedance(params, [fh.omega], ke=ke, controller=name)[0]
+    zt = transmitted_impedance(LoopSpec.from_options(params, controller=name), [fh.omega], ke=ke)[0]
     check(f"{name} Fig. slope fh/p at 0.5 Hz", fd.operator_slope_N_per_m, zt.real, "N/m")
     plot_force_displacement(fd, ax, kt_analytic_N_per_m=kt,
                             title=f"{name} (paper Fig. {3 if name == 'proposed' else 4})")

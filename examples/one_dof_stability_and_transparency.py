@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from flexteleop import SimulationDivergedError
-from flexteleop.onedof import Constant, LinearSpring, TeleoperatorParams, simulate_1dof
+from flexteleop.onedof import Constant, LinearSpring, LoopSpec, TeleoperatorParams, simulate_1dof
 from flexteleop.onedof.analysis import (
     absolute_stability,
     stability_map,
@@ -49,17 +49,22 @@ kt_formula = {"proposed": 1 / (1 / g.kc1 + 1 / (ke * (1 + kl / g.kc3))),
               "conventional": 1 / (1 / g.kc1 + 1 / kl + 1 / ke),
               "feedforward": 1 / (1 / g.kc1 + 1 / ke)}
 for name, kt in kt_formula.items():
-    tr = transparency(params, ke=ke, controller=name)
+    tr = transparency(LoopSpec.from_options(params, controller=name), ke=ke)
     check(f"{name} Zt(0)", tr.kt_dc_N_per_m, kt, "N/m")
-    ab = absolute_stability(params, controller=name)
-    Y = twoport_response(params, [w1], controller=name).Y[0]
+    ab = absolute_stability(LoopSpec.from_options(params, controller=name))
+    Y = twoport_response(LoopSpec.from_options(params, controller=name), [w1]).Y[0]
     check(f"{name} eta({w1:g} rad/s) from Z", eta(np.linalg.inv(Y)), eta(Y), "1")
     print(f"  bandwidth {tr.bandwidth_rad_s:.3f} rad/s, closed loop stable {tr.stable}, "
           f"absolutely stable {ab.absolutely_stable}, eta_min {ab.min_eta:.3g}, "
           f"violations {[(round(a, 3), round(b, 3)) for a, b in ab.violations]} rad/s")
 
-smap = stability_map(params, ("kc3", np.logspace(2, 5, 31)), ("kc4", np.logspace(-1, 3, 41)),
-                     ke=ke, controller="proposed", n_omega=100)
+smap = stability_map(
+    LoopSpec.from_options(params, controller="proposed"),
+    ("kc3", np.logspace(2, 5, 31)),
+    ("kc4", np.logspace(-1, 3, 41)),
+    ke=ke,
+    n_omega=100,
+)
 j = int(np.argmin(np.abs(smap.y_values - 2.0)))  # the row kc4 ~ 2 N.s/m
 kc4, k_star = smap.y_values[j], smap.x_values[np.nonzero(~smap.stable[j])[0][0]]
 print(f"map: stable fraction {smap.stable_fraction:.3f}; absolutely stable points "
@@ -68,7 +73,9 @@ print(f"map: stable fraction {smap.stable_fraction:.3f}; absolutely stable point
 for factor in (0.75, 1.3):
     trial = params.with_overrides({"kc3": factor * k_star, "kc4": kc4})
     try:
-        r = simulate_1dof(trial, LinearSpring(ke), Constant(1.0), duration_s=10.0)
+        r = simulate_1dof(
+            LoopSpec.from_options(trial, environment=LinearSpring(ke)),
+            Constant(1.0), duration_s=10.0)
         dev = np.abs(r.p_m - r.p_m[-1000:].mean())
         growth = dev[-1000:].max() / dev[1000:2000].max()  # last second / second one
     except SimulationDivergedError:

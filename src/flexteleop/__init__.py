@@ -56,7 +56,8 @@ _LAZY: dict[str, str] = {
         "flexteleop.onedof.controllers",
     ),
     **dict.fromkeys(
-        ["simulate_1dof", "SimulationResult", "Scenario", "load_scenario"],
+        ["simulate_1dof", "SimulationResult", "Scenario", "load_scenario", "LoopSpec",
+         "Continuous", "Digital"],
         "flexteleop.onedof",
     ),
     "FeedforwardController": "flexteleop.onedof.controllers",

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from flexteleop.errors import ParameterError, UnknownNameError
-from flexteleop.onedof import LinearSpring, TeleoperatorParams
+from flexteleop.onedof import LinearSpring, LoopSpec, TeleoperatorParams
 from flexteleop.onedof.analysis.passivity import absolute_stability
 from flexteleop.onedof.analysis.stability import closed_loop_poles, stability_map
 from flexteleop.onedof.analysis.steady_state import measured_stiffness
@@ -137,21 +137,25 @@ def test_user_controller_transparency_matches_simulation_and_closed_form() -> No
     kt, ratio = _partial_ff_kt(p, ke)
     model = get_linear_controller(USER)
     assert not model.closed_form and model.derived_from is BridgeTestPartialFF
-    r = transparency(p, ke=ke, controller=USER)
+    r = transparency(LoopSpec.from_options(p, controller=USER), ke=ke)
     assert r.stable is True and r.bandwidth_rad_s > 0.0
-    sim = measured_stiffness(p, LinearSpring(ke), controller=USER)
+    sim = measured_stiffness(
+        LoopSpec.from_options(p, controller=USER, environment=LinearSpring(ke))
+    )
     assert abs(r.kt_dc_N_per_m - sim.kt_N_per_m) <= 1e-6 * sim.kt_N_per_m
     assert abs(r.kt_dc_N_per_m - kt) <= 1e-10 * kt
     pa = param_arrays(p)
     assert abs(float(model.kt_formula(pa, ke)) - kt) <= 1e-10 * kt
     assert abs(float(model.force_ratio_formula(pa)) - ratio) <= 1e-10 * ratio
-    rd = transparency(p, ke=ke, controller=USER, rate_hz=20_000.0, delay_s=1e-4)
+    rd = transparency(
+        LoopSpec.from_options(p, controller=USER, rate_hz=20_000.0, delay_s=1e-4), ke=ke
+    )
     assert abs(rd.kt_dc_N_per_m - kt) <= 1e-9 * kt  # z = 1 is s = 0
 
 
 def test_user_controller_passivity_and_stability() -> None:
     p = TeleoperatorParams.paper()
-    res = absolute_stability(p, controller=USER, n_omega=150)
+    res = absolute_stability(LoopSpec.from_options(p, controller=USER), n_omega=150)
     assert res.controller == USER and np.all(np.isfinite(res.eta))
     # α interpolates proposed (α = 0) and feedforward (α = 1): the operator form of
     # K is linear in α, so K_user = (K_proposed + K_feedforward)/2 exactly.
@@ -162,9 +166,11 @@ def test_user_controller_passivity_and_stability() -> None:
         kp = controller_matrix(p, OMEGA, controller="proposed", **case)
         kf = controller_matrix(p, OMEGA, controller="feedforward", **case)
         assert _rel(ku, 0.5 * (kp + kf)) < 1e-10
-    tp = twoport_response(p, OMEGA[1:], controller=USER)
+    tp = twoport_response(LoopSpec.from_options(p, controller=USER), OMEGA[1:])
     assert tp is not None
-    poles = closed_loop_poles(p, controller=USER, rate_hz=20_000.0, delay_s=1e-4)
+    poles = closed_loop_poles(
+        LoopSpec.from_options(p, controller=USER, rate_hz=20_000.0, delay_s=1e-4)
+    )
     assert poles.discrete
     A = digital_matrices(p, controller=USER, rate_hz=20_000.0, delay_s=1e-4, ke=500.0)[0]
     assert A.shape[-1] == 6 + 3 * (2 * 2 + 2)
@@ -173,9 +179,15 @@ def test_user_controller_passivity_and_stability() -> None:
 def test_user_controller_stability_map_per_parameter_set() -> None:
     p = TeleoperatorParams.paper()
     kc1, kc3 = np.array([1e3, 5e3]), np.array([100.0, 300.0])
-    m_user = stability_map(p, ("kc1", kc1), ("kc3", kc3), controller=USER, absolute=False)
-    m_ff = stability_map(p, ("kc1", kc1), ("kc3", kc3), controller="feedforward",
-                         absolute=False)
+    m_user = stability_map(
+        LoopSpec.from_options(p, controller=USER), ("kc1", kc1), ("kc3", kc3), absolute=False
+    )
+    m_ff = stability_map(
+        LoopSpec.from_options(p, controller="feedforward"),
+        ("kc1", kc1),
+        ("kc3", kc3),
+        absolute=False,
+    )
     assert m_user.stable.shape == m_ff.stable.shape == (2, 2)
 
 
@@ -184,7 +196,7 @@ def test_unknown_controller_still_raises() -> None:
     with pytest.raises(UnknownNameError):
         controller_matrix(p, OMEGA, controller="no-such-controller")
     with pytest.raises(UnknownNameError):
-        transparency(p, controller="no-such-controller")
+        transparency(LoopSpec.from_options(p, controller="no-such-controller"))
     with pytest.raises(UnknownNameError):
         bridged_controller_matrix(p, OMEGA, controller="no-such-controller")
 
@@ -208,6 +220,10 @@ class BridgeTestAbsoluteMaster(ProposedController):
 def test_open_port_analysis_refuses_controller_without_translation_mode() -> None:
     p = TeleoperatorParams.paper()
     with pytest.raises(ParameterError, match="translation"):
-        absolute_stability(p, controller=BridgeTestAbsoluteMaster.name, n_omega=50)
+        absolute_stability(
+            LoopSpec.from_options(p, controller=BridgeTestAbsoluteMaster.name), n_omega=50
+        )
     # closing the port with a spring is fine
-    assert closed_loop_poles(p, controller=BridgeTestAbsoluteMaster.name).stable
+    assert closed_loop_poles(
+        LoopSpec.from_options(p, controller=BridgeTestAbsoluteMaster.name)
+    ).stable

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flexteleop.errors import ParameterError
-from flexteleop.onedof import TeleoperatorParams
+from flexteleop.onedof import LoopSpec, TeleoperatorParams
 from flexteleop.onedof.analysis.passivity import (
     absolute_stability,
     frequency_grid,
@@ -110,7 +110,7 @@ def test_violation_bands_finds_a_narrow_dip_between_grid_points():
 
 def test_conventional_absolutely_stable_as_a_passive_network():
     # PD coupling + masses + dampers + link spring is a passive mechanical network
-    r = absolute_stability(P, controller="conventional")
+    r = absolute_stability(LoopSpec.from_options(P, controller="conventional"))
     assert r.absolutely_stable and r.violations == []
 
 
@@ -122,7 +122,7 @@ def test_verdict_consistent_with_passive_terminations(controller):
     passive. The conventional loop must survive every one; the proposed, which fails
     Llewellyn's criterion, must be destabilised by some.
     """
-    r = absolute_stability(P, controller=controller, n_omega=300)
+    r = absolute_stability(LoopSpec.from_options(P, controller=controller), n_omega=300)
     rng = np.random.default_rng(0)
     n = 3000
     mh, ch = 10 ** rng.uniform(-1, 2, n), 10 ** rng.uniform(-3, 3, n)
@@ -134,16 +134,16 @@ def test_verdict_consistent_with_passive_terminations(controller):
 
 def test_twoport_sign_convention_power():
     # at DC a free teleoperator moves as one damped body: Y(0) ~ [[1, 1], [1, 1]]/(c+c1+c2)
-    Y = twoport_response(P, [1e-6], controller="conventional").Y[0]
+    Y = twoport_response(LoopSpec.from_options(P, controller="conventional"), [1e-6]).Y[0]
     np.testing.assert_allclose(Y.real, np.full((2, 2), 1 / 6.0), rtol=1e-5)
 
 
 def test_bad_frequency_range():
     with pytest.raises(ParameterError, match="omega_max"):
-        absolute_stability(P, omega_min=10.0, omega_max=1.0)
+        absolute_stability(LoopSpec.from_options(P), omega_min=10.0, omega_max=1.0)
     with pytest.raises(ParameterError, match="omega_min"):
-        absolute_stability(P, omega_min=-1.0)
+        absolute_stability(LoopSpec.from_options(P), omega_min=-1.0)
     with pytest.raises(ParameterError, match="Nyquist"):
-        absolute_stability(P, rate_hz=100.0, omega_max=1000.0)
+        absolute_stability(LoopSpec.from_options(P, rate_hz=100.0), omega_max=1000.0)
     with pytest.raises(ParameterError, match="n_omega"):
-        absolute_stability(P, n_omega=3)
+        absolute_stability(LoopSpec.from_options(P), n_omega=3)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from flexteleop.errors import ParameterError, UnknownNameError
-from flexteleop.onedof import TeleoperatorParams
+from flexteleop.onedof import LoopSpec, TeleoperatorParams
 from flexteleop.onedof.analysis.crosscheck import diverges, simulator_available
 from flexteleop.onedof.analysis.stability import (
     closed_loop_poles,
@@ -83,8 +83,9 @@ def _simulated_growth(params, t_end=10.0):
         from flexteleop.onedof.operator import Constant
 
         try:
-            r = simulate_1dof(params, LinearSpring(500.0), Constant(1.0), duration_s=t_end,
-                              output_dt_s=1e-3)
+            r = simulate_1dof(
+                LoopSpec.from_options(params, environment=LinearSpring(500.0)),
+                Constant(1.0), duration_s=t_end, output_dt_s=1e-3)
         except SimulationDivergedError:
             return math.inf
         t, p = r.t_s, r.p_m
@@ -104,21 +105,32 @@ def _simulated_growth(params, t_end=10.0):
 
 def test_simulation_on_both_sides_of_the_map_boundary():
     kc4 = 2.0
-    m = stability_map(P, ("kc3", np.logspace(3.5, 5, 120)), ("kc4", [kc4, 3.0]),
-                      absolute=False)
+    m = stability_map(
+        LoopSpec.from_options(P),
+        ("kc3", np.logspace(3.5, 5, 120)),
+        ("kc4", [kc4, 3.0]),
+        absolute=False,
+    )
     row = m.stable[0]
     k_star = m.x_values[np.nonzero(~row)[0][0]]
     inside = P.with_overrides({"kc3": 0.75 * k_star, "kc4": kc4})
     outside = P.with_overrides({"kc3": 1.3 * k_star, "kc4": kc4})
-    assert closed_loop_poles(inside).stable and not closed_loop_poles(outside).stable
+    assert (
+        closed_loop_poles(LoopSpec.from_options(inside)).stable
+        and not closed_loop_poles(LoopSpec.from_options(outside)).stable
+    )
     assert _simulated_growth(inside) < 1.0    # transient decays
     assert _simulated_growth(outside) > 1e3   # grows (or the simulator reports divergence)
 
 
 def test_digital_slowest_rate_checked_by_simulation():
     r0 = rate_stability_threshold(P, ke=500.0, controller="conventional")
-    assert closed_loop_poles(P, controller="conventional", rate_hz=1.02 * r0).stable
-    assert not closed_loop_poles(P, controller="conventional", rate_hz=0.98 * r0).stable
+    assert closed_loop_poles(
+        LoopSpec.from_options(P, controller="conventional", rate_hz=1.02 * r0)
+    ).stable
+    assert not closed_loop_poles(
+        LoopSpec.from_options(P, controller="conventional", rate_hz=0.98 * r0)
+    ).stable
     assert diverges(P, 500.0, controller="conventional", rate_hz=0.9 * r0, duration_s=1.0)[0]
     assert not diverges(P, 500.0, controller="conventional", rate_hz=1.1 * r0,
                         duration_s=1.0)[0]
@@ -127,38 +139,49 @@ def test_digital_slowest_rate_checked_by_simulation():
 @pytest.mark.parametrize("rate_hz", [None, 20000.0])
 def test_map_matches_pointwise_poles(rate_hz):
     xs, ys = np.logspace(2, 5, 7), np.logspace(0, 3, 5)
-    m = stability_map(P, ("kc3", xs), ("kc4", ys), absolute=False, rate_hz=rate_hz)
+    m = stability_map(
+        LoopSpec.from_options(P, rate_hz=rate_hz), ("kc3", xs), ("kc4", ys), absolute=False
+    )
     for j, y in enumerate(ys):
         for i, x in enumerate(xs):
-            pr = closed_loop_poles(P.with_overrides({"kc3": x, "kc4": y}), rate_hz=rate_hz)
+            pr = closed_loop_poles(
+                LoopSpec.from_options(P.with_overrides({"kc3": x, "kc4": y}), rate_hz=rate_hz)
+            )
             assert m.stable[j, i] == pr.stable
             np.testing.assert_allclose(m.margin[j, i], pr.margin, rtol=1e-6, atol=1e-9)
 
 
 def test_ke_axis_map_matches_pointwise_poles():
     kes = np.logspace(0, 7, 6)
-    m = stability_map(P, ("ke", kes), ("kc1", [1000.0, 5000.0]), absolute=False,
-                      rate_hz=10000.0)
+    m = stability_map(
+        LoopSpec.from_options(P, rate_hz=10000.0),
+        ("ke", kes),
+        ("kc1", [1000.0, 5000.0]),
+        absolute=False,
+    )
     for i, k in enumerate(kes):
-        assert m.stable[1, i] == closed_loop_poles(P, ke=k, rate_hz=10000.0).stable
+        assert (
+            m.stable[1, i]
+            == closed_loop_poles(LoopSpec.from_options(P, rate_hz=10000.0), ke=k).stable
+        )
 
 
 def test_max_stable_stiffness_is_a_boundary():
-    k = max_stable_stiffness(P, rate_hz=10000.0)
+    k = max_stable_stiffness(LoopSpec.from_options(P, rate_hz=10000.0))
     assert 0 < k < math.inf
-    assert closed_loop_poles(P, rate_hz=10000.0, ke=0.99 * k).stable
-    assert not closed_loop_poles(P, rate_hz=10000.0, ke=1.01 * k).stable
+    assert closed_loop_poles(LoopSpec.from_options(P, rate_hz=10000.0), ke=0.99 * k).stable
+    assert not closed_loop_poles(LoopSpec.from_options(P, rate_hz=10000.0), ke=1.01 * k).stable
 
 
 def test_stability_bad_inputs():
     with pytest.raises(ParameterError, match="delay_s"):
-        closed_loop_poles(P, delay_s=0.001)
+        closed_loop_poles(LoopSpec.from_options(P, delay_s=0.001))
     with pytest.raises(UnknownNameError):
-        stability_map(P, ("kzz", [1, 2]), ("kc4", [1, 2]))
+        stability_map(LoopSpec.from_options(P), ("kzz", [1, 2]), ("kc4", [1, 2]))
     with pytest.raises(ParameterError, match="kc4"):
-        stability_map(P, ("kc4", [1, 2]), ("kc4", [1, 2]))
+        stability_map(LoopSpec.from_options(P), ("kc4", [1, 2]), ("kc4", [1, 2]))
     with pytest.raises(ParameterError, match="ke_range"):
-        max_stable_stiffness(P, ke_range=(10.0, 1.0))
+        max_stable_stiffness(LoopSpec.from_options(P), ke_range=(10.0, 1.0))
 
 
 @pytest.mark.parametrize("controller", ["proposed", "conventional"])

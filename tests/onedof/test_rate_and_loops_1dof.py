@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flexteleop import SimulationDivergedError, TeleoperatorParams
-from flexteleop.onedof import LinearSpring, Sinusoid, simulate_1dof
+from flexteleop.onedof import LinearSpring, LoopSpec, Sinusoid, simulate_1dof
 from flexteleop.onedof.analysis.digital_rate import closed_loop_spectral_radius, slowest_stable_rate
 from flexteleop.onedof.analysis.force_displacement import (
     dynamic_stiffness,
@@ -27,10 +27,22 @@ def test_stability_threshold_is_sharp_and_confirmed_by_simulation(controller):
     assert np.all(found.scan_spectral_radius[found.scan_rates_hz > found.rate_hz] < 1.0)
     op, env = Sinusoid(2.0, 0.5), LinearSpring(500.0)
     with pytest.raises(SimulationDivergedError):
-        simulate_1dof(PAPER, env, op, controller=controller, duration_s=3.0,
-                      rate_hz=0.97 * found.rate_hz)
-    r = simulate_1dof(PAPER, env, op, controller=controller, duration_s=3.0,
-                      rate_hz=1.03 * found.rate_hz, output_dt_s=None)
+        simulate_1dof(
+            LoopSpec.from_options(
+                PAPER,
+                controller=controller,
+                rate_hz=0.97 * found.rate_hz,
+                environment=env,
+            ),
+            op, duration_s=3.0)
+    r = simulate_1dof(
+        LoopSpec.from_options(
+            PAPER,
+            controller=controller,
+            rate_hz=1.03 * found.rate_hz,
+            environment=env,
+        ),
+        op, duration_s=3.0, output_dt_s=None)
     assert np.max(np.abs(r.p_m)) < 0.05  # bounded, millimetres
 
 
@@ -51,8 +63,9 @@ def test_operator_slope_is_re_k_and_tends_to_static_kt_at_low_frequency(controll
         t0, _, _ = transient_time(PAPER, 500.0, controller, omega)
         period = 1.0 / f_hz
         dt = period / 2000.0
-        r = simulate_1dof(PAPER, env, Sinusoid(2.0, f_hz), controller=controller,
-                          duration_s=t0 + 2 * period, output_dt_s=dt)
+        r = simulate_1dof(
+            LoopSpec.from_options(PAPER, controller=controller, environment=env),
+            Sinusoid(2.0, f_hz), duration_s=t0 + 2 * period, output_dt_s=dt)
         fd = force_displacement(r, t_start_s=t0)
         k = dynamic_stiffness(PAPER, 500.0, controller, omega)
         # Independent: least squares on the simulated loop vs a complex linear solve.

@@ -17,6 +17,7 @@ from flexteleop.onedof import (
     FreeSpace,
     KelvinVoigt,
     LinearSpring,
+    LoopSpec,
     Plant1DOF,
     Ramp,
     Sinusoid,
@@ -39,8 +40,9 @@ SPRING = LinearSpring(500.0)
 @pytest.mark.parametrize("controller", ["proposed", "conventional"])
 def test_pushing_in_presses_the_tip_into_the_tissue(controller):
     # 600 s: the conventional loop leaves the tip resonance almost undamped (tau = 85 s)
-    r = simulate_1dof(PAPER, SPRING, Constant(1.0), controller=controller, duration_s=600.0,
-                      output_dt_s=0.1)
+    r = simulate_1dof(
+        LoopSpec.from_options(PAPER, controller=controller, environment=SPRING),
+        Constant(1.0), duration_s=600.0, output_dt_s=0.1)
     assert r.success and r.fh_N[-1] == 1.0
     assert r.p_m[-1] > 0 and r.q2_m[-1] > 0  # positive = into the environment
     assert r.fe_N[-1] < 0  # environment pushes back on the tip
@@ -49,8 +51,14 @@ def test_pushing_in_presses_the_tip_into_the_tissue(controller):
 
 
 def _compare_with_reference(params, env, op, controller, derivative, duration, rtol):
-    fast = simulate_1dof(params, env, op, controller=controller, duration_s=duration,
-                         derivative=derivative)
+    fast = simulate_1dof(
+        LoopSpec.from_options(
+            params,
+            controller=controller,
+            derivative=derivative,
+            environment=env,
+        ),
+        op, duration_s=duration)
     t, z = simulate_1dof_reference(params, env, op, controller=controller,
                                    duration_s=duration, derivative=derivative,
                                    t_eval=fast.t_s, method="LSODA", rtol=1e-10, atol=1e-13)
@@ -108,8 +116,15 @@ def _step_path(params, env, op, rate, duration, controller="proposed", delay=0):
                                                    ("conventional", 1)])
 def test_fast_digital_path_matches_per_tick_step_path(controller, delay):
     op = Sinusoid(2.0, 0.5)
-    fast = simulate_1dof(SOFT, SPRING, op, controller=controller, duration_s=0.5,
-                         rate_hz=2000.0, delay_s=delay / 2000.0)
+    fast = simulate_1dof(
+        LoopSpec.from_options(
+            SOFT,
+            controller=controller,
+            rate_hz=2000.0,
+            delay_s=delay / 2000.0,
+            environment=SPRING,
+        ),
+        op, duration_s=0.5)
     xs = _step_path(SOFT, SPRING, op, 2000.0, 0.5, controller, delay)
     np.testing.assert_allclose(fast.p_m, xs[:, 0], rtol=0, atol=1e-9 * np.abs(xs[:, 0]).max())
     np.testing.assert_allclose(fast.q2_m, xs[:, 4], rtol=0, atol=1e-9 * np.abs(xs[:, 4]).max())
@@ -122,12 +137,15 @@ def _slope(x, y):
 @pytest.mark.parametrize("controller", ["proposed", "conventional"])
 def test_digital_converges_to_continuous_at_first_order(controller):
     op, dur = Sinusoid(2.0, 0.5), 1.0
-    ref = simulate_1dof(SOFT, SPRING, op, controller=controller, duration_s=dur)
+    ref = simulate_1dof(
+        LoopSpec.from_options(SOFT, controller=controller, environment=SPRING),
+        op, duration_s=dur)
     rates = np.array([2000.0, 4000.0, 8000.0, 16000.0])
     errs = []
     for rate in rates:
-        r = simulate_1dof(SOFT, SPRING, op, controller=controller, duration_s=dur,
-                          rate_hz=rate, output_dt_s=1e-3)
+        r = simulate_1dof(
+            LoopSpec.from_options(SOFT, controller=controller, rate_hz=rate, environment=SPRING),
+            op, duration_s=dur, output_dt_s=1e-3)
         errs.append(np.max(np.abs(r.p_m - ref.p_m)))
     order = _slope(1.0 / rates, np.array(errs))
     # ZOH on the forces and backward differences are both first order in T.
@@ -136,25 +154,29 @@ def test_digital_converges_to_continuous_at_first_order(controller):
 
 def test_filtered_derivative_tends_to_exact():
     op, dur = Sinusoid(2.0, 0.5), 2.0
-    exact = simulate_1dof(PAPER, SPRING, op, duration_s=dur)
+    exact = simulate_1dof(LoopSpec.from_options(PAPER, environment=SPRING), op, duration_s=dur)
     taus = np.array([4e-3, 2e-3, 1e-3, 5e-4])
-    errs = [np.max(np.abs(simulate_1dof(PAPER, SPRING, op, duration_s=dur, derivative="filtered",
-                                        tau_d_s=tau).p_m - exact.p_m)) for tau in taus]
+    errs = [np.max(np.abs(simulate_1dof(
+        LoopSpec.from_options(PAPER, derivative="filtered", tau_d_s=tau, environment=SPRING),
+        op, duration_s=dur).p_m - exact.p_m)) for tau in taus]
     assert all(a > b for a, b in zip(errs, errs[1:], strict=False))
     assert 0.85 < _slope(taus, np.array(errs)) < 1.15  # s/(tau s + 1) = s - tau s^2 + ...
 
 
 def test_papers_gains_diverge_at_1khz_with_the_time():
     with pytest.raises(SimulationDivergedError) as info:
-        simulate_1dof(PAPER, SPRING, Sinusoid(2.0, 0.5), duration_s=10.0, rate_hz=1000.0)
+        simulate_1dof(
+            LoopSpec.from_options(PAPER, rate_hz=1000.0, environment=SPRING),
+            Sinusoid(2.0, 0.5), duration_s=10.0)
     assert 0.0 < info.value.time_s < 1.0
     assert "diverged" in str(info.value)
 
 
 def test_steady_state_is_unchanged_by_sampling_and_delay():
     want = analytic_steady_state(SOFT, 500.0, "proposed")
-    r = simulate_1dof(SOFT, SPRING, Constant(1.0), duration_s=40.0, rate_hz=2000.0,
-                      delay_s=2e-3, output_dt_s=0.01)
+    r = simulate_1dof(
+        LoopSpec.from_options(SOFT, rate_hz=2000.0, delay_s=2e-3, environment=SPRING),
+        Constant(1.0), duration_s=40.0, output_dt_s=0.01)
     assert r.fh_N[-1] / r.p_m[-1] == pytest.approx(want.kt_N_per_m, rel=1e-6)
     assert r.fh_N[-1] / -r.fe_N[-1] == pytest.approx(want.force_ratio, rel=1e-6)
 
@@ -162,7 +184,9 @@ def test_steady_state_is_unchanged_by_sampling_and_delay():
 def test_unilateral_steady_state_in_contact():
     s = 1e-3
     env = UnilateralSpring(500.0, surface=s)
-    r = simulate_1dof(PAPER, env, Constant(1.0), duration_s=30.0, output_dt_s=0.01)
+    r = simulate_1dof(
+        LoopSpec.from_options(PAPER, environment=env),
+        Constant(1.0), duration_s=30.0, output_dt_s=0.01)
     ratio = 1.0 + PAPER.slave.kl / PAPER.gains.kc3
     assert -r.fe_N[-1] == pytest.approx(1.0 / ratio, rel=1e-6)  # eq. (8)
     assert r.q2_m[-1] == pytest.approx(s + 1.0 / (ratio * 500.0), rel=1e-6)
@@ -170,14 +194,18 @@ def test_unilateral_steady_state_in_contact():
 
 
 def test_free_space_follows_the_operator():
-    r = simulate_1dof(PAPER, FreeSpace(), Constant(0.5), duration_s=2.0, rate_hz=1e4)
+    r = simulate_1dof(
+        LoopSpec.from_options(PAPER, rate_hz=1e4, environment=FreeSpace()),
+        Constant(0.5), duration_s=2.0)
     assert np.all(r.fe_N == 0.0)
     assert r.p_m[-1] > 0 and abs(r.p_m[-1] - r.q2_m[-1]) < 1e-3
 
 
 def test_result_columns_and_files(tmp_path):
     calls = []
-    r = simulate_1dof(PAPER, SPRING, Sinusoid(), duration_s=1.0, progress=calls.append)
+    r = simulate_1dof(
+        LoopSpec.from_options(PAPER, environment=SPRING),
+        Sinusoid(), duration_s=1.0, progress=calls.append)
     cols = r.to_columns()
     assert list(cols)[:2] == ["t_s", "p_m"]
     assert {"v_m_s", "q1_m", "q2_m", "fh_N", "fe_N", "fm_N", "fs_N"} <= set(cols)
@@ -191,7 +219,9 @@ def test_result_columns_and_files(tmp_path):
 
 
 def test_output_grid_of_digital_run_is_decimated():
-    r = simulate_1dof(SOFT, SPRING, Sinusoid(), duration_s=0.1, rate_hz=1e4, output_dt_s=1e-3)
+    r = simulate_1dof(
+        LoopSpec.from_options(SOFT, rate_hz=1e4, environment=SPRING),
+        Sinusoid(), duration_s=0.1, output_dt_s=1e-3)
     np.testing.assert_allclose(r.t_s, np.arange(101) * 1e-3, atol=1e-12)
 
 
@@ -208,15 +238,19 @@ def test_output_grid_of_digital_run_is_decimated():
 )
 def test_bad_settings_raise_named_errors(kwargs, exc, match):
     kw = {"duration_s": 1.0, **kwargs}
+    run_kw = {k: kw.pop(k) for k in ("duration_s", "output_dt_s") if k in kw}
     with pytest.raises(exc, match=match):
-        simulate_1dof(SOFT, SPRING, Sinusoid(), **kw)
+        simulate_1dof(LoopSpec.from_options(SOFT, environment=SPRING, **kw), Sinusoid(),
+                      **run_kw)
 
 
 def test_bad_models_raise():
     with pytest.raises(ParameterError, match="environment"):
-        simulate_1dof(PAPER, object(), Sinusoid(), duration_s=1.0)
+        simulate_1dof(
+            LoopSpec.from_options(PAPER, environment=object()),
+            Sinusoid(), duration_s=1.0)
     with pytest.raises(ParameterError, match="operator"):
-        simulate_1dof(PAPER, SPRING, 3.0, duration_s=1.0)
+        simulate_1dof(LoopSpec.from_options(PAPER, environment=SPRING), 3.0, duration_s=1.0)
     with pytest.raises(ParameterError, match="^kl:"):
         PAPER.with_overrides({"kl": math.inf})
 
@@ -228,7 +262,9 @@ def test_digital_unilateral_contact_matches_per_tick_solve_ivp():
     env = KelvinVoigt(500.0, 5.0, surface=1e-4)
     rate, dur = 2000.0, 0.6
     op = Sinusoid(2.0, 1.0)
-    fast = simulate_1dof(SOFT, env, op, duration_s=dur, rate_hz=rate)
+    fast = simulate_1dof(
+        LoopSpec.from_options(SOFT, rate_hz=rate, environment=env),
+        op, duration_s=dur)
     assert fast.n_switch_intervals >= 2
     ctrl = make_controller("proposed", SOFT, rate_hz=rate)
     plant = Plant1DOF(SOFT)

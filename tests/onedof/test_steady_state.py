@@ -8,7 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from flexteleop import ConvergenceError, ParameterError, SimulationDivergedError, TeleoperatorParams
-from flexteleop.onedof import LinearSpring
+from flexteleop.onedof import LinearSpring, LoopSpec
 from flexteleop.onedof.analysis.steady_state import (
     analytic_steady_state,
     conventional_force_ratio,
@@ -84,7 +84,9 @@ def test_simulated_stiffness_matches_closed_form(pk, controller):
     except SimulationDivergedError:
         assume(False)
     want = analytic_steady_state(params, ke, controller)
-    got = measured_stiffness(params, LinearSpring(ke), controller=controller)
+    got = measured_stiffness(
+        LoopSpec.from_options(params, controller=controller, environment=LinearSpring(ke))
+    )
     assert got.kt_N_per_m == pytest.approx(want.kt_N_per_m, rel=1e-5)
     assert got.force_ratio == pytest.approx(want.force_ratio, rel=1e-5)
 
@@ -92,7 +94,7 @@ def test_simulated_stiffness_matches_closed_form(pk, controller):
 @pytest.mark.parametrize("controller", ["proposed", "conventional"])
 def test_papers_values_simulated(controller):
     want = analytic_steady_state(PAPER, 500.0, controller)
-    got = measured_stiffness(PAPER, controller=controller, force_N=2.0)
+    got = measured_stiffness(LoopSpec.from_options(PAPER, controller=controller), force_N=2.0)
     assert got.kt_N_per_m == pytest.approx(want.kt_N_per_m, rel=1e-6)
     assert got.force_ratio == pytest.approx(want.force_ratio, rel=1e-6)
 
@@ -100,27 +102,33 @@ def test_papers_values_simulated(controller):
 def test_digital_and_filtered_steady_state_equal_the_continuous_one():
     soft = PAPER.with_overrides({"kc1": 1000.0, "kc2": 20.0, "c2": 1.0})
     want = analytic_steady_state(soft, 500.0, "proposed")
-    dig = measured_stiffness(soft, controller="proposed", rate_hz=2000.0, delay_s=1e-3)
-    filt = measured_stiffness(soft, controller="proposed", derivative="filtered")
+    dig = measured_stiffness(
+        LoopSpec.from_options(soft, controller="proposed", rate_hz=2000.0, delay_s=1e-3)
+    )
+    filt = measured_stiffness(
+        LoopSpec.from_options(soft, controller="proposed", derivative="filtered")
+    )
     assert dig.kt_N_per_m == pytest.approx(want.kt_N_per_m, rel=1e-5)
     assert filt.kt_N_per_m == pytest.approx(want.kt_N_per_m, rel=1e-6)
 
 
 def test_unstable_loop_raises_with_the_divergence_time():
     with pytest.raises(SimulationDivergedError) as info:
-        measured_stiffness(PAPER, controller="proposed", rate_hz=1000.0)
+        measured_stiffness(LoopSpec.from_options(PAPER, controller="proposed", rate_hz=1000.0))
     assert info.value.time_s > 0.0
 
 
 def test_bad_inputs():
     with pytest.raises(ParameterError, match="force_N"):
-        measured_stiffness(PAPER, force_N=0.0)
+        measured_stiffness(LoopSpec.from_options(PAPER), force_N=0.0)
     with pytest.raises(ParameterError, match="^ke:"):
         analytic_steady_state(PAPER, -1.0, "proposed")
     with pytest.raises(ParameterError, match="^kc3:"):
         proposed_transmitted_stiffness(1.0, math.nan, 1.0, 1.0)
     with pytest.raises(ConvergenceError, match="max_duration_s"):
-        measured_stiffness(PAPER, controller="conventional", max_duration_s=10.0)
+        measured_stiffness(
+            LoopSpec.from_options(PAPER, controller="conventional"), max_duration_s=10.0
+        )
 
 
 def test_positions_per_newton_are_consistent():

@@ -26,6 +26,7 @@ from flexteleop.onedof.params import TeleoperatorParams
 from flexteleop.onedof.plant import Plant1DOF
 from flexteleop.onedof.sensor import measure_positions
 from flexteleop.onedof.simulate import simulate_1dof
+from flexteleop.onedof.spec import LoopSpec
 
 DURATION_S = 10.0
 
@@ -61,17 +62,21 @@ def suite(repeats: int) -> list[BenchRow]:
     slow_ok = paper.with_overrides({"kc2": 50.0})
     env, op = LinearSpring(500.0), Sinusoid(2.0, 0.5)
     rows = []
-    ours = time_call(lambda: simulate_1dof(paper, env, op, duration_s=DURATION_S), repeats)
+    ours = time_call(lambda: simulate_1dof(
+        LoopSpec.from_options(paper, environment=env),
+        op, duration_s=DURATION_S), repeats)
     ref = time_call(lambda: _solve_ivp_reference(paper, env, op), max(1, repeats // 10), 1)
     rows.append(BenchRow("teleop-1dof", "continuous proposed, paper gains, 10 s", ours,
                          "scipy solve_ivp Radau (same closed-loop matrices)", ref, 5e-3))
-    ours = time_call(lambda: simulate_1dof(slow_ok, env, op, duration_s=DURATION_S,
-                                           rate_hz=1000.0), repeats)
+    ours = time_call(lambda: simulate_1dof(
+        LoopSpec.from_options(slow_ok, rate_hz=1000.0, environment=env),
+        op, duration_s=DURATION_S), repeats)
     ref = time_call(lambda: _step_loop(slow_ok, env, op, 1000.0), max(1, repeats // 10), 1)
     rows.append(BenchRow("teleop-1dof", "digital 1 kHz proposed, kc2=50, 10 s", ours,
                          "per-tick controller.step() loop in Python", ref, 5e-3))
-    ours = time_call(lambda: simulate_1dof(paper, env, op, duration_s=DURATION_S,
-                                           rate_hz=10_000.0), repeats)
+    ours = time_call(lambda: simulate_1dof(
+        LoopSpec.from_options(paper, rate_hz=10_000.0, environment=env),
+        op, duration_s=DURATION_S), repeats)
     rows.append(BenchRow("teleop-1dof", "digital 10 kHz proposed, paper gains, 10 s", ours,
                          target_s=5e-2))
     return rows

@@ -18,8 +18,28 @@ import numpy as np
 
 from flexteleop.cli._common import emit_json, is_quiet, parse_assignments, progress
 from flexteleop.errors import ParameterError
+from flexteleop.onedof.spec import LoopSpec
 
-_CONTROLLERS = ("proposed", "conventional", "feedforward")
+
+def _spec(p: Any, controller: str, rate_hz: float | None, delay_s: float, derivative: str,
+          tau_d_s: float) -> LoopSpec:
+    # The one place the CLI's loose options become a validated loop specification.
+    return LoopSpec.from_options(p, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
+                                 derivative=derivative, tau_d_s=tau_d_s)
+
+
+def _builtin_controllers() -> tuple[str, ...]:
+    # The default comparison set: the controllers that ship with flexteleop.
+    from flexteleop.onedof.controllers import CONTROLLERS
+
+    return tuple(n for n, c in CONTROLLERS.items() if c.__module__.startswith("flexteleop."))
+
+
+def _controller_help() -> str:
+    from flexteleop.onedof.controllers import CONTROLLERS
+
+    return (f"Controller: {', '.join(CONTROLLERS)}, or a class of your own as "
+            "package.module:ClassName.")
 
 
 def _setup(params: tuple[str, ...]) -> tuple[Any, float, float]:
@@ -34,7 +54,7 @@ def _setup(params: tuple[str, ...]) -> tuple[Any, float, float]:
 def _common(fn: Callable[..., Any]) -> Callable[..., Any]:
     opts = [
         click.option("--controller", default="proposed", show_default=True,
-                     help=f"Controller: {', '.join(_CONTROLLERS)}."),
+                     help=_controller_help()),
         click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
                      help="Override a parameter (paper names, SI; ke, be: environment)."),
         click.option("--rate-hz", type=float, default=None,
@@ -94,8 +114,7 @@ def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None
     p, ke, be = _setup(params)
     lo, hi = default_omega_range(rate_hz)
     w = frequency_grid(omega_min or lo, omega_max or hi, n_omega)
-    r = run(p, ke=ke, be=be, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-            derivative=derivative, tau_d_s=tau_d_s, omega=w,  # type: ignore[arg-type]
+    r = run(_spec(p, controller, rate_hz, delay_s, derivative, tau_d_s), ke=ke, be=be, omega=w,
             tolerance_db=tolerance_db)
     if out is not None:
         from flexteleop.plotting.onedof_analysis import plot_transparency
@@ -135,8 +154,7 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
     from flexteleop.onedof.analysis.passivity import absolute_stability
 
     p, _, _ = _setup(params)
-    r = absolute_stability(p, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-                           derivative=derivative, tau_d_s=tau_d_s,  # type: ignore[arg-type]
+    r = absolute_stability(_spec(p, controller, rate_hz, delay_s, derivative, tau_d_s),
                            omega_min=omega_min, omega_max=omega_max, n_omega=n_omega)
     if out is not None:
         from flexteleop.plotting.onedof_analysis import plot_eta
@@ -206,9 +224,9 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
     def tick(done: int, total: int) -> None:
         next(it, None)
 
-    m = run(p, (x_name, xs), (y_name, ys), ke=ke, be=be, controller=controller,
-            rate_hz=rate_hz, delay_s=delay_s, derivative=derivative,  # type: ignore[arg-type]
-            tau_d_s=tau_d_s, absolute=not no_absolute, n_omega=n_omega, progress=tick)
+    m = run(_spec(p, controller, rate_hz, delay_s, derivative, tau_d_s), (x_name, xs),
+            (y_name, ys), ke=ke, be=be, absolute=not no_absolute, n_omega=n_omega,
+            progress=tick)
     for _ in it:
         pass
     X, Y = np.meshgrid(m.x_values, m.y_values)
@@ -275,7 +293,7 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
         rates = [float(v) for v in rates_hz.split(",")]
     except ValueError:
         raise ParameterError("--rates-hz", f"expected numbers, got {rates_hz!r}") from None
-    names = controllers or _CONTROLLERS
+    names = controllers or _builtin_controllers()
     total = len(names) * len(rates)
     bar = iter(progress(range(total), total=total, description="stiffness limits"))
     def tick(done: int, total: int) -> None:
@@ -344,7 +362,7 @@ def palpation(controllers: tuple[str, ...], params: tuple[str, ...], background:
         raise ParameterError("--n-sites", f"must be >= 1, got {n_sites}")
     tissue = InclusionTissue(background, inclusion, center, radius, profile)  # type: ignore[arg-type]
     sites = center + radius * np.linspace(-4.0, 4.0, n_sites)
-    r = run(p, tissue, sites, controllers=tuple(controllers or _CONTROLLERS),
+    r = run(p, tissue, sites, controllers=tuple(controllers or _builtin_controllers()),
             weber_fraction=weber_fraction)
     if out is not None:
         from flexteleop.plotting.onedof_analysis import plot_palpation

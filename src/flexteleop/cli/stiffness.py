@@ -19,6 +19,7 @@ from flexteleop.onedof.analysis.steady_state import (
 from flexteleop.onedof.controllers.base import get_controller_class
 from flexteleop.onedof.environment import LinearSpring
 from flexteleop.onedof.params import PAPER_PARAMETER_NAMES, TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 
 @click.command()
@@ -56,8 +57,9 @@ def stiffness(controller: str, params: tuple[str, ...], rate_hz: float | None, d
         ss = linear_steady_state(p, env.ke, controller)
         method = "linear steady state"
     with callback_progress("simulating to steady state") as cb:
-        ms = measured_stiffness(p, env, controller=controller, force_N=force_n, rate_hz=rate_hz,
-                                delay_s=delay_s, derivative=derivative, progress=cb)
+        spec = LoopSpec.from_options(p, controller=controller, rate_hz=rate_hz,
+                                     delay_s=delay_s, derivative=derivative, environment=env)
+        ms = measured_stiffness(spec, force_N=force_n, progress=cb)
     out = {
         "controller": controller,
         "rate_hz": rate_hz,

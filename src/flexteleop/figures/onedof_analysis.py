@@ -26,6 +26,7 @@ from flexteleop.onedof.analysis.stability import (
 from flexteleop.onedof.analysis.transparency import transparency
 from flexteleop.onedof.linear import get_linear_controller, param_arrays
 from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 CONTROLLERS = ("proposed", "conventional", "feedforward")
 KE = 500.0  # the paper's environment, N/m
@@ -78,10 +79,21 @@ def figure_transparency(config: FigureConfig) -> FigureResult:
 
     p = TeleoperatorParams.paper()
     w = frequency_grid(1e-2, 1e3, 300)
-    res = [transparency(p, ke=KE, controller=c, omega=w) for c in CONTROLLERS]
-    res.append(transparency(p, ke=KE, controller="proposed", rate_hz=20000.0, omega=w))
-    res.append(transparency(p.with_overrides(PASSIVE_GAINS), ke=KE, controller="proposed",
-                            omega=w))
+    res = [
+        transparency(LoopSpec.from_options(p, controller=c), ke=KE, omega=w) for c in CONTROLLERS
+    ]
+    res.append(
+        transparency(
+            LoopSpec.from_options(p, controller="proposed", rate_hz=20000.0), ke=KE, omega=w
+        )
+    )
+    res.append(
+        transparency(
+            LoopSpec.from_options(p.with_overrides(PASSIVE_GAINS), controller="proposed"),
+            ke=KE,
+            omega=w,
+        )
+    )
     fig = plot_transparency(res)[0].figure
     ax = fig.axes[0]
     ax.get_lines()[-3].set_label("proposed, absolutely-stable gains")
@@ -154,10 +166,10 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
     from flexteleop.plotting.onedof_analysis import plot_eta
 
     p = TeleoperatorParams.paper()
-    res = [absolute_stability(p, controller=c) for c in CONTROLLERS]
+    res = [absolute_stability(LoopSpec.from_options(p, controller=c)) for c in CONTROLLERS]
     pp = p.with_overrides(PASSIVE_GAINS)
-    res.append(absolute_stability(pp, controller="proposed"))
-    res.append(absolute_stability(p, controller="proposed", rate_hz=20000.0))
+    res.append(absolute_stability(LoopSpec.from_options(pp, controller="proposed")))
+    res.append(absolute_stability(LoopSpec.from_options(p, controller="proposed", rate_hz=20000.0)))
     fig = plot_eta(res)[0].figure
     ax = fig.axes[0]
     lines = [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
@@ -294,11 +306,21 @@ def figure_stability_map(config: FigureConfig) -> FigureResult:
 
     p = TeleoperatorParams.paper()
     n = 60
-    m1 = stability_map(p, ("kc3", np.logspace(1, 5, n)), ("kc4", np.logspace(0, 5, n)), ke=KE,
-                       n_omega=150)
+    m1 = stability_map(
+        LoopSpec.from_options(p),
+        ("kc3", np.logspace(1, 5, n)),
+        ("kc4", np.logspace(0, 5, n)),
+        ke=KE,
+        n_omega=150,
+    )
     p2 = p.with_overrides({"kc3": PASSIVE_GAINS["kc3"], "kc4": PASSIVE_GAINS["kc4"]})
-    m2 = stability_map(p2, ("kc1", np.logspace(1, 5, n)), ("kc2", np.logspace(-2, 4, n)),
-                       ke=KE, n_omega=150)
+    m2 = stability_map(
+        LoopSpec.from_options(p2),
+        ("kc1", np.logspace(1, 5, n)),
+        ("kc2", np.logspace(-2, 4, n)),
+        ke=KE,
+        n_omega=150,
+    )
     fig = Figure(figsize=(11.0, 4.5), layout="constrained")
     a1, a2 = fig.subplots(1, 2)
     plot_stability_map(m1, a1, [(300.0, 300.0, "paper")])
@@ -490,9 +512,17 @@ def figure_force_scale_free(config: FigureConfig) -> FigureResult:
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     sims = {c: steady_stiffness(p, KE, controller=c) for c in ("proposed", "feedforward")}
-    ab = {c: absolute_stability(p, controller=c) for c in ("proposed", "feedforward")}
-    abg = absolute_stability(p.with_overrides(PASSIVE_GAINS), controller="feedforward")
-    tr = {c: transparency(p, ke=KE, controller=c) for c in ("proposed", "feedforward")}
+    ab = {
+        c: absolute_stability(LoopSpec.from_options(p, controller=c))
+        for c in ("proposed", "feedforward")
+    }
+    abg = absolute_stability(
+        LoopSpec.from_options(p.with_overrides(PASSIVE_GAINS), controller="feedforward")
+    )
+    tr = {
+        c: transparency(LoopSpec.from_options(p, controller=c), ke=KE)
+        for c in ("proposed", "feedforward")
+    }
     summary: dict[str, Any] = {
         c: {"kt_formula_N_per_m": float(get_linear_controller(c).kt_formula(pa, KE)),
             "kt_sim_N_per_m": sims[c][0],

@@ -28,6 +28,7 @@ from flexteleop.onedof.analysis.steady_state import analytic_steady_state, measu
 from flexteleop.onedof.operator import Sinusoid
 from flexteleop.onedof.scenario import Scenario, load_scenario
 from flexteleop.onedof.simulate import simulate_1dof
+from flexteleop.onedof.spec import LoopSpec
 from flexteleop.plotting.onedof_teleop import plot_force_displacement
 
 __all__ = ["digital_rate_check", "figure_3", "figure_4", "force_displacement_figure"]
@@ -57,8 +58,14 @@ def digital_rate_check(sc: Scenario, *, confirm_duration_s: float = 5.0) -> dict
         entry: dict[str, Any] = {"rate_hz": rate, "spectral_radius_1": closed_loop_spectral_radius(
             sc.params, ke, sc.controller, rate)}
         try:
-            r = simulate_1dof(sc.params, sc.environment, sc.operator, controller=sc.controller,
-                              duration_s=confirm_duration_s, rate_hz=rate)
+            r = simulate_1dof(
+                LoopSpec.from_options(
+                    sc.params,
+                    controller=sc.controller,
+                    rate_hz=rate,
+                    environment=sc.environment,
+                ),
+                sc.operator, duration_s=confirm_duration_s)
             entry.update(diverged=False, max_abs_p_m=float(np.max(np.abs(r.p_m))))
         except SimulationDivergedError as exc:
             entry.update(diverged=True, diverged_at_s=exc.time_s)
@@ -80,7 +87,9 @@ def force_displacement_figure(name: str, config: FigureConfig) -> FigureResult:
     ss = analytic_steady_state(sc.params, law.ke, sc.controller)
     k_dyn = dynamic_stiffness(sc.params, law.ke, sc.controller, omega, derivative=sc.derivative,
                               tau_d_s=sc.tau_d_s)
-    ms = measured_stiffness(sc.params, sc.environment, controller=sc.controller)
+    ms = measured_stiffness(
+        LoopSpec.from_options(sc.params, controller=sc.controller, environment=sc.environment)
+    )
     digital = digital_rate_check(sc)
     scan = {"rate_Hz": digital.pop("scan_rates_hz"),
             "spectral_radius_1": digital.pop("scan_spectral_radius_1")}
@@ -108,9 +117,15 @@ def force_displacement_figure(name: str, config: FigureConfig) -> FigureResult:
     }
     if sc.controller == "proposed":
         alt = "filtered" if sc.derivative == "exact" else "exact"
-        r_alt = simulate_1dof(sc.params, sc.environment, sc.operator, controller=sc.controller,
-                              duration_s=sc.duration_s, derivative=alt, tau_d_s=sc.tau_d_s,
-                              output_dt_s=sc.output_dt_s)
+        r_alt = simulate_1dof(
+            LoopSpec.from_options(
+                sc.params,
+                controller=sc.controller,
+                derivative=alt,
+                tau_d_s=sc.tau_d_s,
+                environment=sc.environment,
+            ),
+            sc.operator, duration_s=sc.duration_s, output_dt_s=sc.output_dt_s)
         summary[f"operator_slope_{alt}_derivative_N_per_m"] = force_displacement(
             r_alt, t_start_s=t_discard).operator_slope_N_per_m
 

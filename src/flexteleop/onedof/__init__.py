@@ -54,7 +54,10 @@ _LAZY: dict[str, str] = {
     "measure_positions": "flexteleop.onedof.sensor",
     "DIVERGENCE_BOUND": "flexteleop.onedof.simulate",
     "SimulationResult": "flexteleop.onedof.simulate",
-    "delay_in_samples": "flexteleop.onedof.simulate",
+    "LoopSpec": "flexteleop.onedof.spec",
+    "Continuous": "flexteleop.onedof.spec",
+    "Digital": "flexteleop.onedof.spec",
+    "delay_samples": "flexteleop.onedof.spec",
     "simulate_1dof": "flexteleop.onedof.simulate",
 }
 

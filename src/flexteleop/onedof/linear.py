@@ -71,6 +71,7 @@ from flexteleop.onedof.controllers.base import (
     resolve_controller_class,
 )
 from flexteleop.onedof.params import PAPER_PARAMETER_NAMES, ControllerGains, TeleoperatorParams
+from flexteleop.onedof.spec import delay_samples
 
 __all__ = [
     "OUTPUT_NAMES",
@@ -185,39 +186,6 @@ def get_linear_controller(controller: str | type[ControllerBase]) -> LinearContr
 def _check_derivative(derivative: str) -> None:
     if derivative not in ("exact", "filtered"):
         raise UnknownNameError("derivative", derivative, ["exact", "filtered"])
-
-
-def delay_samples(delay_s: float, rate_hz: float) -> int:
-    """Number of whole controller periods in ``delay_s``.
-
-    Parameters
-    ----------
-    delay_s : float
-        Communication delay, s (>= 0).
-    rate_hz : float
-        Controller rate, Hz (> 0).
-
-    Raises
-    ------
-    ParameterError
-        If ``delay_s`` is not a whole number of periods ``1/rate_hz``.
-
-    Examples
-    --------
-    >>> delay_samples(0.002, 1000.0)
-    2
-    """
-    delay_s = check_nonnegative("delay_s", delay_s)
-    rate_hz = check_positive("rate_hz", rate_hz)
-    n = delay_s * rate_hz
-    k = round(n)
-    if abs(n - k) > 1e-9 * max(1.0, n):
-        raise ParameterError(
-            "delay_s",
-            f"must be a whole number of controller periods (1/{rate_hz:g} s), "
-            f"got {delay_s:g} s = {n:g} periods",
-        )
-    return int(k)
 
 
 # --------------------------------------------------------------------------------------

@@ -118,6 +118,7 @@ from flexteleop.onedof.environment import ENVIRONMENTS, Environment1DOF
 from flexteleop.onedof.operator import OperatorForce
 from flexteleop.onedof.params import PAPER_PARAMETER_NAMES, TeleoperatorParams
 from flexteleop.onedof.simulate import SimulationResult, simulate_1dof
+from flexteleop.onedof.spec import LoopSpec
 from flexteleop.scenarios._reader import (
     ScenarioReader,
     read_operator,
@@ -186,11 +187,19 @@ class Scenario:
     def run(self, progress: Callable[[float], object] | None = None) -> SimulationResult:
         """Simulate this scenario with :func:`simulate_1dof`."""
         return simulate_1dof(
-            self.params, self.environment, self.operator, controller=self.controller,
-            duration_s=self.duration_s, rate_hz=self.rate_hz, delay_s=self.delay_s,
-            derivative=self.derivative, tau_d_s=self.tau_d_s, output_dt_s=self.output_dt_s,
-            progress=progress,
-        )
+            LoopSpec.from_options(
+                self.params,
+                controller=self.controller,
+                rate_hz=self.rate_hz,
+                delay_s=self.delay_s,
+                derivative=self.derivative,
+                tau_d_s=self.tau_d_s,
+                environment=self.environment,
+            ),
+            self.operator,
+            duration_s=self.duration_s,
+            output_dt_s=self.output_dt_s,
+            progress=progress)
 
 
 def parse_1dof_scenario(data: Mapping[str, Any], source: str = "<string>",

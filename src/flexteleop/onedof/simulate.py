@@ -32,12 +32,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from flexteleop._validation import check_nonnegative, check_positive
+from flexteleop._validation import check_positive
 from flexteleop.errors import (
     ConvergenceError,
     ParameterError,
     SimulationDivergedError,
-    UnknownNameError,
 )
 from flexteleop.files import write_csv, write_npz
 from flexteleop.onedof.closed_loop import (
@@ -45,14 +44,14 @@ from flexteleop.onedof.closed_loop import (
     continuous_closed_loop,
     digital_closed_loop,
 )
-from flexteleop.onedof.controllers.base import DERIVATIVES, make_controller
 from flexteleop.onedof.environment import ContactLaw, Environment1DOF
 from flexteleop.onedof.operator import OperatorForce
 from flexteleop.onedof.params import TeleoperatorParams
 from flexteleop.onedof.plant import DQ2, Q2, Plant1DOF
 from flexteleop.onedof.sensor import measure
+from flexteleop.onedof.spec import LoopSpec
 
-__all__ = ["DIVERGENCE_BOUND", "SimulationResult", "delay_in_samples", "simulate_1dof"]
+__all__ = ["DIVERGENCE_BOUND", "SimulationResult", "simulate_1dof"]
 
 #: A plant position (m) or velocity (m/s) beyond this magnitude means divergence.
 DIVERGENCE_BOUND: float = 1e3
@@ -128,29 +127,6 @@ class SimulationResult:
     def save_npz(self, path: str | os.PathLike[str]) -> Path:
         """Write :meth:`to_columns` to a compressed NPZ file atomically."""
         return write_npz(path, self.to_columns())
-
-
-def delay_in_samples(delay_s: float, rate_hz: float | None) -> int:
-    """Convert a delay to whole samples; it must be a whole number of periods.
-
-    Raises
-    ------
-    ParameterError
-        If ``delay_s`` is negative, non-finite, not a multiple of the period, or
-        non-zero for a continuous-time controller.
-    """
-    d = check_nonnegative("delay_s", delay_s)
-    if rate_hz is None:
-        if d:
-            raise ParameterError("delay_s", "a delay needs a digital controller (give rate_hz)")
-        return 0
-    n = d * rate_hz
-    nr = round(n)
-    if abs(n - nr) > 1e-6 * max(1.0, nr):
-        raise ParameterError(
-            "delay_s", f"must be a whole number of periods (1/rate_hz); got {n:.6g} periods"
-        )
-    return int(nr)
 
 
 class _Stats:
@@ -273,16 +249,10 @@ def _run(
 
 
 def simulate_1dof(
-    params: TeleoperatorParams,
-    environment: Environment1DOF,
+    spec: LoopSpec,
     operator: OperatorForce,
     *,
-    controller: str = "proposed",
     duration_s: float,
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: str = "exact",
-    tau_d_s: float = 1e-3,
     output_dt_s: float | None = None,
     progress: Callable[[float], object] | None = None,
 ) -> SimulationResult:
@@ -290,25 +260,13 @@ def simulate_1dof(
 
     Parameters
     ----------
-    params : TeleoperatorParams
-        Master, slave and gains.
-    environment : Environment1DOF
-        E.g. :class:`~flexteleop.onedof.LinearSpring` (the paper's ``ke``).
+    spec : LoopSpec
+        Parameters, controller, timing (continuous, or digital with its delay) and the
+        environment (e.g. :class:`~flexteleop.onedof.LinearSpring`, the paper's ``ke``).
     operator : OperatorForce
         ``fh(t)``, N.
-    controller : str
-        A name in :data:`~flexteleop.onedof.controllers.CONTROLLERS` (``"proposed"``,
-        ``"conventional"``).
     duration_s : float
         Simulated time, s (> 0). The run ends at the last grid point <= duration_s.
-    rate_hz : float or None
-        Digital controller rate, Hz; ``None`` = continuous-time controller.
-    delay_s : float
-        Master–slave communication delay, s; a whole number of periods (digital only).
-    derivative : {"exact", "filtered"}
-        How the continuous proposed controller forms ``ḟm`` (docs/controllers-1dof.md).
-    tau_d_s : float
-        Filtered-derivative time constant, s.
     output_dt_s : float or None
         Output (and, in continuous time, integration grid) step, s. Default 1 ms
         (continuous) or one period (digital; must then be a whole number of periods).
@@ -329,22 +287,23 @@ def simulate_1dof(
     Examples
     --------
     >>> from flexteleop.onedof import LinearSpring, Constant
-    >>> r = simulate_1dof(TeleoperatorParams.paper(), LinearSpring(500.0), Constant(1.0),
+    >>> from flexteleop.onedof import LoopSpec
+    >>> r = simulate_1dof(LoopSpec(environment=LinearSpring(500.0)), Constant(1.0),
     ...                   duration_s=20.0, output_dt_s=0.01)
     >>> round(float(r.fh_N[-1] / r.p_m[-1]), 3)   # 1/kt = 1/kc1 + 1/(ke (1 + kl/kc3))
     714.286
     """
     wall0 = time.perf_counter()
-    law = _check_inputs(params, environment, operator)
+    if not isinstance(spec, LoopSpec):
+        raise ParameterError("spec", f"must be a LoopSpec, got {type(spec).__name__}")
+    if spec.environment is None:
+        raise ParameterError("environment", "the spec has no environment; give "
+                             "LoopSpec(..., environment=LinearSpring(500.0)) or FreeSpace1DOF()")
+    params, rate_hz = spec.params, spec.rate_hz
+    law = _check_inputs(params, spec.environment, operator)
     duration = check_positive("duration_s", duration_s)
-    if derivative not in DERIVATIVES:
-        raise UnknownNameError("derivative", str(derivative), DERIVATIVES)
-    if rate_hz is not None:
-        rate_hz = check_positive("rate_hz", rate_hz)
-    n_delay = delay_in_samples(delay_s, rate_hz)
     plant = Plant1DOF(params)
-    ctrl = make_controller(controller, params, rate_hz=rate_hz, delay_samples=n_delay,
-                           derivative=derivative, tau_d_s=tau_d_s)
+    ctrl = spec.make_controller()
     stats = _Stats()
     x0 = np.zeros(6)
 
@@ -418,8 +377,8 @@ def simulate_1dof(
     return SimulationResult(
         t_s=t_out, p_m=x[:, 0], v_m_s=x[:, 1], q1_m=x[:, 2], v1_m_s=x[:, 3],
         q2_m=x[:, 4], v2_m_s=x[:, 5], fh_N=fh_out, fe_N=fe, fm_N=u[:, 0], fs_N=u[:, 1],
-        status=0, message=msg, controller=controller,
-        rate_hz=rate_hz, delay_s=float(delay_s), derivative=derivative, spectral_radius=rho,
+        status=0, message=msg, controller=spec.controller_name,
+        rate_hz=rate_hz, delay_s=spec.delay_s, derivative=spec.derivative, spectral_radius=rho,
         n_steps=n, n_switch_intervals=n_switch, n_events=stats.n_events, nfev=stats.nfev,
         wall_time_s=time.perf_counter() - wall0,
     )

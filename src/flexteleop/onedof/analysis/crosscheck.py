@@ -23,6 +23,7 @@ from flexteleop._validation import check_positive
 from flexteleop.errors import SimulationDivergedError, UnknownNameError
 from flexteleop.onedof.linear import Derivative, continuous_model, digital_model
 from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 __all__ = [
     "SineFit",
@@ -77,10 +78,17 @@ def _simulate(
         from flexteleop.onedof import simulate_1dof
         from flexteleop.onedof.environment import LinearSpring
 
-        r = simulate_1dof(params, LinearSpring(ke), fh,  # type: ignore[arg-type]
-                          controller=controller, duration_s=t_end, rate_hz=rate_hz,
-                          delay_s=delay_s, derivative=derivative, tau_d_s=tau_d_s,
-                          output_dt_s=dt)
+        r = simulate_1dof(
+            LoopSpec.from_options(
+                params,
+                controller=controller,
+                rate_hz=rate_hz,
+                delay_s=delay_s,
+                derivative=derivative,
+                tau_d_s=tau_d_s,
+                environment=LinearSpring(ke),
+            ),
+            fh, duration_s=t_end, output_dt_s=dt)
         return r.t_s, r.fh_N, r.p_m, be
     if rate_hz is None:
         m = continuous_model(params, controller=controller, derivative=derivative,
@@ -206,11 +214,15 @@ def steady_stiffness(
         from flexteleop.onedof import simulate_1dof  # type: ignore[attr-defined]
         from flexteleop.onedof.environment import LinearSpring  # type: ignore[import-not-found]
 
-        r = simulate_1dof(params, LinearSpring(ke),
-                          _operator("constant", force_N, 0.0, be),  # type: ignore[arg-type]
-                          controller=controller,
-                          duration_s=duration_s, rate_hz=rate_hz, output_dt_s=0.01
-                          if rate_hz is None else None)
+        r = simulate_1dof(
+            LoopSpec.from_options(
+                params,
+                controller=controller,
+                rate_hz=rate_hz,
+                environment=LinearSpring(ke),
+            ),
+            _operator("constant", force_N, 0.0, be),  # type: ignore[arg-type]
+            duration_s=duration_s, output_dt_s=0.01 if rate_hz is None else None)
         return float(r.fh_N[-1] / r.p_m[-1]), float(r.fh_N[-1] / -r.fe_N[-1]), be
     m = continuous_model(params, controller=controller, ke=ke)
     t = np.linspace(0.0, duration_s, 3001)

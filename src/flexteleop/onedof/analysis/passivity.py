@@ -36,6 +36,7 @@ from flexteleop.onedof.linear import (
     is_stable,
 )
 from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 __all__ = [
     "ETA_CAP",
@@ -306,13 +307,8 @@ class AbsoluteStabilityResult:
 
 
 def absolute_stability(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     omega_min: float | None = None,
     omega_max: float | None = None,
     n_omega: int = 600,
@@ -322,16 +318,8 @@ def absolute_stability(
 
     Parameters
     ----------
-    params : TeleoperatorParams
-    controller : str
-    rate_hz : float, optional
-        Digital controller rate, Hz (sampled-data approximation of the frequency
-        response; condition 1 from the exact discrete poles).
-    delay_s : float
-        Communication delay, s.
-    derivative : {"exact", "filtered"}
-    tau_d_s : float
-        Filter time constant, s.
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
     omega_min, omega_max : float, optional
         Frequency range, rad/s (default :func:`default_omega_range`).
     n_omega : int
@@ -345,12 +333,13 @@ def absolute_stability(
 
     Examples
     --------
-    >>> from flexteleop.onedof import TeleoperatorParams
-    >>> r = absolute_stability(TeleoperatorParams.paper(), controller="conventional",
-    ...                        n_omega=100)
+    >>> from flexteleop.onedof import LoopSpec
+    >>> r = absolute_stability(LoopSpec(controller="conventional"), n_omega=100)
     >>> r.absolutely_stable
     True
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     lo, hi = default_omega_range(rate_hz)
     w0 = frequency_grid(omega_min or lo, omega_max or hi, n_omega)
     check_below_nyquist("omega_max", float(w0[-1]), rate_hz)

@@ -29,6 +29,7 @@ from flexteleop.onedof.linear import (
     stability_margin,
 )
 from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 __all__ = [
     "PoleResult",
@@ -104,25 +105,22 @@ def stable_batch(
 
 
 def closed_loop_poles(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
     ke: float = 500.0,
     be: float = 0.0,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
 ) -> PoleResult:
     """Poles of the teleoperator closed by ``fe = −ke q2 − be q̇2`` (operator force-free).
 
     Examples
     --------
-    >>> from flexteleop.onedof import TeleoperatorParams
-    >>> r = closed_loop_poles(TeleoperatorParams.paper(), rate_hz=1000.0)
+    >>> from flexteleop.onedof import LoopSpec
+    >>> r = closed_loop_poles(LoopSpec.from_options(rate_hz=1000.0))
     >>> r.discrete, r.stable
     (True, False)
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     ke = check_nonnegative("ke", ke)
     refuse_continuous_delay(rate_hz, delay_s)
     ev, discrete = closed_loop_eigenvalues(
@@ -191,17 +189,12 @@ def _axis(name: str, values: ArrayLike) -> NDArray[np.float64]:
 
 
 def stability_map(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     x: tuple[str, ArrayLike],
     y: tuple[str, ArrayLike],
     *,
     ke: float = 500.0,
     be: float = 0.0,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     absolute: bool = True,
     omega: ArrayLike | None = None,
     n_omega: int = 200,
@@ -211,7 +204,8 @@ def stability_map(
 
     Parameters
     ----------
-    params : TeleoperatorParams
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
     x, y : (str, array_like)
         Parameter name (paper symbol, or ``ke``) and its values (SI), e.g.
         ``("kc3", np.logspace(1, 4, 200))``.
@@ -234,12 +228,14 @@ def stability_map(
     Examples
     --------
     >>> import numpy as np
-    >>> from flexteleop.onedof import TeleoperatorParams
-    >>> m = stability_map(TeleoperatorParams.paper(), ("kc3", [100.0, 1000.0]),
+    >>> from flexteleop.onedof import LoopSpec
+    >>> m = stability_map(LoopSpec(), ("kc3", [100.0, 1000.0]),
     ...                   ("kc4", [100.0, 300.0]), n_omega=50)
     >>> m.stable.shape
     (2, 2)
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     get_linear_controller(controller)
     xn, xv = x[0], _axis(x[0], x[1])
     yn, yv = y[0], _axis(y[0], y[1])
@@ -292,13 +288,8 @@ def _open_port_batch(
 
 
 def max_stable_stiffness(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     be: float = 0.0,
     ke_range: tuple[float, float] = (1.0, 1e8),
     n_scan: int = 81,
@@ -315,6 +306,8 @@ def max_stable_stiffness(
         N/m. ``0.0`` if already unstable at ``ke_lo``; ``inf`` if stable over the whole
         range.
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     lo, hi = (check_positive("ke_range", v) for v in ke_range)
     if not lo < hi:
         raise ParameterError("ke_range", f"must be increasing, got {ke_range}")
@@ -385,13 +378,15 @@ def stiffness_limit_vs_rate(
     for c in controllers:
         vals = np.empty(rates.size)
         for i, r in enumerate(rates):
-            vals[i] = max_stable_stiffness(params, controller=c, rate_hz=float(r),
-                                           delay_s=delay_s, ke_range=ke_range)
+            vals[i] = max_stable_stiffness(
+                LoopSpec.from_options(params, controller=c, rate_hz=float(r), delay_s=delay_s),
+                ke_range=ke_range,
+            )
             done += 1
             if progress is not None:
                 progress(done, total)
         out[c] = vals
-    cont = {c: max_stable_stiffness(params, controller=c, ke_range=ke_range)
+    cont = {c: max_stable_stiffness(LoopSpec.from_options(params, controller=c), ke_range=ke_range)
             for c in controllers}
     return StiffnessLimit(rates, out, float(delay_s), ke_range, cont)
 

@@ -40,10 +40,11 @@ from flexteleop.onedof.controllers.position_exchange import (
     ConventionalController,
     ProposedController,
 )
-from flexteleop.onedof.environment import Environment1DOF, LinearSpring
+from flexteleop.onedof.environment import LinearSpring
 from flexteleop.onedof.operator import Constant
 from flexteleop.onedof.params import TeleoperatorParams
 from flexteleop.onedof.plant import Plant1DOF
+from flexteleop.onedof.spec import LoopSpec
 
 __all__ = [
     "MeasuredStiffness",
@@ -246,15 +247,9 @@ class MeasuredStiffness:
 
 
 def measured_stiffness(
-    params: TeleoperatorParams,
-    environment: Environment1DOF | None = None,
+    spec: LoopSpec,
     *,
-    controller: str = "proposed",
     force_N: float = 1.0,
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: str = "exact",
-    tau_d_s: float = 1e-3,
     rtol: float = 1e-7,
     max_duration_s: float = 1e5,
     progress: Callable[[float], object] | None = None,
@@ -262,14 +257,13 @@ def measured_stiffness(
     """Hold ``fh = force_N`` from t = 0 until steady state; ``kt = fh/p``, ratio ``fh/(−fe)``.
 
     The run lasts :func:`settling_time` (slowest mode decayed by ``rtol``, computed for
-    the environment's stiffness) plus 10 %. Continuous-time controller unless
-    ``rate_hz`` is given.
+    the environment's stiffness) plus 10 %.
 
     Parameters
     ----------
-    params : TeleoperatorParams
-    environment : Environment1DOF, optional
-        Default: the paper's ``LinearSpring(500 N/m)``.
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
+        Its environment defaults to the paper's ``LinearSpring(500 N/m)``.
     force_N : float
         Operator force, N (non-zero).
     progress : callable(fraction), optional
@@ -283,28 +277,28 @@ def measured_stiffness(
 
     Examples
     --------
-    >>> m = measured_stiffness(TeleoperatorParams.paper(), controller="proposed")
+    >>> m = measured_stiffness(LoopSpec(controller="proposed"))
     >>> round(m.kt_N_per_m, 2), round(m.force_ratio, 4)
     (714.29, 1.6667)
     """
-    from flexteleop.onedof.simulate import delay_in_samples, simulate_1dof
+    from flexteleop.onedof.simulate import simulate_1dof
 
-    env = LinearSpring(500.0) if environment is None else environment
-    law = env.contact_law()
+    LoopSpec.check(spec)
+    if spec.environment is None:
+        spec = spec.replace(environment=LinearSpring(500.0))
+    params, rate_hz = spec.params, spec.rate_hz
+    law = spec.environment.contact_law()  # type: ignore[union-attr]
     if not force_N or not math.isfinite(force_N):
         raise ParameterError("force_N", f"must be finite and non-zero, got {force_N}")
-    n_delay = delay_in_samples(delay_s, rate_hz)
     try:
-        t_set = settling_time(params, max(law.ke, 1e-9), controller, rate_hz=rate_hz,
-                              delay_samples=n_delay, derivative=derivative, tau_d_s=tau_d_s,
-                              rtol=rtol)
+        t_set = settling_time(params, max(law.ke, 1e-9), spec.unpack()[0], rate_hz=rate_hz,
+                              delay_samples=spec.delay_samples, derivative=spec.derivative,
+                              tau_d_s=spec.tau_d_s, rtol=rtol)
     except SimulationDivergedError:
         # Unstable: let a short run show when it blows up (raises with the time).
-        simulate_1dof(params, env, Constant(force_N), controller=controller, duration_s=10.0,
-                      rate_hz=rate_hz, delay_s=delay_s, derivative=derivative,
-                      tau_d_s=tau_d_s, progress=progress)
-        raise ConvergenceError(f"{controller}: closed loop not asymptotically stable, "
-                               "no steady state") from None
+        simulate_1dof(spec, Constant(force_N), duration_s=10.0, progress=progress)
+        raise ConvergenceError(f"{spec.controller_name}: closed loop not asymptotically "
+                               "stable, no steady state") from None
     duration = 1.1 * t_set + 0.1
     if duration > max_duration_s:
         raise ConvergenceError(f"steady state needs {duration:.3g} s > max_duration_s")
@@ -315,9 +309,7 @@ def measured_stiffness(
         stride = max(1, ticks // 2000)
         dt = stride / rate_hz
         duration = (ticks // stride + 1) * dt
-    res = simulate_1dof(params, env, Constant(force_N), controller=controller,
-                        duration_s=duration, rate_hz=rate_hz, delay_s=delay_s,
-                        derivative=derivative, tau_d_s=tau_d_s, output_dt_s=dt,
+    res = simulate_1dof(spec, Constant(force_N), duration_s=duration, output_dt_s=dt,
                         progress=progress)
     p, fe, q2 = float(res.p_m[-1]), float(res.fe_N[-1]), float(res.q2_m[-1])
     tail = res.p_m[-len(res.p_m) // 20:]

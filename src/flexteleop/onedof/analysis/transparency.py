@@ -39,6 +39,7 @@ from flexteleop.onedof.linear import (
     is_stable,
 )
 from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 __all__ = [
     "TransparencyResult",
@@ -50,23 +51,19 @@ __all__ = [
 
 
 def transmitted_impedance(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     omega: ArrayLike,
     *,
     ke: ArrayLike,
     be: ArrayLike = 0.0,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     overrides: Mapping[str, ArrayLike] | None = None,
 ) -> NDArray[np.complex128]:
     """``Zt(jω) = fh/p`` with the tip port closed by ``Ze = ke + jω be``.
 
     Parameters
     ----------
-    params : TeleoperatorParams
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
     omega : array_like, shape (n,)
         Frequencies, rad/s (>= 0; ``ω = 0`` gives ``kt``).
     ke : array_like
@@ -82,6 +79,8 @@ def transmitted_impedance(
     -------
     ndarray, shape (*G, n), complex, N/m
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     if np.any(np.asarray(ke, dtype=np.float64) <= 0.0):
         raise ParameterError("ke", "must be > 0 for a transmitted stiffness")
     dyn = dynamic_stiffness(
@@ -106,8 +105,9 @@ def transmitted_stiffness_dc(
     >>> round(float(transmitted_stiffness_dc(TeleoperatorParams.paper(), 500.0)), 6)
     714.285714
     """
-    return transmitted_impedance(params, [0.0], ke=ke, controller=controller,
-                                 overrides=overrides)[..., 0].real
+    return transmitted_impedance(
+        LoopSpec.from_options(params, controller=controller), [0.0], ke=ke, overrides=overrides
+    )[..., 0].real
 
 
 def closed_loop_stable(
@@ -192,15 +192,10 @@ class TransparencyResult:
 
 
 def transparency(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
     ke: float = 500.0,
     be: float = 0.0,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     omega: ArrayLike | None = None,
     n_omega: int = 400,
     tolerance_db: float = 3.0,
@@ -209,7 +204,8 @@ def transparency(
 
     Parameters
     ----------
-    params : TeleoperatorParams
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
     ke : float
         Environment stiffness, N/m (> 0). Paper value 500 N/m.
     be : float
@@ -230,11 +226,13 @@ def transparency(
 
     Examples
     --------
-    >>> from flexteleop.onedof import TeleoperatorParams
-    >>> r = transparency(TeleoperatorParams.paper(), controller="conventional")
+    >>> from flexteleop.onedof import LoopSpec
+    >>> r = transparency(LoopSpec(controller="conventional"))
     >>> round(r.kt_dc_N_per_m, 4), r.stable
     (138.8889, True)
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     ke = check_positive("ke", ke)
     be = check_nonnegative("be", be)
     tol = check_positive("tolerance_db", tolerance_db)
@@ -246,15 +244,13 @@ def transparency(
         if w.size < 2 or np.any(w <= 0.0) or np.any(np.diff(w) <= 0.0):
             raise ParameterError("omega", "must be >= 2 increasing frequencies > 0 rad/s")
     check_below_nyquist("omega", float(w[-1]), rate_hz)
-    kw = dict(ke=ke, be=be, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-              derivative=derivative, tau_d_s=tau_d_s)
-    zt = transmitted_impedance(params, w, **kw)  # type: ignore[arg-type]
-    kt0 = float(transmitted_impedance(params, [0.0], **kw)[0].real)  # type: ignore[arg-type]
+    zt = transmitted_impedance(spec, w, ke=ke, be=be)
+    kt0 = float(transmitted_impedance(spec, [0.0], ke=ke, be=be)[0].real)
     ze = ke + 1j * w * be
     ratio0 = kt0 / ke
 
     def dev(x: float) -> float:
-        z = transmitted_impedance(params, [x], **kw)[0]  # type: ignore[arg-type]
+        z = transmitted_impedance(spec, [x], ke=ke, be=be)[0]
         return abs(20.0 * math.log10(abs(z / (ke + 1j * x * be)) / ratio0)) - tol
 
     d = np.abs(20.0 * np.log10(np.abs(zt / ze) / ratio0)) - tol
@@ -270,7 +266,8 @@ def transparency(
     return TransparencyResult(
         omega_rad_s=w, zt_N_per_m=zt, ze_N_per_m=ze, kt_dc_N_per_m=kt0, ratio_dc=ratio0,
         bandwidth_rad_s=bw, bandwidth_within_grid=within, tolerance_db=tol,
-        stable=closed_loop_stable(params, **kw),  # type: ignore[arg-type]
+        stable=closed_loop_stable(params, ke=ke, be=be, controller=controller, rate_hz=rate_hz,
+                                  delay_s=delay_s, derivative=derivative, tau_d_s=tau_d_s),
         ke_N_per_m=ke, be_Ns_per_m=be, controller=controller, rate_hz=rate_hz,
         delay_s=float(delay_s),
     )

@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from flexteleop.onedof.linear import Derivative, _omega, dynamic_stiffness, inv3_entries
 from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 __all__ = [
     "TwoPortResponse",
@@ -146,14 +147,8 @@ def twoport_admittance(
 
 
 def twoport_response(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     omega: ArrayLike,
-    *,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
 ) -> TwoPortResponse:
     """Immittance of the teleoperator two-port over frequency.
 
@@ -164,19 +159,10 @@ def twoport_response(
 
     Parameters
     ----------
-    params : TeleoperatorParams
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
     omega : array_like, shape (n,)
         Frequencies, rad/s (> 0).
-    controller : str
-        ``"proposed"``, ``"conventional"`` or ``"feedforward"``.
-    rate_hz : float, optional
-        Controller rate, Hz.
-    delay_s : float
-        Communication delay, s.
-    derivative : {"exact", "filtered"}
-        Continuous-time ``ḟm``.
-    tau_d_s : float
-        Filter time constant, s.
 
     Returns
     -------
@@ -184,11 +170,13 @@ def twoport_response(
 
     Examples
     --------
-    >>> from flexteleop.onedof import TeleoperatorParams
-    >>> r = twoport_response(TeleoperatorParams.paper(), [1.0, 10.0])
+    >>> from flexteleop.onedof import LoopSpec
+    >>> r = twoport_response(LoopSpec(), [1.0, 10.0])
     >>> r.Y.shape, r.H.shape
     ((2, 2, 2), (2, 2, 2))
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     w = _omega(omega)
     Y = twoport_admittance(
         params, w, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
