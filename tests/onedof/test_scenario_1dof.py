@@ -79,7 +79,7 @@ def _err(text):
      (lambda s: s + "\n[params]\nke = 3.0\n", r"\[params\] ke: belongs to the \[environment\]"),
      (lambda s: s + "\n[params]\nkl = 0.0\n", r"\[params\] kl: must be > 0"),
      (lambda s: s + "\n[params]\nklx = 1.0\n", r"\[params\] klx: unknown key"),
-     (lambda s: s + '\n[controller]\nname = "pid"\n', "unknown value 'pid'"),
+     (lambda s: s + '\n[controller]\nname = "pid"\n', "unknown controller 'pid'"),
      (lambda s: s + "\n[controller]\ndelay_s = 0.001\n", "delay needs a digital controller"),
      (lambda s: s + "\n[controller]\nrate_hz = 0\n", r"\[controller\] rate_hz: must be > 0"),
      (lambda s: s.replace("amplitude = 2.0", "amplitude = nan"), "must be finite")],

@@ -24,7 +24,8 @@ from flexteleop.onedof.spec import LoopSpec
 
 @click.command()
 @click.option("--controller", default="proposed", show_default=True,
-              help="Controller name: proposed | conventional.")
+              help="Controller: a registered name (proposed, conventional, feedforward) or "
+                   "your own class as package.module:ClassName.")
 @click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
               help="Override a parameter (SI): m, c, m1, c1, m2, c2, kl, ke, kc1..kc4. "
                    "Repeatable.")

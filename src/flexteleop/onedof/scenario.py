@@ -19,7 +19,8 @@ parameter names of the class they configure. Full reference: ``docs/scenarios.md
     [params]                       # optional: overrides of the paper's values (SI)
     kl = 200.0                     # any of m, c, m1, c1, m2, c2, kl, kc1..kc4
 
-    [controller]                   # optional section
+    [controller]                   # optional section; name: a registered controller
+                                   # or your own class as "package.module:ClassName"
     name = "proposed"              # proposed | conventional
     rate_hz = 1000.0               # omit for the continuous-time controller
     delay_s = 0.0
@@ -112,8 +113,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, Literal, overload
 
-from flexteleop.errors import ScenarioError
-from flexteleop.onedof.controllers.base import CONTROLLERS, DERIVATIVES
+from flexteleop.errors import ParameterError, ScenarioError, UnknownNameError
+from flexteleop.onedof.controllers.base import DERIVATIVES
 from flexteleop.onedof.environment import ENVIRONMENTS, Environment1DOF
 from flexteleop.onedof.operator import OperatorForce
 from flexteleop.onedof.params import PAPER_PARAMETER_NAMES, TeleoperatorParams
@@ -184,22 +185,18 @@ class Scenario:
         """The same scenario run for ``duration_s`` seconds."""
         return dataclasses.replace(self, duration_s=duration_s)
 
+    @property
+    def spec(self) -> LoopSpec:
+        """The loop specification this scenario runs (parameters, controller, timing, tissue)."""
+        return LoopSpec.from_options(
+            self.params, controller=self.controller, rate_hz=self.rate_hz,
+            delay_s=self.delay_s, derivative=self.derivative, tau_d_s=self.tau_d_s,
+            environment=self.environment)
+
     def run(self, progress: Callable[[float], object] | None = None) -> SimulationResult:
         """Simulate this scenario with :func:`simulate_1dof`."""
-        return simulate_1dof(
-            LoopSpec.from_options(
-                self.params,
-                controller=self.controller,
-                rate_hz=self.rate_hz,
-                delay_s=self.delay_s,
-                derivative=self.derivative,
-                tau_d_s=self.tau_d_s,
-                environment=self.environment,
-            ),
-            self.operator,
-            duration_s=self.duration_s,
-            output_dt_s=self.output_dt_s,
-            progress=progress)
+        return simulate_1dof(self.spec, self.operator, duration_s=self.duration_s,
+                             output_dt_s=self.output_dt_s, progress=progress)
 
 
 def parse_1dof_scenario(data: Mapping[str, Any], source: str = "<string>",
@@ -226,14 +223,17 @@ def parse_1dof_scenario(data: Mapping[str, Any], source: str = "<string>",
     params = rd.construct("params", TeleoperatorParams.paper().with_overrides, overrides)
 
     ct = rd.section("controller", ("name", "rate_hz", "delay_s", "derivative", "tau_d_s"))
-    controller = rd.string("controller", "name", ct.get("name", "proposed"), tuple(CONTROLLERS))
+    # A registered name or a user's class as "package.module:ClassName".
+    controller = rd.string("controller", "name", ct.get("name", "proposed"))
     rate = rd.positive("controller", "rate_hz", ct["rate_hz"]) if "rate_hz" in ct else None
     delay = rd.nonnegative("controller", "delay_s", ct.get("delay_s", 0.0))
-    if delay and rate is None:
-        raise rd.fail("controller", "delay_s", "a delay needs a digital controller (rate_hz)")
-    derivative = rd.string("controller", "derivative", ct.get("derivative", "exact"),
-                           DERIVATIVES)
-    tau_d = rd.positive("controller", "tau_d_s", ct.get("tau_d_s", 1e-3))
+    derivative = (rd.string("controller", "derivative", ct["derivative"], DERIVATIVES)
+                  if "derivative" in ct else None)
+    tau_d = rd.positive("controller", "tau_d_s", ct["tau_d_s"]) if "tau_d_s" in ct else None
+    # Validated once, as the loop specification the run will use (options that do not
+    # apply, unknown controllers and fractional delays are reported under [controller]).
+    rd.construct("controller", _controller_spec, params, controller, rate, delay, derivative,
+                 tau_d)
 
     env_fields = rd.table("environment", data["environment"], None)
     env_type = rd.string("environment", "type", rd.required(
@@ -246,8 +246,17 @@ def parse_1dof_scenario(data: Mapping[str, Any], source: str = "<string>",
     operator = read_operator(rd, "operator", op_fields, base_dir)
 
     return Scenario(header.name, header.description, params, environment, operator,
-                    controller, rate, delay, derivative, tau_d, header.duration_s, output_dt,
-                    source)
+                    controller, rate, delay, derivative or "exact",
+                    1e-3 if tau_d is None else tau_d, header.duration_s, output_dt, source)
+
+
+def _controller_spec(params: TeleoperatorParams, controller: str, rate: float | None,
+                     delay: float, derivative: str | None, tau_d: float | None) -> LoopSpec:
+    try:
+        return LoopSpec.from_options(params, controller=controller, rate_hz=rate,
+                                     delay_s=delay, derivative=derivative, tau_d_s=tau_d)
+    except UnknownNameError as exc:  # report under [controller] name
+        raise ParameterError("name", str(exc)) from None
 
 
 def _parse(data: Mapping[str, Any], source: str, base_dir: str | os.PathLike[str] | None,

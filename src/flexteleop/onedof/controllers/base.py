@@ -462,6 +462,9 @@ def resolve_controller_class(controller: str | type[ControllerBase] | Controller
         if not (isinstance(obj, type) and issubclass(obj, ControllerBase)):
             raise UnknownNameError("controller", controller, ["a ControllerBase subclass"])
         return obj
+    if controller not in CONTROLLERS:
+        raise UnknownNameError("controller", controller,
+                               [*CONTROLLERS, "or your own class as package.module:ClassName"])
     return CONTROLLERS[controller]
 
 
