@@ -28,6 +28,7 @@ from flexteleop.onedof import Constant, LinearSpring, LoopSpec, Plant1DOF, Teleo
 from flexteleop.onedof.analysis import absolute_stability, transparency
 from flexteleop.onedof.analysis.steady_state import measured_stiffness
 from flexteleop.onedof.controllers import Measurement, ProposedController, make_controller
+from flexteleop.onedof.plant import Q1, Q2, P  # state order: positions, then velocities
 
 
 @register_controller
@@ -92,9 +93,9 @@ phi = expm(aug / rate_hz)  # exact ZOH over one tick
 ctrl = make_controller(PartialFeedforward.name, params, rate_hz=rate_hz)
 x, p_hand = np.zeros(6), [0.0]
 for _ in range(ref.t_s.size - 1):
-    fm, fs = ctrl.step(Measurement(p=x[0], q1=x[2], q2=x[4]))  # positions only
+    fm, fs = ctrl.step(Measurement(p=x[P], q1=x[Q1], q2=x[Q2]))  # positions only
     x = phi[:6, :6] @ x + phi[:6, 6:] @ np.array([fm, fs, force_N])
-    p_hand.append(x[0])
+    p_hand.append(x[P])
 dev = np.max(np.abs(ref.p_m - p_hand)) / np.max(np.abs(ref.p_m))
 print(f"hand loop vs simulate_1dof: max |dp|/max |p| = {dev:.1e} over {ref.t_s.size - 1} "
       f"ticks at {rate_hz:g} Hz")

@@ -71,8 +71,8 @@ def test_scenario_file_names_a_users_class(user_module):
     r = CliRunner().invoke(cli, ["run", str(scenario), "--out", str(out), "--json"])
     assert r.exit_code == 0, r.output
     import numpy as np
-    data = np.load(out / "press.npz")
-    assert data["fh_N"][-1] / data["p_m"][-1] == pytest.approx(KT, rel=1e-6)
+    with np.load(out / "press.npz") as data:
+        assert data["fh_N"][-1] / data["p_m"][-1] == pytest.approx(KT, rel=1e-6)
 
 
 def test_a_path_that_does_not_import_is_a_clear_error(user_module, capsys):

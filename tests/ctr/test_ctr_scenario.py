@@ -12,11 +12,11 @@ import pytest
 from flexteleop import ScenarioError
 from flexteleop.ctr import (
     BackboneShapeSensor,
+    CtrFreeSpace,
     CtrGains,
     CtrSimulationResult,
     CtrSlave,
     DynamicMaster,
-    FreeSpace,
     InclusionStiffness,
     PlaneTissue,
     PositionExchangeCtrController,
@@ -72,7 +72,7 @@ def test_fig11_file_holds_the_paper_sec4e_choices():
         np.testing.assert_array_equal(getattr(sc.gains, k), getattr(want, k))
     assert sc.controller == "proposed" and sc.rate_hz == 1000.0 and sc.duration_s == 1.5
     assert sc.sensor.n_stations == 21 and sc.sensor.position_noise == 0.0
-    assert isinstance(sc.environment, FreeSpace)
+    assert isinstance(sc.environment, CtrFreeSpace)
     tip = np.array([0.00679, 0.0, 0.042])
     master = sc.master.build(tip)
     np.testing.assert_array_equal(master.read().position, [tip[0], tip[1], PAPER_SEC4E_TARGET_Z])

@@ -8,9 +8,9 @@ from scipy.integrate import solve_ivp
 
 from flexteleop.ctr import (
     BackboneShapeSensor,
+    CtrFreeSpace,
     CtrSlave,
     DynamicMaster,
-    FreeSpace,
     InclusionStiffness,
     JointCommand,
     JointDynamics,
@@ -18,10 +18,9 @@ from flexteleop.ctr import (
     SphereTissue,
     euler_buckling_load,
     kinematic_tip,
-    tip_jacobian,
 )
 from flexteleop.errors import ParameterError, SimulationDivergedError
-from flexteleop.mechanics.tubes.pair import backbone
+from flexteleop.mechanics.tubes.pair import backbone, tip_jacobian
 
 
 @given(st.floats(-0.01, 0.01), st.floats(-0.01, 0.01), st.floats(-0.005, 0.005))
@@ -50,7 +49,7 @@ def test_inclusion_stiffness_limits():
 
 def test_free_space_backbone_is_the_kinematic_arc(pair, joints0):
     # Unloaded Cosserat rod with the kinematic curvature = constant-curvature model, eq. (13).
-    slave = CtrSlave(pair, joints0, environment=FreeSpace(), n_nodes=21)
+    slave = CtrSlave(pair, joints0, environment=CtrFreeSpace(), n_nodes=21)
     ref = backbone(pair, joints0, n_nodes=21)
     np.testing.assert_allclose(slave.backbone().positions, ref.positions, atol=1e-9)
 
@@ -121,7 +120,7 @@ def test_sensor_noise_is_seeded_and_sized(pair, joints0):
     np.testing.assert_allclose(odd.positions[-1], clean.positions[-1], atol=1e-12)
 
 
-def test_jacobian_matches_finite_difference_of_fk(pair, joints0):
+def test_analytic_jacobian_matches_the_fk_the_controller_uses(pair, joints0):
     jac = tip_jacobian(pair, joints0)
     d = np.array([1e-4, -2e-4, 1e-4])
     lin = kinematic_tip(pair, joints0) + jac @ d

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from flexteleop.figures import FigureConfig, figure_names, get_figure
-from flexteleop.onedof import TeleoperatorParams
-from flexteleop.onedof.analysis.force_displacement import dynamic_stiffness, least_squares_slope
+from flexteleop.onedof import LoopSpec, TeleoperatorParams
+from flexteleop.onedof.analysis import transmitted_impedance
+from flexteleop.onedof.analysis.force_displacement import least_squares_slope
 from flexteleop.onedof.analysis.steady_state import (
     conventional_transmitted_stiffness,
     proposed_transmitted_stiffness,
@@ -52,7 +53,7 @@ def test_numbers_against_closed_forms(figs, name):
     # start-up response by construction of t_discard, plus FOH error ~1e-6.
     k_op, _ = least_squares_slope(tab["p_m"][steady], tab["fh_N"][steady])
     assert k_op == pytest.approx(s["operator_slope_N_per_m"], rel=1e-12)
-    k_dyn = dynamic_stiffness(PAPER, 500.0, s["controller"], np.pi)
+    k_dyn = transmitted_impedance(LoopSpec(PAPER, s["controller"]), [np.pi], ke=500.0)[0]
     assert k_op == pytest.approx(k_dyn.real, rel=3e-4)
     if name == "fig3":
         kt = proposed_transmitted_stiffness(5000.0, 300.0, 200.0, 500.0)

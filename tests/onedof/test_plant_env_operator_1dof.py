@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from flexteleop import ParameterError, ScenarioError, TeleoperatorParams, UnknownNameError
 from flexteleop.onedof import (
     Constant,
-    FreeSpace,
+    FreeSpace1DOF,
     KelvinVoigt,
     LinearSpring,
     Plant1DOF,
@@ -30,13 +30,15 @@ finite = st.floats(-10.0, 10.0)
 def test_plant_matrices_are_equations_1_and_2(v):
     prm = TeleoperatorParams.paper().with_overrides({"c2": 0.7})
     p, dp, q1, dq1, q2, dq2, fm, fs, fh, fe = v
-    xdot = Plant1DOF(prm).derivative(np.array([p, dp, q1, dq1, q2, dq2]),
+    # state order: positions, then velocities (docs/conventions.md)
+    xdot = Plant1DOF(prm).derivative(np.array([p, q1, q2, dp, dq1, dq2]),
                                      np.array([fm, fs, fh, fe]))
     ms, sl = prm.master, prm.slave
     fl = sl.kl * (q1 - q2)
-    expected = [dp, (fm + fh - ms.c * dp) / ms.m,  # eq. (2)
-                dq1, (-fl + fs - sl.c1 * dq1) / sl.m1,  # eq. (1)
-                dq2, (fl + fe - sl.c2 * dq2) / sl.m2]
+    expected = [dp, dq1, dq2,
+                (fm + fh - ms.c * dp) / ms.m,  # eq. (2)
+                (-fl + fs - sl.c1 * dq1) / sl.m1,  # eq. (1)
+                (fl + fe - sl.c2 * dq2) / sl.m2]
     np.testing.assert_allclose(xdot, expected, rtol=1e-12, atol=1e-9)
 
 
@@ -44,9 +46,9 @@ def test_folding_a_linear_environment_equals_feeding_its_force():
     plant = Plant1DOF(TeleoperatorParams.paper())
     env = KelvinVoigt(400.0, 2.0, surface=0.003, unilateral=False)
     a, b, g = plant.with_environment(400.0, 2.0, 0.003)
-    x = np.array([0.001, 0.1, 0.002, -0.2, 0.004, 0.3])
+    x = np.array([0.001, 0.002, 0.004, 0.1, -0.2, 0.3])  # p, q1, q2, ṗ, q̇1, q̇2
     u = np.array([0.5, -0.25, 1.0])
-    fe = float(env.force(x[4], x[5]))
+    fe = float(env.force(x[2], x[5]))
     np.testing.assert_allclose(a @ x + b @ u + g, plant.derivative(x, np.append(u, fe)))
 
 
@@ -64,7 +66,7 @@ def test_kelvin_voigt_unilateral_pushes_but_never_pulls():
     assert env.force(-0.001, 1.0) == 0.0
     bil = KelvinVoigt(500.0, 10.0, unilateral=False)
     assert bil.force(-0.001, -1.0) == pytest.approx(0.5 + 10.0)
-    assert FreeSpace().force(np.array([1.0, -1.0])).tolist() == [0.0, 0.0]
+    assert FreeSpace1DOF().force(np.array([1.0, -1.0])).tolist() == [0.0, 0.0]
 
 
 @pytest.mark.parametrize(

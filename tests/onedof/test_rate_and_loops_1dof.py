@@ -7,12 +7,12 @@ from flexteleop import SimulationDivergedError, TeleoperatorParams
 from flexteleop.onedof import LinearSpring, LoopSpec, Sinusoid, simulate_1dof
 from flexteleop.onedof.analysis.digital_rate import closed_loop_spectral_radius, slowest_stable_rate
 from flexteleop.onedof.analysis.force_displacement import (
-    dynamic_stiffness,
     force_displacement,
     least_squares_slope,
     transient_time,
 )
 from flexteleop.onedof.analysis.steady_state import analytic_steady_state
+from flexteleop.onedof.analysis.transparency import transmitted_impedance
 
 PAPER = TeleoperatorParams.paper()
 
@@ -67,7 +67,7 @@ def test_operator_slope_is_re_k_and_tends_to_static_kt_at_low_frequency(controll
             LoopSpec.from_options(PAPER, controller=controller, environment=env),
             Sinusoid(2.0, f_hz), duration_s=t0 + 2 * period, output_dt_s=dt)
         fd = force_displacement(r, t_start_s=t0)
-        k = dynamic_stiffness(PAPER, 500.0, controller, omega)
+        k = transmitted_impedance(LoopSpec(PAPER, controller), [omega], ke=500.0)[0]
         # Independent: least squares on the simulated loop vs a complex linear solve.
         # Tolerance: residual transient (1e-4 by construction of t0) and FOH error.
         assert fd.operator_slope_N_per_m == pytest.approx(k.real, rel=3e-4)

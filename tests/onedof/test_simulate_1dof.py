@@ -14,7 +14,7 @@ from flexteleop import (
 )
 from flexteleop.onedof import (
     Constant,
-    FreeSpace,
+    FreeSpace1DOF,
     KelvinVoigt,
     LinearSpring,
     LoopSpec,
@@ -28,6 +28,7 @@ from flexteleop.onedof import (
 )
 from flexteleop.onedof.analysis.steady_state import analytic_steady_state
 from flexteleop.onedof.controllers import make_controller
+from flexteleop.onedof.plant import DQ2, Q1, Q2, P
 
 PAPER = TeleoperatorParams.paper()
 # Softer master gains (and a little tip damping): stable at 2 kHz even with a 4-sample
@@ -62,7 +63,7 @@ def _compare_with_reference(params, env, op, controller, derivative, duration, r
     t, z = simulate_1dof_reference(params, env, op, controller=controller,
                                    duration_s=duration, derivative=derivative,
                                    t_eval=fast.t_s, method="LSODA", rtol=1e-10, atol=1e-13)
-    for col, idx in (("p_m", 0), ("q1_m", 2), ("q2_m", 4)):
+    for col, idx in (("p_m", P), ("q1_m", Q1), ("q2_m", Q2)):
         scale = np.max(np.abs(getattr(fast, col)))
         np.testing.assert_allclose(z[:, idx], getattr(fast, col), rtol=0, atol=rtol * scale)
     return fast
@@ -126,8 +127,8 @@ def test_fast_digital_path_matches_per_tick_step_path(controller, delay):
         ),
         op, duration_s=0.5)
     xs = _step_path(SOFT, SPRING, op, 2000.0, 0.5, controller, delay)
-    np.testing.assert_allclose(fast.p_m, xs[:, 0], rtol=0, atol=1e-9 * np.abs(xs[:, 0]).max())
-    np.testing.assert_allclose(fast.q2_m, xs[:, 4], rtol=0, atol=1e-9 * np.abs(xs[:, 4]).max())
+    np.testing.assert_allclose(fast.p_m, xs[:, P], rtol=0, atol=1e-9 * np.abs(xs[:, P]).max())
+    np.testing.assert_allclose(fast.q2_m, xs[:, Q2], rtol=0, atol=1e-9 * np.abs(xs[:, Q2]).max())
 
 
 def _slope(x, y):
@@ -195,7 +196,7 @@ def test_unilateral_steady_state_in_contact():
 
 def test_free_space_follows_the_operator():
     r = simulate_1dof(
-        LoopSpec.from_options(PAPER, rate_hz=1e4, environment=FreeSpace()),
+        LoopSpec.from_options(PAPER, rate_hz=1e4, environment=FreeSpace1DOF()),
         Constant(0.5), duration_s=2.0)
     assert np.all(r.fe_N == 0.0)
     assert r.p_m[-1] > 0 and abs(r.p_m[-1] - r.q2_m[-1]) < 1e-3
@@ -275,11 +276,11 @@ def test_digital_unilateral_contact_matches_per_tick_solve_ivp():
 
         def rhs(tt, xx, u=u, k=k):
             f = fh[k] + (fh[k + 1] - fh[k]) * (tt - k * t) / t  # same FOH force model
-            return plant.derivative(xx, np.array([u[0], u[1], f, env.force(xx[4], xx[5])]))
+            return plant.derivative(xx, np.array([u[0], u[1], f, env.force(xx[Q2], xx[DQ2])]))
 
         x = solve_ivp(rhs, (k * t, (k + 1) * t), x, method="LSODA", rtol=1e-11,
                       atol=1e-14).y[:, -1]
         xs.append(x)
     xs = np.array(xs)
     # the reference steps over the kink without locating it: allow 1e-5 of the scale
-    np.testing.assert_allclose(fast.q2_m, xs[:, 4], rtol=0, atol=1e-5 * np.abs(xs[:, 4]).max())
+    np.testing.assert_allclose(fast.q2_m, xs[:, Q2], rtol=0, atol=1e-5 * np.abs(xs[:, Q2]).max())

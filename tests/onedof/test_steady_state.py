@@ -15,9 +15,9 @@ from flexteleop.onedof.analysis.steady_state import (
     conventional_transmitted_stiffness,
     linear_steady_state,
     measured_stiffness,
+    modal_settling_time,
     proposed_force_ratio,
     proposed_transmitted_stiffness,
-    settling_time,
 )
 
 PAPER = TeleoperatorParams.paper()
@@ -80,7 +80,7 @@ def test_closed_form_equals_dc_solution_of_assembled_loop(pk, controller):
 def test_simulated_stiffness_matches_closed_form(pk, controller):
     params, ke = pk
     try:
-        assume(settling_time(params, ke, controller) < 60.0)
+        assume(modal_settling_time(params, ke, controller) < 60.0)
     except SimulationDivergedError:
         assume(False)
     want = analytic_steady_state(params, ke, controller)

@@ -19,7 +19,7 @@ from flexteleop.onedof.controllers.base import make_controller
 from flexteleop.onedof.environment import Environment1DOF
 from flexteleop.onedof.operator import OperatorForce
 from flexteleop.onedof.params import TeleoperatorParams
-from flexteleop.onedof.plant import Plant1DOF
+from flexteleop.onedof.plant import DQ2, Q2, Plant1DOF
 from flexteleop.onedof.sensor import measure
 
 __all__ = ["reference_rhs", "simulate_1dof_reference"]
@@ -42,7 +42,7 @@ def reference_rhs(
     def forces(t: float, z: NDArray[np.float64]) -> tuple[float, float, float, float,
                                                            NDArray[np.float64]]:
         x, xi = z[:6], z[6:]
-        fe = float(environment.force(x[4], x[5]))
+        fe = float(environment.force(x[Q2], x[DQ2]))
         fh = float(operator(t))
         u = (0.0, 0.0)
         for _ in range(3):
@@ -84,7 +84,7 @@ def simulate_1dof_reference(
     t : ndarray, shape (n,)
         Times, s.
     z : ndarray, shape (n, 6 + n_ξ)
-        Closed-loop state ``[p, ṗ, q1, q̇1, q2, q̇2, ξ...]`` at ``t``.
+        Closed-loop state ``[p, q1, q2, ṗ, q̇1, q̇2, ξ...]`` at ``t``.
     """
     rhs, z0, _ = reference_rhs(params, environment, operator, controller=controller,
                                derivative=derivative, tau_d_s=tau_d_s)

@@ -5,7 +5,7 @@ Parts, each replaceable through a Protocol (see ``docs/ctr-teleop.md``):
 * plant: :class:`CtrSlave` (joint drives + Cosserat backbone + tissue contact);
 * sensor: :class:`BackboneShapeSensor` (backbone stations + joint encoders);
 * master: :class:`PositionSourceMaster`, :class:`DynamicMaster`;
-* environment: :class:`FreeSpace`, :class:`PlaneTissue`, :class:`SphereTissue` with
+* environment: :class:`CtrFreeSpace`, :class:`PlaneTissue`, :class:`SphereTissue` with
   :class:`UniformStiffness` or :class:`InclusionStiffness`;
 * controllers: :class:`PositionExchangeCtrController` (the paper's),
   :class:`ConventionalCtrController` (joint-space position exchange);
@@ -24,7 +24,7 @@ from flexteleop.ctr.analysis.palpation import (
     palpation_survey,
 )
 from flexteleop.ctr.analysis.steady_state import (
-    SteadyState,
+    CtrSteadyState,
     StiffnessResult,
     steady_state,
     transmitted_stiffness,
@@ -36,7 +36,7 @@ from flexteleop.ctr.controllers.position_exchange import (
     PositionExchangeCtrController,
 )
 from flexteleop.ctr.environment import (
-    FreeSpace,
+    CtrFreeSpace,
     InclusionStiffness,
     PlaneTissue,
     SphereTissue,
@@ -56,7 +56,7 @@ from flexteleop.ctr.interfaces import (
     Slave,
     SlaveBackbone,
 )
-from flexteleop.ctr.kinematics import IKChoice, kinematic_tip, solve_ik_nearest, tip_jacobian
+from flexteleop.ctr.kinematics import IKChoice, kinematic_tip, solve_ik_nearest
 from flexteleop.ctr.master import DynamicMaster, PositionSourceMaster, step_trajectory
 from flexteleop.ctr.plant import (
     CtrSlave,
@@ -91,7 +91,7 @@ __all__ = [
     "CtrSlave",
     "DynamicMaster",
     "Environment",
-    "FreeSpace",
+    "CtrFreeSpace",
     "IKChoice",
     "InclusionStiffness",
     "JointCommand",
@@ -109,7 +109,7 @@ __all__ = [
     "SlaveBackbone",
     "SlaveState",
     "SphereTissue",
-    "SteadyState",
+    "CtrSteadyState",
     "StiffnessMap",
     "StiffnessResult",
     "UniformStiffness",
@@ -124,7 +124,6 @@ __all__ = [
     "solve_ik_nearest",
     "steady_state",
     "step_trajectory",
-    "tip_jacobian",
     "transmitted_stiffness",
     "validate_reading",
     "waypoint_trajectory",

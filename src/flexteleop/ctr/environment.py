@@ -18,7 +18,7 @@ from flexteleop.ctr.interfaces import Array, Contact
 from flexteleop.errors import ParameterError
 
 __all__ = [
-    "FreeSpace",
+    "CtrFreeSpace",
     "InclusionStiffness",
     "PlaneTissue",
     "SphereTissue",
@@ -86,7 +86,7 @@ class InclusionStiffness:
 
 
 @dataclass(frozen=True)
-class FreeSpace:
+class CtrFreeSpace:
     """No tissue: the tip never touches anything."""
 
     def contact(self, position: Array) -> Contact:

@@ -1,7 +1,8 @@
 """Kinematic helpers on top of :mod:`flexteleop.mechanics.tubes.pair` used by the controllers.
 
 Branch selection of the closed-form inverse kinematics, saturation to the workspace,
-and the tip Jacobian of the kinematic model (eq. (13)) by central differences.
+(The kinematic tip Jacobian is the analytic
+:func:`flexteleop.mechanics.tubes.pair.tip_jacobian`.)
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from flexteleop.ctr.interfaces import Array
 from flexteleop.errors import UnreachableTargetError
 from flexteleop.mechanics.tubes.pair import TubePair, ik_core, inverse_kinematics, tip_position_fast
 
-__all__ = ["IKChoice", "kinematic_tip", "solve_ik_nearest", "tip_jacobian"]
+__all__ = ["IKChoice", "kinematic_tip", "solve_ik_nearest"]
 
 _TWO_PI = 2.0 * np.pi
 
@@ -135,19 +136,3 @@ def solve_ik_nearest_fast(pair: TubePair, target: Array, reference: Array) -> Ar
         return None
     return np.array([t1, t2, ext])
 
-
-def tip_jacobian(
-    pair: TubePair, joints: Array, *, step: tuple[float, float] = (1e-6, 1e-7)
-) -> Array:
-    """Jacobian ``∂q/∂[θ1, θ2, l]`` of eq. (13), shape (3, 3): m/rad, m/rad, 1.
-
-    Central differences with ``step`` = (angle step rad, length step m).
-    """
-    joints = np.asarray(joints, dtype=np.float64)
-    jac = np.empty((3, 3))
-    for i in range(3):
-        h = step[0] if i < 2 else step[1]
-        dp = np.zeros(3)
-        dp[i] = h
-        jac[:, i] = (kinematic_tip(pair, joints + dp) - kinematic_tip(pair, joints - dp)) / (2 * h)
-    return jac

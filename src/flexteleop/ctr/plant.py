@@ -34,12 +34,11 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from flexteleop._validation import as_vector, check_positive
-from flexteleop.ctr.environment import FreeSpace
+from flexteleop.ctr.environment import CtrFreeSpace
 from flexteleop.ctr.interfaces import Array, Environment, JointCommand, SlaveBackbone
-from flexteleop.ctr.kinematics import tip_jacobian
 from flexteleop.errors import ConvergenceError, ParameterError, SimulationDivergedError
 from flexteleop.mechanics.rod import Rod, RodSolver
-from flexteleop.mechanics.tubes.pair import TubePair, resultant_curvature
+from flexteleop.mechanics.tubes.pair import TubePair, resultant_curvature, tip_jacobian
 
 __all__ = [
     "CtrSlave", "JointDynamics", "MasslessJoints", "RodMethod", "SlaveState",
@@ -162,7 +161,7 @@ class CtrSlave:
         rod_method: RodMethod = "exact",
     ) -> None:
         self.pair = pair
-        self.environment: Environment = environment if environment is not None else FreeSpace()
+        self.environment: Environment = environment if environment is not None else CtrFreeSpace()
         self.actuation = actuation if actuation is not None else MasslessJoints()
         if int(n_nodes) < 3:
             raise ParameterError("n_nodes", f"must be >= 3, got {n_nodes}")

@@ -24,7 +24,7 @@ from flexteleop.ctr.controllers.position_exchange import (
     CtrGains,
     PositionExchangeCtrController,
 )
-from flexteleop.ctr.environment import FreeSpace, InclusionStiffness, PlaneTissue, SphereTissue
+from flexteleop.ctr.environment import CtrFreeSpace, InclusionStiffness, PlaneTissue, SphereTissue
 from flexteleop.ctr.interfaces import Array, CtrController, Environment, Master
 from flexteleop.ctr.master import DynamicMaster, PositionSourceMaster, step_trajectory
 from flexteleop.ctr.plant import CtrSlave, JointDynamics, MasslessJoints, RodMethod
@@ -244,7 +244,7 @@ class CtrScenario:
     rate_hz: float = 1000.0
     controller_options: Mapping[str, Any] = field(default_factory=dict)
     sensor: SensorSpec = field(default_factory=SensorSpec)
-    environment: Environment = field(default_factory=FreeSpace)
+    environment: Environment = field(default_factory=CtrFreeSpace)
     duration_s: float = 1.0
     snapshot_times_s: tuple[float, ...] = ()
     settling_fraction: float = 0.02
@@ -526,11 +526,11 @@ def _master(rd: _CtrReader, data: Mapping[str, Any],
 
 def _environment(rd: _CtrReader, data: Mapping[str, Any]) -> Environment:
     if "environment" not in data:
-        return FreeSpace()
+        return CtrFreeSpace()
     fields = rd.table("environment", data["environment"], None)
     kind = rd.typed("environment", fields, ("free", "plane", "sphere"))
     if kind == "free":
-        return cast(FreeSpace, rd.build("environment", FreeSpace, fields))
+        return cast(CtrFreeSpace, rd.build("environment", CtrFreeSpace, fields))
     inclusion = fields.pop("inclusion", None)
     k = rd.positive("environment", "stiffness", fields.pop("stiffness", 50.0))
     stiffness: float | InclusionStiffness = k

@@ -54,11 +54,11 @@ def ctr_palpation(config: FigureConfig) -> FigureResult:
     """Felt normal stiffness at four sites, two controllers, against the tissue."""
     from matplotlib.figure import Figure
 
-    from flexteleop.plotting.ctr import plot_palpation
+    from flexteleop.plotting.ctr import plot_ctr_palpation
 
     sv = palpation_run()
     fig = Figure(figsize=(7.2, 4.4), layout="constrained")
-    plot_palpation(sv, fig.add_subplot())
+    plot_ctr_palpation(sv, fig.add_subplot())
     names = list(sv.felt_normal)
     table: dict[str, np.ndarray] = {
         "site_x_m": sv.sites[:, 0], "site_y_m": sv.sites[:, 1], "site_z_m": sv.sites[:, 2],

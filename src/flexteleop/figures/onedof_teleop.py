@@ -20,11 +20,11 @@ from flexteleop.errors import SimulationDivergedError
 from flexteleop.figures.registry import FigureConfig, FigureResult, register
 from flexteleop.onedof.analysis.digital_rate import closed_loop_spectral_radius, slowest_stable_rate
 from flexteleop.onedof.analysis.force_displacement import (
-    dynamic_stiffness,
     force_displacement,
     transient_time,
 )
 from flexteleop.onedof.analysis.steady_state import analytic_steady_state, measured_stiffness
+from flexteleop.onedof.analysis.transparency import transmitted_impedance
 from flexteleop.onedof.operator import Sinusoid
 from flexteleop.onedof.scenario import Scenario, load_scenario
 from flexteleop.onedof.simulate import simulate_1dof
@@ -85,11 +85,9 @@ def force_displacement_figure(name: str, config: FigureConfig) -> FigureResult:
                                                    derivative=sc.derivative, tau_d_s=sc.tau_d_s)
     fd = force_displacement(res, t_start_s=t_discard)
     ss = analytic_steady_state(sc.params, law.ke, sc.controller)
-    k_dyn = dynamic_stiffness(sc.params, law.ke, sc.controller, omega, derivative=sc.derivative,
-                              tau_d_s=sc.tau_d_s)
-    ms = measured_stiffness(
-        LoopSpec.from_options(sc.params, controller=sc.controller, environment=sc.environment)
-    )
+    # K(jω) = Fh/P of the continuous loop on the spring (the linear two-port, not a fit)
+    k_dyn = complex(transmitted_impedance(sc.spec, [omega], ke=law.ke)[0])
+    ms = measured_stiffness(sc.spec)
     digital = digital_rate_check(sc)
     scan = {"rate_Hz": digital.pop("scan_rates_hz"),
             "spectral_radius_1": digital.pop("scan_spectral_radius_1")}

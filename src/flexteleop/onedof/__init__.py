@@ -18,7 +18,7 @@ _LAZY: dict[str, str] = {
     "ENVIRONMENTS": "flexteleop.onedof.environment",
     "ContactLaw": "flexteleop.onedof.environment",
     "Environment1DOF": "flexteleop.onedof.environment",
-    "FreeSpace": "flexteleop.onedof.environment",
+    "FreeSpace1DOF": "flexteleop.onedof.environment",
     "KelvinVoigt": "flexteleop.onedof.environment",
     "LinearSpring": "flexteleop.onedof.environment",
     "UnilateralSpring": "flexteleop.onedof.environment",

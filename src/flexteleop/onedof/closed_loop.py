@@ -1,6 +1,7 @@
 """Linear structure of plant + controller (+ linear environment regimes).
 
-Closed-loop state ``z = [x; ξ]``: the plant state ``x = [p, ṗ, q1, q̇1, q2, q̇2]``
+Closed-loop state ``z = [x; ξ]``: the plant state ``x = [p, q1, q2, ṗ, q̇1, q̇2]`` (the one
+1-DOF order, conventions.md)
 followed by the controller's internal state ``ξ`` (filter state, or the digital
 controller's memory).
 
@@ -40,7 +41,7 @@ from flexteleop.onedof.controllers.base import (
     DigitalControllerLTI,
 )
 from flexteleop.onedof.environment import ContactLaw
-from flexteleop.onedof.plant import DQ2, FE, FH, Q2, Plant1DOF
+from flexteleop.onedof.plant import DQ2, FE, FH, POSITIONS, Q2, VELOCITIES, Plant1DOF
 
 __all__ = [
     "ContinuousClosedLoop",
@@ -51,8 +52,8 @@ __all__ = [
     "discretize_foh",
 ]
 
-_POS = (0, 2, 4)
-_VEL = (1, 3, 5)
+_POS = POSITIONS
+_VEL = VELOCITIES
 
 
 @dataclass(frozen=True)

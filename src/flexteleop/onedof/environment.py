@@ -31,7 +31,7 @@ __all__ = [
     "ENVIRONMENTS",
     "ContactLaw",
     "Environment1DOF",
-    "FreeSpace",
+    "FreeSpace1DOF",
     "KelvinVoigt",
     "LinearSpring",
     "UnilateralSpring",
@@ -202,7 +202,7 @@ class KelvinVoigt(_EnvBase):
 
 
 @dataclass(frozen=True)
-class FreeSpace(_EnvBase):
+class FreeSpace1DOF(_EnvBase):
     """No environment: ``fe = 0`` (a unilateral law with zero stiffness and damping)."""
 
     def contact_law(self) -> ContactLaw:
@@ -217,7 +217,7 @@ ENVIRONMENTS: Registry[type] = Registry("environment")
 ENVIRONMENTS.add("spring", LinearSpring)
 ENVIRONMENTS.add("unilateral_spring", UnilateralSpring)
 ENVIRONMENTS.add("kelvin_voigt", KelvinVoigt)
-ENVIRONMENTS.add("free", FreeSpace)
+ENVIRONMENTS.add("free", FreeSpace1DOF)
 
 
 def make_environment(kind: str, **fields: object) -> Environment1DOF:

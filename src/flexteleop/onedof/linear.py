@@ -71,11 +71,12 @@ from flexteleop.onedof.controllers.base import (
     resolve_controller_class,
 )
 from flexteleop.onedof.params import PAPER_PARAMETER_NAMES, ControllerGains, TeleoperatorParams
+from flexteleop.onedof.plant import STATE_NAMES
 from flexteleop.onedof.spec import delay_samples
 
 __all__ = [
     "OUTPUT_NAMES",
-    "STATE_NAMES",
+    "MODEL_STATE_NAMES",
     "ContinuousModel",
     "DigitalModel",
     "LinearControllerModel",
@@ -99,7 +100,7 @@ __all__ = [
 Derivative = Literal["exact", "filtered"]
 
 #: State names of the continuous models (``zf_N`` only with ``derivative="filtered"``).
-STATE_NAMES: tuple[str, ...] = ("p_m", "q1_m", "q2_m", "v_m_s", "v1_m_s", "v2_m_s", "zf_N")
+MODEL_STATE_NAMES: tuple[str, ...] = (*STATE_NAMES, "zf_N")
 #: Output names of the continuous models.
 OUTPUT_NAMES: tuple[str, ...] = (
     "p_m", "q1_m", "q2_m", "v_m_s", "v1_m_s", "v2_m_s", "fm_N", "fs_N",
@@ -769,9 +770,9 @@ class ContinuousModel:
     def states(self) -> tuple[str, ...]:
         """State names in order (a bridged controller's own states: ``xi0``, ``xi1``…)."""
         n = self.A.shape[0]
-        if n <= len(STATE_NAMES) and (n < 7 or self.derivative == "filtered"):
-            return STATE_NAMES[:n]
-        return STATE_NAMES[:6] + tuple(f"xi{k}" for k in range(n - 6))
+        if n <= len(MODEL_STATE_NAMES) and (n < 7 or self.derivative == "filtered"):
+            return MODEL_STATE_NAMES[:n]
+        return STATE_NAMES + tuple(f"xi{k}" for k in range(n - 6))
 
     def to_control(self) -> Any:
         """The model as a :class:`control.StateSpace`."""

@@ -28,15 +28,19 @@ from numpy.typing import NDArray
 
 from flexteleop.onedof.params import TeleoperatorParams
 
-__all__ = ["INPUT_NAMES", "STATE_NAMES", "Plant1DOF"]
+__all__ = ["INPUT_NAMES", "STATE_NAMES", "Plant1DOF"]  # index constants: P, Q1, Q2, DP, ...
 
-#: Names of the plant state components, in order.
-STATE_NAMES: tuple[str, ...] = ("p", "dp", "q1", "dq1", "q2", "dq2")
+#: Names of the plant state components, in order: positions, then velocities. This is
+#: the one 1-DOF state order (docs/conventions.md); the linear models of
+#: :mod:`flexteleop.onedof.linear` start with the same six.
+STATE_NAMES: tuple[str, ...] = ("p_m", "q1_m", "q2_m", "v_m_s", "v1_m_s", "v2_m_s")
 #: Names of the plant inputs, in order.
 INPUT_NAMES: tuple[str, ...] = ("fm", "fs", "fh", "fe")
 
 # Indices, for readability of the code that uses them.
-P, DP, Q1, DQ1, Q2, DQ2 = range(6)
+P, Q1, Q2, DP, DQ1, DQ2 = range(6)
+#: Positions and velocities within the state, as index arrays.
+POSITIONS, VELOCITIES = (P, Q1, Q2), (DP, DQ1, DQ2)
 FM, FS, FH, FE = range(4)
 
 
@@ -54,7 +58,7 @@ class Plant1DOF:
     >>> plant = Plant1DOF(TeleoperatorParams.paper())
     >>> plant.A.shape, plant.B.shape
     ((6, 6), (6, 4))
-    >>> float(plant.derivative(np.zeros(6), np.array([0.0, 0.0, 1.0, 0.0]))[1])  # p̈ = fh/m
+    >>> float(plant.derivative(np.zeros(6), np.array([0.0, 0.0, 1.0, 0.0]))[3])  # p̈ = fh/m
     2.0
     """
 
@@ -93,14 +97,14 @@ class Plant1DOF:
         Parameters
         ----------
         x : ndarray, shape (6,) or (6, n)
-            State ``[p, ṗ, q1, q̇1, q2, q̇2]``, m and m/s.
+            State ``[p, q1, q2, ṗ, q̇1, q̇2]``, m and m/s.
         w : ndarray, shape (4,) or (4, n)
             Inputs ``[fm, fs, fh, fe]``, N.
 
         Returns
         -------
         ndarray, shape like ``x``
-            ``[ṗ, p̈, q̇1, q̈1, q̇2, q̈2]``, m/s and m/s².
+            ``[ṗ, q̇1, q̇2, p̈, q̈1, q̈2]``, m/s and m/s².
         """
         return self.A @ x + self.B @ w
 

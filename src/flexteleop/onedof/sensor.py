@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexteleop.onedof.controllers.base import Measurement
+from flexteleop.onedof.plant import DP, DQ1, DQ2, Q1, Q2, P
 
 __all__ = ["measure", "measure_positions"]
 
@@ -21,9 +22,9 @@ def measure_positions(x: NDArray[np.float64]) -> Measurement:
     Parameters
     ----------
     x : ndarray, shape (6,)
-        Plant state ``[p, ṗ, q1, q̇1, q2, q̇2]``, m and m/s.
+        Plant state ``[p, q1, q2, ṗ, q̇1, q̇2]``, m and m/s.
     """
-    return Measurement(p=float(x[0]), q1=float(x[2]), q2=float(x[4]))
+    return Measurement(p=float(x[P]), q1=float(x[Q1]), q2=float(x[Q2]))
 
 
 def measure(x: NDArray[np.float64], xdot: NDArray[np.float64] | None = None) -> Measurement:
@@ -32,14 +33,14 @@ def measure(x: NDArray[np.float64], xdot: NDArray[np.float64] | None = None) -> 
     Parameters
     ----------
     x : ndarray, shape (6,)
-        Plant state ``[p, ṗ, q1, q̇1, q2, q̇2]``, m and m/s.
+        Plant state ``[p, q1, q2, ṗ, q̇1, q̇2]``, m and m/s.
     xdot : ndarray, shape (6,), optional
-        Its time derivative (the accelerations are ``xdot[1], xdot[3], xdot[5]``), m/s².
+        Its time derivative (the accelerations are ``xdot[3:6]``), m/s².
     """
     acc: dict[str, float | None] = {"ddp": None, "ddq1": None, "ddq2": None}
     if xdot is not None:
-        acc = {"ddp": float(xdot[1]), "ddq1": float(xdot[3]), "ddq2": float(xdot[5])}
+        acc = {"ddp": float(xdot[DP]), "ddq1": float(xdot[DQ1]), "ddq2": float(xdot[DQ2])}
     return Measurement(
-        p=float(x[0]), q1=float(x[2]), q2=float(x[4]),
-        dp=float(x[1]), dq1=float(x[3]), dq2=float(x[5]), **acc,
+        p=float(x[P]), q1=float(x[Q1]), q2=float(x[Q2]),
+        dp=float(x[DP]), dq1=float(x[DQ1]), dq2=float(x[DQ2]), **acc,
     )

@@ -47,7 +47,7 @@ from flexteleop.onedof.closed_loop import (
 from flexteleop.onedof.environment import ContactLaw, Environment1DOF
 from flexteleop.onedof.operator import OperatorForce
 from flexteleop.onedof.params import TeleoperatorParams
-from flexteleop.onedof.plant import DQ2, Q2, Plant1DOF
+from flexteleop.onedof.plant import DP, DQ1, DQ2, POSITIONS, Q1, Q2, P, Plant1DOF
 from flexteleop.onedof.sensor import measure
 from flexteleop.onedof.spec import LoopSpec
 
@@ -361,7 +361,7 @@ def simulate_1dof(
                 return a_p @ xx + b_p @ np.array([u_k[0], u_k[1], fh_t, fe])
 
             x_next = _integrate_contact(f_plant, t[k], t[k + 1], x_k, law, stats)
-            xi_next = lti.A @ xi_k + lti.B @ x_k[[0, 2, 4]]
+            xi_next = lti.A @ xi_k + lti.B @ x_k[list(POSITIONS)]
             return np.concatenate([x_next, xi_next])
 
         z, n_switch = _run(pam, z0, fh, t, law, fallback, progress, stride)
@@ -375,8 +375,8 @@ def simulate_1dof(
     if rho > 1.0 + 1e-9 and not law.unilateral:
         msg = f"finished, but the closed loop is unstable (spectral radius {rho:.6g} > 1)"
     return SimulationResult(
-        t_s=t_out, p_m=x[:, 0], v_m_s=x[:, 1], q1_m=x[:, 2], v1_m_s=x[:, 3],
-        q2_m=x[:, 4], v2_m_s=x[:, 5], fh_N=fh_out, fe_N=fe, fm_N=u[:, 0], fs_N=u[:, 1],
+        t_s=t_out, p_m=x[:, P], v_m_s=x[:, DP], q1_m=x[:, Q1], v1_m_s=x[:, DQ1],
+        q2_m=x[:, Q2], v2_m_s=x[:, DQ2], fh_N=fh_out, fe_N=fe, fm_N=u[:, 0], fs_N=u[:, 1],
         status=0, message=msg, controller=spec.controller_name,
         rate_hz=rate_hz, delay_s=spec.delay_s, derivative=spec.derivative, spectral_radius=rho,
         n_steps=n, n_switch_intervals=n_switch, n_events=stats.n_events, nfev=stats.nfev,

@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-__all__ = ["plot_palpation", "plot_shape_trajectory", "plot_tip_z"]
+__all__ = ["plot_ctr_palpation", "plot_shape_trajectory", "plot_tip_z"]
 
 _MM = 1e3
 
@@ -88,7 +88,7 @@ def plot_shape_trajectory(result: Any, ax: Axes | None = None) -> list[Any]:
     return lines
 
 
-def plot_palpation(survey: Any, ax: Axes | None = None) -> list[Any]:
+def plot_ctr_palpation(survey: Any, ax: Axes | None = None) -> list[Any]:
     """Felt normal stiffness (N/m) per site and controller beside the tissue stiffness.
 
     Parameters

@@ -28,7 +28,7 @@ from flexteleop.ctr.sensor import BackboneShapeSensor
 from flexteleop.errors import ConvergenceError
 from flexteleop.mechanics.tubes.pair import TubePair
 
-__all__ = ["SteadyState", "StiffnessResult", "steady_state", "transmitted_stiffness"]
+__all__ = ["CtrSteadyState", "StiffnessResult", "steady_state", "transmitted_stiffness"]
 
 
 class _StaticController(Protocol):
@@ -36,7 +36,7 @@ class _StaticController(Protocol):
 
 
 @dataclass(frozen=True)
-class SteadyState:
+class CtrSteadyState:
     """Rest configuration of the teleoperator for a fixed master position.
 
     Parameters
@@ -87,7 +87,7 @@ def steady_state(
     n_stations: int = 21,
     joint_load: bool = True,
     xtol: float = 1e-9,
-) -> SteadyState:
+) -> CtrSteadyState:
     """Solve for the rest configuration of slave + controller at a fixed master position.
 
     Parameters
@@ -144,7 +144,7 @@ def steady_state(
             f"(residual {res:.3g})"
         )
     st = slave.state()
-    return SteadyState(p, st.joints, cmd.joints.theta_d, st.tip, st.tip_force,
+    return CtrSteadyState(p, st.joints, cmd.joints.theta_d, st.tip, st.tip_force,
                        cmd.master_force, res, int(sol.nfev), bool(cmd.saturated))
 
 
@@ -154,7 +154,7 @@ class StiffnessResult:
 
     Parameters
     ----------
-    base : SteadyState
+    base : CtrSteadyState
         Steady state at the site's master position.
     stiffness : ndarray, shape (3, 3)
         ``∂fh/∂p``, N/m (column j: response to a master displacement along axis j).
@@ -162,7 +162,7 @@ class StiffnessResult:
         Finite-difference step, m.
     """
 
-    base: SteadyState
+    base: CtrSteadyState
     stiffness: Array
     delta: float
 

@@ -5,7 +5,8 @@ Computes, from a :class:`~flexteleop.onedof.SimulationResult`, the operator's
 tip position ``q2``, and their least-squares slopes over a steady window. Over whole
 periods of a sinusoidal ``fh`` the least-squares slope of ``fh`` on ``p`` equals
 ``Re K(jω)``, the real part of the operator's dynamic stiffness ``K = Fh/P``
-(:func:`dynamic_stiffness`), which is how the tests check it.
+(:func:`~flexteleop.onedof.analysis.transmitted_impedance`), which is how the tests
+check it.
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ from flexteleop.onedof.params import TeleoperatorParams
 
 __all__ = [
     "ForceDisplacement",
-    "dynamic_stiffness",
     "force_displacement",
     "least_squares_slope",
     "transient_time",
@@ -98,16 +98,6 @@ def _contact_loop(params: TeleoperatorParams, ke: float, controller: str, deriva
     ctrl = make_controller(controller, params, derivative=derivative, tau_d_s=tau_d_s)
     cl = continuous_closed_loop(Plant1DOF(params), ctrl)
     return cl.with_contact(ke, 0.0, 0.0)
-
-
-def dynamic_stiffness(
-    params: TeleoperatorParams, ke: float, controller: str, omega_rad_s: float, *,
-    derivative: str = "exact", tau_d_s: float = 1e-3,
-) -> complex:
-    """``K(jω) = Fh(jω) / P(jω)``, N/m, of the continuous closed loop on a spring ``ke``."""
-    a, bh, _ = _contact_loop(params, ke, controller, derivative, tau_d_s)
-    x = np.linalg.solve(1j * omega_rad_s * np.eye(a.shape[0]) - a, bh)
-    return complex(1.0 / x[0])
 
 
 def transient_time(

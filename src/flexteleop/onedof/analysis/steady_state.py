@@ -43,12 +43,12 @@ from flexteleop.onedof.controllers.position_exchange import (
 from flexteleop.onedof.environment import LinearSpring
 from flexteleop.onedof.operator import Constant
 from flexteleop.onedof.params import TeleoperatorParams
-from flexteleop.onedof.plant import Plant1DOF
+from flexteleop.onedof.plant import Q1, Q2, P, Plant1DOF
 from flexteleop.onedof.spec import LoopSpec
 
 __all__ = [
     "MeasuredStiffness",
-    "SteadyState",
+    "SteadyState1DOF",
     "analytic_steady_state",
     "conventional_force_ratio",
     "conventional_transmitted_stiffness",
@@ -56,7 +56,7 @@ __all__ = [
     "measured_stiffness",
     "proposed_force_ratio",
     "proposed_transmitted_stiffness",
-    "settling_time",
+    "modal_settling_time",
 ]
 
 
@@ -118,7 +118,7 @@ def conventional_force_ratio(kc1: float, kc1_slave: float | None = None) -> floa
 
 
 @dataclass(frozen=True)
-class SteadyState:
+class SteadyState1DOF:
     """Steady state per newton of operator force.
 
     Attributes
@@ -140,7 +140,9 @@ class SteadyState:
     q2_m_per_N: float
 
 
-def analytic_steady_state(params: TeleoperatorParams, ke: float, controller: str) -> SteadyState:
+def analytic_steady_state(
+    params: TeleoperatorParams, ke: float, controller: str
+) -> SteadyState1DOF:
     """Closed-form steady state (module docstring) of ``"proposed"`` or ``"conventional"``.
 
     Raises
@@ -162,7 +164,7 @@ def analytic_steady_state(params: TeleoperatorParams, ke: float, controller: str
                              "use linear_steady_state")
     q2 = 1.0 / (ke * ratio)  # −fe = fh/ratio = ke q2
     q1 = q2 + 1.0 / (kl * ratio)  # fl = −fe
-    return SteadyState(controller, kt, ratio, 1.0 / kt, q1, q2)
+    return SteadyState1DOF(controller, kt, ratio, 1.0 / kt, q1, q2)
 
 
 def _closed_loop_matrices(
@@ -181,7 +183,7 @@ def _closed_loop_matrices(
 
 def linear_steady_state(
     params: TeleoperatorParams, ke: float, controller: str, *, derivative: str = "exact"
-) -> SteadyState:
+) -> SteadyState1DOF:
     """Steady state of any registered controller from ``0 = A z + b fh`` (fh = 1 N)."""
     cl = _closed_loop_matrices(params, check_positive("ke", ke), controller, None,
                                derivative=derivative)
@@ -190,10 +192,10 @@ def linear_steady_state(
         z = np.linalg.solve(a, -bh)
     except np.linalg.LinAlgError:
         raise ConvergenceError("closed loop has no unique steady state (singular)") from None
-    return SteadyState(controller, 1.0 / z[0], 1.0 / (ke * z[4]), z[0], z[2], z[4])
+    return SteadyState1DOF(controller, 1.0 / z[P], 1.0 / (ke * z[Q2]), z[P], z[Q1], z[Q2])
 
 
-def settling_time(
+def modal_settling_time(
     params: TeleoperatorParams, ke: float, controller: str, *, rate_hz: float | None = None,
     delay_samples: int = 0, derivative: str = "exact", tau_d_s: float = 1e-3,
     rtol: float = 1e-7,
@@ -256,7 +258,7 @@ def measured_stiffness(
 ) -> MeasuredStiffness:
     """Hold ``fh = force_N`` from t = 0 until steady state; ``kt = fh/p``, ratio ``fh/(−fe)``.
 
-    The run lasts :func:`settling_time` (slowest mode decayed by ``rtol``, computed for
+    The run lasts :func:`modal_settling_time` (slowest mode decayed by ``rtol``, computed for
     the environment's stiffness) plus 10 %.
 
     Parameters
@@ -291,7 +293,7 @@ def measured_stiffness(
     if not force_N or not math.isfinite(force_N):
         raise ParameterError("force_N", f"must be finite and non-zero, got {force_N}")
     try:
-        t_set = settling_time(params, max(law.ke, 1e-9), spec.unpack()[0], rate_hz=rate_hz,
+        t_set = modal_settling_time(params, max(law.ke, 1e-9), spec.unpack()[0], rate_hz=rate_hz,
                               delay_samples=spec.delay_samples, derivative=spec.derivative,
                               tau_d_s=spec.tau_d_s, rtol=rtol)
     except SimulationDivergedError:
