@@ -56,9 +56,12 @@ _LAZY: dict[str, str] = {
         "flexteleop.onedof.controllers",
     ),
     **dict.fromkeys(
-        ["simulate_1dof", "SimulationResult", "Scenario", "load_scenario", "LoopSpec",
-         "Continuous", "Digital"],
+        ["simulate_1dof", "SimulationResult", "Scenario", "LoopSpec", "Continuous", "Digital"],
         "flexteleop.onedof",
+    ),
+    **dict.fromkeys(
+        ["load_scenario", "parse_scenario", "shipped_scenarios"],
+        "flexteleop.scenarios",
     ),
     "FeedforwardController": "flexteleop.onedof.controllers",
     **dict.fromkeys(

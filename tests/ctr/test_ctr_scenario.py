@@ -36,12 +36,8 @@ from flexteleop.mechanics.tubes.pair import (
     PAPER_SEC4E_TARGET_Z,
     TubePair,
 )
-from flexteleop.onedof.scenario import (
-    Scenario,
-    load_scenario,
-    parse_scenario,
-    shipped_scenarios,
-)
+from flexteleop.onedof.scenario import Scenario
+from flexteleop.scenarios import load_scenario, parse_scenario, shipped_scenarios
 
 J0 = "[1.0471975511965976, -1.0471975511965976, 0.04272755387327972]"
 

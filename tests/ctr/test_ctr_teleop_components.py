@@ -144,7 +144,7 @@ def test_bad_parameters_raise():
 
 
 def test_result_files_round_trip(tmp_path):
-    from flexteleop.onedof import load_scenario
+    from flexteleop.scenarios import load_scenario
 
     res = load_scenario("fig11", kind="ctr").with_duration(0.005).run()
     cols = res.to_columns()

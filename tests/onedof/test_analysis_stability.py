@@ -80,7 +80,7 @@ def _simulated_growth(params, t_end=10.0):
         from flexteleop.errors import SimulationDivergedError
         from flexteleop.onedof import simulate_1dof
         from flexteleop.onedof.environment import LinearSpring
-        from flexteleop.onedof.operator import Constant
+        from flexteleop.operators import Constant
 
         try:
             r = simulate_1dof(

@@ -6,7 +6,7 @@ import pytest
 
 from flexteleop import ScenarioError
 from flexteleop.onedof import KelvinVoigt, LinearSpring, SampledForce, Sinusoid
-from flexteleop.onedof.scenario import load_scenario, parse_scenario, shipped_scenarios
+from flexteleop.scenarios import load_scenario, parse_scenario, shipped_scenarios
 
 GOOD = """
 [scenario]

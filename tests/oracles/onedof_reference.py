@@ -17,10 +17,10 @@ from scipy.integrate import solve_ivp
 from flexteleop.errors import ConvergenceError
 from flexteleop.onedof.controllers.base import make_controller
 from flexteleop.onedof.environment import Environment1DOF
-from flexteleop.onedof.operator import OperatorForce
 from flexteleop.onedof.params import TeleoperatorParams
 from flexteleop.onedof.plant import DQ2, Q2, Plant1DOF
 from flexteleop.onedof.sensor import measure
+from flexteleop.operators import OperatorForce
 
 __all__ = ["reference_rhs", "simulate_1dof_reference"]
 

@@ -21,12 +21,12 @@ from flexteleop.bench.registry import BenchRow, register_suite, time_call
 from flexteleop.onedof.closed_loop import continuous_closed_loop, digital_closed_loop
 from flexteleop.onedof.controllers.base import make_controller
 from flexteleop.onedof.environment import LinearSpring
-from flexteleop.onedof.operator import Sinusoid
 from flexteleop.onedof.params import TeleoperatorParams
 from flexteleop.onedof.plant import Plant1DOF
 from flexteleop.onedof.sensor import measure_positions
 from flexteleop.onedof.simulate import simulate_1dof
 from flexteleop.onedof.spec import LoopSpec
+from flexteleop.operators import Sinusoid
 
 DURATION_S = 10.0
 

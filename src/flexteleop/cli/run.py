@@ -20,7 +20,8 @@ from flexteleop._validation import check_positive
 from flexteleop.cli._callback_progress import callback_progress
 from flexteleop.cli._common import emit_json, is_quiet
 from flexteleop.files import write_bytes_atomic, write_csv, write_json, write_npz
-from flexteleop.onedof.scenario import Scenario, load_scenario
+from flexteleop.onedof.scenario import Scenario
+from flexteleop.scenarios import load_scenario
 
 
 def _summary_1dof(sc: Scenario, res: Any) -> dict[str, Any]:

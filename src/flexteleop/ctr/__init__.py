@@ -13,7 +13,7 @@ Parts, each replaceable through a Protocol (see ``docs/ctr-teleop.md``):
   :func:`transmitted_stiffness`;
 * scenario files (``kind = "ctr"``): :class:`CtrScenario`, :func:`parse_ctr_scenario`,
   :func:`ctr_result_columns`, :func:`ctr_run_metrics` (load them with
-  :func:`flexteleop.onedof.load_scenario`; format in ``docs/scenarios.md``).
+  :func:`flexteleop.scenarios.load_scenario`; format in ``docs/scenarios.md``).
 """
 
 from __future__ import annotations

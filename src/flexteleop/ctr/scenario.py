@@ -32,7 +32,8 @@ from flexteleop.ctr.sensor import MIN_STATIONS, BackboneShapeSensor
 from flexteleop.ctr.simulate import CtrSimulationResult, settling_time, simulate_ctr_teleop
 from flexteleop.errors import ParameterError
 from flexteleop.mechanics.tubes.pair import JointLimits, Tube, TubePair
-from flexteleop.onedof.operator import OperatorForce
+from flexteleop.operators import OperatorForce
+from flexteleop.scenarios import SCENARIO_KINDS
 from flexteleop.scenarios._reader import ScenarioReader, read_operator, scenario_kind
 
 __all__ = [
@@ -585,3 +586,5 @@ def parse_ctr_scenario(data: Mapping[str, Any], source: str = "<string>",
         source=source,
     )
 
+
+SCENARIO_KINDS.add("ctr", parse_ctr_scenario)

@@ -23,7 +23,7 @@ from flexteleop.ctr.scenario import (
     ctr_run_metrics,
 )
 from flexteleop.figures.registry import FigureConfig, FigureResult, register
-from flexteleop.onedof.scenario import load_scenario
+from flexteleop.scenarios import load_scenario
 
 __all__ = ["fig11", "fig11_scenario", "fig12", "free_space_run"]
 

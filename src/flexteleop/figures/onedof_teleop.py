@@ -25,11 +25,12 @@ from flexteleop.onedof.analysis.force_displacement import (
 )
 from flexteleop.onedof.analysis.steady_state import analytic_steady_state, measured_stiffness
 from flexteleop.onedof.analysis.transparency import transmitted_impedance
-from flexteleop.onedof.operator import Sinusoid
-from flexteleop.onedof.scenario import Scenario, load_scenario
+from flexteleop.onedof.scenario import Scenario
 from flexteleop.onedof.simulate import simulate_1dof
 from flexteleop.onedof.spec import LoopSpec
+from flexteleop.operators import Sinusoid
 from flexteleop.plotting.onedof_teleop import plot_force_displacement
+from flexteleop.scenarios import load_scenario
 
 __all__ = ["digital_rate_check", "figure_3", "figure_4", "force_displacement_figure"]
 

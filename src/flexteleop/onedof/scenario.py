@@ -111,32 +111,21 @@ import dataclasses
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar, Literal, overload
+from typing import Any, ClassVar
 
-from flexteleop.errors import ParameterError, ScenarioError, UnknownNameError
+from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof.controllers.base import DERIVATIVES
 from flexteleop.onedof.environment import ENVIRONMENTS, Environment1DOF
-from flexteleop.onedof.operator import OperatorForce
 from flexteleop.onedof.params import PAPER_PARAMETER_NAMES, TeleoperatorParams
 from flexteleop.onedof.simulate import SimulationResult, simulate_1dof
 from flexteleop.onedof.spec import LoopSpec
-from flexteleop.scenarios._reader import (
-    ScenarioReader,
-    read_operator,
-    read_scenario_file,
-    scenario_kind,
-    shipped_scenarios,
-)
-
-if TYPE_CHECKING:
-    from flexteleop.ctr.scenario import CtrScenario
+from flexteleop.operators import OperatorForce
+from flexteleop.scenarios import SCENARIO_KINDS
+from flexteleop.scenarios._reader import ScenarioReader, read_operator, scenario_kind
 
 __all__ = [
     "Scenario",
-    "load_scenario",
     "parse_1dof_scenario",
-    "parse_scenario",
-    "shipped_scenarios",
 ]
 
 _SECTIONS = ("scenario", "params", "controller", "environment", "operator")
@@ -259,83 +248,4 @@ def _controller_spec(params: TeleoperatorParams, controller: str, rate: float | 
         raise ParameterError("name", str(exc)) from None
 
 
-def _parse(data: Mapping[str, Any], source: str, base_dir: str | os.PathLike[str] | None,
-           kind: str | None) -> Scenario | CtrScenario:
-    found = scenario_kind(data, source)
-    if kind is not None and found != kind:
-        raise ScenarioError(f"{source}: [scenario] kind: expected a {kind} scenario, "
-                            f"got {found!r}")
-    if found == "ctr":
-        from flexteleop.ctr.scenario import parse_ctr_scenario
-
-        return parse_ctr_scenario(data, source, base_dir)
-    return parse_1dof_scenario(data, source, base_dir)
-
-
-@overload
-def parse_scenario(data: Mapping[str, Any], source: str = ...,
-                   base_dir: str | os.PathLike[str] | None = ..., *,
-                   kind: Literal["1dof"]) -> Scenario: ...
-@overload
-def parse_scenario(data: Mapping[str, Any], source: str = ...,
-                   base_dir: str | os.PathLike[str] | None = ..., *,
-                   kind: Literal["ctr"]) -> CtrScenario: ...
-@overload
-def parse_scenario(data: Mapping[str, Any], source: str = ...,
-                   base_dir: str | os.PathLike[str] | None = ..., *,
-                   kind: None = ...) -> Scenario | CtrScenario: ...
-def parse_scenario(data: Mapping[str, Any], source: str = "<string>",
-                   base_dir: str | os.PathLike[str] | None = None, *,
-                   kind: str | None = None) -> Scenario | CtrScenario:
-    """Validate a parsed TOML mapping of either kind (``[scenario] kind``).
-
-    Parameters
-    ----------
-    data : mapping
-        Parsed TOML.
-    source : str
-        File name for messages.
-    base_dir : path, optional
-        Folder against which relative data files (``csv``) resolve.
-    kind : {"1dof", "ctr"}, optional
-        Require this kind (a file of the other kind is a ScenarioError).
-
-    Returns
-    -------
-    Scenario or CtrScenario
-    """
-    return _parse(data, source, base_dir, kind)
-
-
-@overload
-def load_scenario(path_or_name: str | os.PathLike[str], *,
-                  kind: Literal["1dof"]) -> Scenario: ...
-@overload
-def load_scenario(path_or_name: str | os.PathLike[str], *,
-                  kind: Literal["ctr"]) -> CtrScenario: ...
-@overload
-def load_scenario(path_or_name: str | os.PathLike[str], *,
-                  kind: None = ...) -> Scenario | CtrScenario: ...
-def load_scenario(path_or_name: str | os.PathLike[str], *,
-                  kind: str | None = None) -> Scenario | CtrScenario:
-    """Load and validate a scenario file, or a shipped one by name (``"fig3"``).
-
-    Parameters
-    ----------
-    path_or_name : str or path
-        A TOML file, or the name of a shipped scenario (:func:`shipped_scenarios`).
-    kind : {"1dof", "ctr"}, optional
-        Require this kind.
-
-    Returns
-    -------
-    Scenario or CtrScenario
-        By the file's ``[scenario] kind`` (default ``"1dof"``).
-
-    Raises
-    ------
-    ScenarioError
-        If the file is missing, is not valid TOML, or fails validation.
-    """
-    data, source, base = read_scenario_file(path_or_name)
-    return _parse(data, source, base, kind)
+SCENARIO_KINDS.add("1dof", parse_1dof_scenario)

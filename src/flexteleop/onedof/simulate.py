@@ -45,11 +45,11 @@ from flexteleop.onedof.closed_loop import (
     digital_closed_loop,
 )
 from flexteleop.onedof.environment import ContactLaw, Environment1DOF
-from flexteleop.onedof.operator import OperatorForce
 from flexteleop.onedof.params import TeleoperatorParams
 from flexteleop.onedof.plant import DP, DQ1, DQ2, POSITIONS, Q1, Q2, P, Plant1DOF
 from flexteleop.onedof.sensor import measure
 from flexteleop.onedof.spec import LoopSpec
+from flexteleop.operators import OperatorForce
 
 __all__ = ["DIVERGENCE_BOUND", "SimulationResult", "simulate_1dof"]
 

@@ -1,6 +1,6 @@
 """Pieces shared by every scenario parser: reading the TOML, typed key checks, errors.
 
-Both scenario kinds (``flexteleop.onedof.scenario`` for 1-DOF runs,
+Every scenario kind (``flexteleop.onedof.scenario`` for 1-DOF runs,
 ``flexteleop.ctr`` for the concentric tube robot) validate through
 :class:`ScenarioReader`, so every problem is reported the same way: a
 :class:`~flexteleop.errors.ScenarioError` whose message starts with the file, then
@@ -21,7 +21,6 @@ from typing import Any
 from flexteleop.errors import FlexTeleopError, ScenarioError
 
 __all__ = [
-    "KINDS",
     "ScenarioHeader",
     "ScenarioReader",
     "read_operator",
@@ -29,9 +28,6 @@ __all__ = [
     "scenario_kind",
     "shipped_scenarios",
 ]
-
-#: Scenario kinds: the value of ``[scenario] kind`` (default ``"1dof"``).
-KINDS = ("1dof", "ctr")
 
 #: Keys of ``[scenario]`` common to every kind.
 HEADER_KEYS = ("kind", "name", "description", "duration_s")
@@ -220,12 +216,16 @@ class ScenarioReader:
             raise self.fail(section, name, message) from None
 
 
-def scenario_kind(data: Mapping[str, Any], source: str = "<string>") -> str:
-    """The kind of a parsed scenario: ``[scenario] kind``, default ``"1dof"``."""
+def scenario_kind(data: Mapping[str, Any], source: str = "<string>",
+                  known: Sequence[str] | None = None) -> str:
+    """The kind of a parsed scenario: ``[scenario] kind``, default ``"1dof"``.
+
+    ``known`` lists the accepted kinds (default: any string).
+    """
     sc = data.get("scenario", {})
     if not isinstance(sc, dict) or "kind" not in sc:
         return "1dof"
-    return ScenarioReader(source, data).string("scenario", "kind", sc["kind"], KINDS)
+    return ScenarioReader(source, data).string("scenario", "kind", sc["kind"], known)
 
 
 def shipped_scenarios() -> list[str]:
@@ -277,7 +277,7 @@ def read_operator(rd: ScenarioReader, section: str, fields: Mapping[str, Any],
                   ) -> Any:
     """A 1-DOF operator force profile from a table with ``type`` (``OPERATORS``) and the
     fields of that class; a ``samples`` profile reads ``csv`` (relative to ``base_dir``)."""
-    from flexteleop.onedof.operator import OPERATORS, SampledForce
+    from flexteleop.operators import OPERATORS, SampledForce
 
     fields = dict(fields)
     op_type = rd.string(section, "type",

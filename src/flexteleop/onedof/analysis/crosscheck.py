@@ -115,7 +115,7 @@ def _simulate(
 
 def _operator(kind: str, amplitude: float, omega: float, backend: str) -> object:
     if _backend(backend) == "simulator":
-        from flexteleop.onedof import operator as op
+        from flexteleop import operators as op
 
         if kind == "sine":
             return op.Sinusoid(amplitude, omega / (2.0 * math.pi))  # type: ignore[attr-defined]

@@ -41,10 +41,10 @@ from flexteleop.onedof.controllers.position_exchange import (
     ProposedController,
 )
 from flexteleop.onedof.environment import LinearSpring
-from flexteleop.onedof.operator import Constant
 from flexteleop.onedof.params import TeleoperatorParams
 from flexteleop.onedof.plant import Q1, Q2, P, Plant1DOF
 from flexteleop.onedof.spec import LoopSpec
+from flexteleop.operators import Constant
 
 __all__ = [
     "MeasuredStiffness",

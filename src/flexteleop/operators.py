@@ -1,4 +1,7 @@
-"""Operator force profiles ``fh(t)`` applied to the master, N (pushing in is positive).
+"""Scripted operators: force profiles ``fh(t)`` applied to a master, N (pushing in positive).
+
+Shared by every system: the 1-DOF master takes ``fh(t)`` directly, the CTR dynamic master
+along a direction, and a simulated haptic device replays them.
 
 Each profile is a validated frozen dataclass, callable on a float or an array of times
 (s) and returning N. :func:`make_operator` builds one by type name, as scenario files
