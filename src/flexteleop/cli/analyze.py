@@ -16,7 +16,8 @@ from typing import Any
 import click
 import numpy as np
 
-from flexteleop.cli._common import emit_json, is_quiet, parse_assignments, progress
+from flexteleop.cli._callback_progress import callback_progress
+from flexteleop.cli._common import emit_json, is_quiet, parse_assignments
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.spec import LoopSpec
 
@@ -218,17 +219,10 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
     ylo, yhi = _range(y_range, "--y-range")
     xs = np.logspace(math.log10(xlo), math.log10(xhi), n_points)
     ys = np.logspace(math.log10(ylo), math.log10(yhi), n_points)
-    bar = progress(range(n_points), total=n_points, description="stability map")
-    it = iter(bar)
-
-    def tick(done: int, total: int) -> None:
-        next(it, None)
-
-    m = run(_spec(p, controller, rate_hz, delay_s, derivative, tau_d_s), (x_name, xs),
-            (y_name, ys), ke=ke, be=be, absolute=not no_absolute, n_omega=n_omega,
-            progress=tick)
-    for _ in it:
-        pass
+    with callback_progress("stability map") as cb:
+        m = run(_spec(p, controller, rate_hz, delay_s, derivative, tau_d_s), (x_name, xs),
+                (y_name, ys), ke=ke, be=be, absolute=not no_absolute, n_omega=n_omega,
+                progress=cb)
     X, Y = np.meshgrid(m.x_values, m.y_values)
     table: dict[str, Any] = {
         f"{x_name}_{_unit(x_name)}": X.ravel(), f"{y_name}_{_unit(y_name)}": Y.ravel(),
@@ -294,13 +288,9 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
     except ValueError:
         raise ParameterError("--rates-hz", f"expected numbers, got {rates_hz!r}") from None
     names = controllers or _builtin_controllers()
-    total = len(names) * len(rates)
-    bar = iter(progress(range(total), total=total, description="stiffness limits"))
-    def tick(done: int, total: int) -> None:
-        next(bar, None)
-
-    lim = stiffness_limit_vs_rate(p, rates, controllers=tuple(names), delay_s=delay_s,
-                                  progress=tick)
+    with callback_progress("stiffness limits") as cb:
+        lim = stiffness_limit_vs_rate(p, rates, controllers=tuple(names), delay_s=delay_s,
+                                      progress=cb)
     slow = {c: rate_stability_threshold(p, ke=ke, be=be, controller=c) for c in names}
     if out is not None:
         from flexteleop.plotting.onedof_analysis import plot_stiffness_limit

@@ -109,10 +109,11 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from flexteleop.core.progress import Progress
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof.controllers.base import DERIVATIVES
 from flexteleop.onedof.environment import ENVIRONMENTS, Environment1DOF
@@ -182,7 +183,7 @@ class Scenario:
             delay_s=self.delay_s, derivative=self.derivative, tau_d_s=self.tau_d_s,
             environment=self.environment)
 
-    def run(self, progress: Callable[[float], object] | None = None) -> SimulationResult:
+    def run(self, progress: Progress | None = None) -> SimulationResult:
         """Simulate this scenario with :func:`simulate_1dof`."""
         return simulate_1dof(self.spec, self.operator, duration_s=self.duration_s,
                              output_dt_s=self.output_dt_s, progress=progress)

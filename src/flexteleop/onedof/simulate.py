@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from flexteleop._validation import check_positive
+from flexteleop.core.progress import Progress
 from flexteleop.errors import (
     ConvergenceError,
     ParameterError,
@@ -199,7 +200,7 @@ def _run(
     t: NDArray[np.float64],
     law: ContactLaw,
     fallback: Callable[[int, NDArray[np.float64]], NDArray[np.float64]],
-    progress: Callable[[float], object] | None,
+    progress: Progress | None,
     stride: int,
 ) -> tuple[NDArray[np.float64], int]:
     """Advance from ``z0`` over the grid ``t``; return every ``stride``-th state and #switches.
@@ -254,7 +255,7 @@ def simulate_1dof(
     *,
     duration_s: float,
     output_dt_s: float | None = None,
-    progress: Callable[[float], object] | None = None,
+    progress: Progress | None = None,
 ) -> SimulationResult:
     """Simulate plant + environment + operator + controller from rest at zero.
 

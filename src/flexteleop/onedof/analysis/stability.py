@@ -10,13 +10,14 @@ continuous and for the digital (ZOH + discrete controller) closed loop.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_finite_array, check_nonnegative, check_positive
+from flexteleop.core.progress import Progress
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.passivity import default_omega_range, frequency_grid, min_eta_batch
 from flexteleop.onedof.linear import (
@@ -43,7 +44,6 @@ __all__ = [
     "stiffness_limit_vs_rate",
 ]
 
-Progress = Callable[[int, int], None]
 
 
 @dataclass(frozen=True)
@@ -219,7 +219,8 @@ def stability_map(
         Frequency grid for the criterion, rad/s (default: ``n_omega`` log points over
         :func:`~flexteleop.onedof.analysis.passivity.default_omega_range`).
     progress : callable, optional
-        ``progress(done, total)`` after each row of the map.
+        ``progress(fraction)`` after each row of the map
+        (:class:`~flexteleop.core.progress.Progress`).
 
     Returns
     -------
@@ -267,7 +268,7 @@ def stability_map(
                                    tau_d_s)
             min_eta[j], abs_ok[j] = np.broadcast_to(me, (nx,)), np.broadcast_to(ok & ops, (nx,))
         if progress is not None:
-            progress(j + 1, ny)
+            progress((j + 1) / ny)
     return StabilityMap(xn, xv, yn, yv, stable, margin, abs_ok, min_eta, w, controller,
                         rate_hz, float(delay_s), ke)
 
@@ -384,7 +385,7 @@ def stiffness_limit_vs_rate(
             )
             done += 1
             if progress is not None:
-                progress(done, total)
+                progress(done / total)
         out[c] = vals
     cont = {c: max_stable_stiffness(LoopSpec.from_options(params, controller=c), ke_range=ke_range)
             for c in controllers}

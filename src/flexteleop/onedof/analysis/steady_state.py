@@ -27,13 +27,13 @@ Three independent routes, which the tests set against each other:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
 
 from flexteleop._validation import check_positive
+from flexteleop.core.progress import Progress
 from flexteleop.errors import ConvergenceError, ParameterError, SimulationDivergedError
 from flexteleop.onedof.controllers.base import get_controller_class, make_controller
 from flexteleop.onedof.controllers.position_exchange import (
@@ -254,7 +254,7 @@ def measured_stiffness(
     force_N: float = 1.0,
     rtol: float = 1e-7,
     max_duration_s: float = 1e5,
-    progress: Callable[[float], object] | None = None,
+    progress: Progress | None = None,
 ) -> MeasuredStiffness:
     """Hold ``fh = force_N`` from t = 0 until steady state; ``kt = fh/p``, ratio ``fh/(−fe)``.
 
