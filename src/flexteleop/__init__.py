@@ -81,7 +81,7 @@ _LAZY: dict[str, str] = {
         "flexteleop.mechanics.rod",
     ),
     **dict.fromkeys(
-        ["Tube", "TubePair", "JointLimits", "forward_kinematics", "inverse_kinematics",
+        ["PairTube", "TubePair", "JointLimits", "forward_kinematics", "inverse_kinematics",
          "backbone"],
         "flexteleop.mechanics.tubes.pair",
     ),

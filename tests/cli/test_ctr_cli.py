@@ -10,7 +10,7 @@ from flexteleop.cli.main import main
 from flexteleop.mechanics.tubes.pair import (
     PAPER_SEC4E_INITIAL_JOINTS,
     JointLimits,
-    Tube,
+    PairTube,
     TubePair,
     forward_kinematics,
     inverse_kinematics,
@@ -30,7 +30,7 @@ def run(capsys, *args):
 
 
 def lib_pair(length=1.0, lmax=None):
-    return TubePair(Tube.niti(2e-4, 12.0, length), Tube.niti(3.5e-4, 20.0, length),
+    return TubePair(PairTube.niti(2e-4, 12.0, length), PairTube.niti(3.5e-4, 20.0, length),
                     JointLimits(length_max=lmax))
 
 

@@ -33,7 +33,7 @@ def _pair(
     length_max: float | None = None,
 ) -> TubePair:
     # Imported here, not at module level: keeps `flexteleop --help` free of numba.
-    from flexteleop.mechanics.tubes.pair import NITI_POISSON_RATIO, JointLimits, Tube, TubePair
+    from flexteleop.mechanics.tubes.pair import NITI_POISSON_RATIO, JointLimits, PairTube, TubePair
 
     ei = parse_vector("--bending-stiffness", bending, 2)
     kb = parse_vector("--precurvature", precurvature, 2)
@@ -54,7 +54,7 @@ def _pair(
         tl = check_positive("--tube-length", tube_length)
     if lmax is not None and lmax < lmin:
         raise ParameterError("--length-max", f"must be >= --length-min = {lmin} m, got {lmax}")
-    tubes = [Tube(EI=ei[i], GJ=gj[i], precurvature=kb[i], length=tl) for i in range(2)]
+    tubes = [PairTube(EI=ei[i], GJ=gj[i], precurvature=kb[i], length=tl) for i in range(2)]
     return TubePair(tubes[0], tubes[1], JointLimits(length_min=lmin, length_max=lmax))
 
 

@@ -31,7 +31,7 @@ from flexteleop.ctr.plant import CtrSlave, JointDynamics, MasslessJoints, RodMet
 from flexteleop.ctr.sensor import MIN_STATIONS, BackboneShapeSensor
 from flexteleop.ctr.simulate import CtrSimulationResult, settling_time, simulate_ctr_teleop
 from flexteleop.errors import ParameterError
-from flexteleop.mechanics.tubes.pair import JointLimits, Tube, TubePair
+from flexteleop.mechanics.tubes.pair import JointLimits, PairTube, TubePair
 from flexteleop.operators import OperatorForce
 from flexteleop.scenarios import SCENARIO_KINDS
 from flexteleop.scenarios._reader import ScenarioReader, read_operator, scenario_kind
@@ -394,7 +394,7 @@ def _tubes(rd: _CtrReader, data: Mapping[str, Any]) -> TubePair:
         for key in ("tube1", "tube2"):
             fields = rd.table(f"tubes.{key}", rd.required(
                 "tubes", sec, key, "a table EI, GJ, precurvature, length, or preset"), None)
-            tubes_list.append(rd.build(f"tubes.{key}", Tube, fields, also_known=()))
+            tubes_list.append(rd.build(f"tubes.{key}", PairTube, fields, also_known=()))
         tubes = (tubes_list[0], tubes_list[1])
     limits = limits if limits is not None else JointLimits()
     try:

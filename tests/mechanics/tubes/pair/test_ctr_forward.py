@@ -19,7 +19,7 @@ from scipy.linalg import expm
 from flexteleop.errors import ParameterError
 from flexteleop.mechanics.tubes.pair import (
     JointLimits,
-    Tube,
+    PairTube,
     TubePair,
     backbone,
     forward_kinematics,
@@ -31,8 +31,8 @@ from flexteleop.mechanics.tubes.pair import (
 from flexteleop.mechanics.tubes.pair._kernels import sinc, versine
 
 UNBALANCED = TubePair(
-    Tube(EI=2.0e-4, GJ=1.5e-4, precurvature=12.0, length=0.15),
-    Tube(EI=3.5e-4, GJ=2.7e-4, precurvature=20.0, length=0.12),
+    PairTube(EI=2.0e-4, GJ=1.5e-4, precurvature=12.0, length=0.15),
+    PairTube(EI=3.5e-4, GJ=2.7e-4, precurvature=20.0, length=0.12),
 )
 BALANCED = TubePair.balanced(EI=1.5e-4, GJ=1.5e-4, precurvature=15.0, length=0.1)
 angles = st.floats(-2 * math.pi, 2 * math.pi, allow_nan=False)
@@ -217,12 +217,12 @@ def test_forward_kinematics_many_equals_single_calls():
 @pytest.mark.parametrize(
     ("call", "name"),
     [
-        (lambda: Tube(EI=0.0, GJ=1.0, precurvature=1.0, length=0.1), "EI"),
-        (lambda: Tube(EI=1.0, GJ=-1.0, precurvature=1.0, length=0.1), "GJ"),
-        (lambda: Tube(EI=1.0, GJ=1.0, precurvature=-1.0, length=0.1), "precurvature"),
-        (lambda: Tube(EI=1.0, GJ=1.0, precurvature=1.0, length=math.nan), "length"),
-        (lambda: Tube(EI=math.inf, GJ=1.0, precurvature=1.0, length=0.1), "EI"),
-        (lambda: Tube.niti(EI=1.0, precurvature=1.0, length=0.1, poisson_ratio=0.7),
+        (lambda: PairTube(EI=0.0, GJ=1.0, precurvature=1.0, length=0.1), "EI"),
+        (lambda: PairTube(EI=1.0, GJ=-1.0, precurvature=1.0, length=0.1), "GJ"),
+        (lambda: PairTube(EI=1.0, GJ=1.0, precurvature=-1.0, length=0.1), "precurvature"),
+        (lambda: PairTube(EI=1.0, GJ=1.0, precurvature=1.0, length=math.nan), "length"),
+        (lambda: PairTube(EI=math.inf, GJ=1.0, precurvature=1.0, length=0.1), "EI"),
+        (lambda: PairTube.niti(EI=1.0, precurvature=1.0, length=0.1, poisson_ratio=0.7),
          "poisson_ratio"),
         (lambda: JointLimits(length_min=-0.1), "length_min"),
         (lambda: JointLimits(length_min=0.2, length_max=0.1), "length_max"),
@@ -248,7 +248,7 @@ def test_bad_input_raises_parameter_error_naming_it(call, name):
 
 
 def test_niti_default_torsional_stiffness():
-    t = Tube.niti(EI=1.3e-4, precurvature=10.0, length=0.1)
+    t = PairTube.niti(EI=1.3e-4, precurvature=10.0, length=0.1)
     assert t.GJ == pytest.approx(1.3e-4 / 1.3)
     limits = JointLimits(theta1=(-1.0, 1.0))
     pair = TubePair(t, t, limits)

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from flexteleop.errors import ParameterError, UnreachableTargetError
 from flexteleop.mechanics.tubes.pair import (
     JointLimits,
-    Tube,
+    PairTube,
     TubePair,
     forward_kinematics,
     forward_kinematics_many,
@@ -24,8 +24,8 @@ from flexteleop.mechanics.tubes.pair import (
 
 BALANCED = TubePair.paper_sec4e()
 UNBALANCED = TubePair(
-    Tube(EI=2.0e-4, GJ=1.5e-4, precurvature=12.0, length=0.15),
-    Tube(EI=3.5e-4, GJ=2.7e-4, precurvature=20.0, length=0.12),
+    PairTube(EI=2.0e-4, GJ=1.5e-4, precurvature=12.0, length=0.15),
+    PairTube(EI=3.5e-4, GJ=2.7e-4, precurvature=20.0, length=0.12),
     JointLimits(length_min=0.01),
 )
 LOOPING = TubePair.balanced(1e-4, 1e-4, 40.0, 0.3)  # can bend past a half turn

@@ -1,6 +1,6 @@
 """Kinematics of a variable-curvature concentric tube pair (paper Sec. IV-B).
 
-Public API: parameters (:class:`Tube`, :class:`JointLimits`, :class:`TubePair`),
+Public API: parameters (:class:`PairTube`, :class:`JointLimits`, :class:`TubePair`),
 forward kinematics (:func:`resultant_curvature`, :func:`forward_kinematics`,
 :func:`backbone`, :func:`tip_jacobian`), closed-form inverse kinematics
 (:func:`inverse_kinematics`), and unvalidated fast paths for a 1 kHz control loop
@@ -51,7 +51,7 @@ from flexteleop.mechanics.tubes.pair._params import (
     PAPER_SEC4E_INITIAL_TIP_Z,
     PAPER_SEC4E_TARGET_Z,
     JointLimits,
-    Tube,
+    PairTube,
     TubePair,
 )
 
@@ -65,7 +65,7 @@ __all__ = [
     "IKResult",
     "JointLimits",
     "TipPose",
-    "Tube",
+    "PairTube",
     "TubePair",
     "backbone",
     "forward_kinematics",

@@ -24,7 +24,7 @@ __all__ = [
     "PAPER_SEC4E_INITIAL_TIP_Z",
     "PAPER_SEC4E_TARGET_Z",
     "JointLimits",
-    "Tube",
+    "PairTube",
     "TubePair",
 ]
 
@@ -55,7 +55,7 @@ PAPER_SEC4E_INITIAL_JOINTS: tuple[float, float, float] = (
 
 
 @dataclass(frozen=True)
-class Tube:
+class PairTube:
     """One precurved tube of a concentric tube robot.
 
     Parameters
@@ -73,7 +73,7 @@ class Tube:
 
     Examples
     --------
-    >>> Tube(EI=1.5e-4, GJ=1.5e-4, precurvature=15.0, length=0.1).precurvature
+    >>> PairTube(EI=1.5e-4, GJ=1.5e-4, precurvature=15.0, length=0.1).precurvature
     15.0
     """
 
@@ -92,7 +92,7 @@ class Tube:
 
     @classmethod
     def niti(cls, EI: float, precurvature: float, length: float, *,
-             poisson_ratio: float = NITI_POISSON_RATIO) -> Tube:
+             poisson_ratio: float = NITI_POISSON_RATIO) -> PairTube:
         """A tube whose torsional stiffness is ``GJ = EI / (1 + ν)`` (ν = 0.3 by default).
 
         Parameters
@@ -170,9 +170,9 @@ class TubePair:
 
     Parameters
     ----------
-    tube1 : Tube
+    tube1 : PairTube
         Inner tube (joint angle θ1).
-    tube2 : Tube
+    tube2 : PairTube
         Outer tube (joint angle θ2).
     limits : JointLimits
         Joint limits; ``length_max=None`` is replaced by the shorter tube's length.
@@ -186,14 +186,14 @@ class TubePair:
     0.1
     """
 
-    tube1: Tube
-    tube2: Tube
+    tube1: PairTube
+    tube2: PairTube
     limits: JointLimits = field(default_factory=JointLimits)
 
     def __post_init__(self) -> None:
         for name in ("tube1", "tube2"):
-            if not isinstance(getattr(self, name), Tube):
-                raise ParameterError(name, f"must be a Tube, got {type(getattr(self, name))}")
+            if not isinstance(getattr(self, name), PairTube):
+                raise ParameterError(name, f"must be a PairTube, got {type(getattr(self, name))}")
         if not isinstance(self.limits, JointLimits):
             raise ParameterError("limits", f"must be JointLimits, got {type(self.limits)}")
         shortest = min(self.tube1.length, self.tube2.length)
@@ -236,7 +236,7 @@ class TubePair:
         limits : JointLimits, optional
             Joint limits (default: full turns, extension in [0, length]).
         """
-        tube = Tube(EI=EI, GJ=GJ, precurvature=precurvature, length=length)
+        tube = PairTube(EI=EI, GJ=GJ, precurvature=precurvature, length=length)
         return cls(tube, tube, JointLimits() if limits is None else limits)
 
     @classmethod
