@@ -15,6 +15,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from flexteleop.core.interfaces import MasterReading
+
 __all__ = [
     "Contact",
     "CtrCommand",
@@ -25,6 +27,7 @@ __all__ = [
     "MasterReading",
     "ShapeReading",
     "ShapeSensor",
+    "SimulatedSlave",
     "Slave",
     "SlaveBackbone",
 ]
@@ -63,14 +66,6 @@ class ShapeReading:
     def tip(self) -> Array:
         """Measured tip position ``q``, shape (3,), m."""
         return self.positions[-1]
-
-
-@dataclass(frozen=True)
-class MasterReading:
-    """Master encoder reading: time ``t`` (s) and tip position ``position`` (3,), m."""
-
-    t: float
-    position: Array
 
 
 @dataclass(frozen=True)
@@ -137,6 +132,11 @@ class CtrCommand:
     model_force_clipped: bool = False
     rod_failed: bool = False
 
+    @property
+    def slave_command(self) -> JointCommand:
+        """The command the slave holds over the next period (:attr:`joints`)."""
+        return self.joints
+
 
 @dataclass(frozen=True)
 class Contact:
@@ -190,16 +190,42 @@ class SlaveBackbone:
 
 @runtime_checkable
 class Slave(Protocol):
-    """The slave robot (simulated plant or real device)."""
+    """The slave robot (simulated plant or real device).
+
+    This is all that :func:`~flexteleop.ctr.simulate_ctr_teleop` and the runtime need:
+    a sensor reads :meth:`backbone` and :meth:`joint_positions`, the loop calls
+    :meth:`advance` once per tick.
+    """
 
     @property
-    def time(self) -> float: ...
+    def time(self) -> float:
+        """The slave's time stamp, s (what the sensor stamps its readings with)."""
+        ...
 
-    def backbone(self) -> SlaveBackbone: ...
+    def backbone(self) -> SlaveBackbone:
+        """Current backbone (ground truth, read only by a sensor)."""
+        ...
 
-    def joint_positions(self) -> Array: ...
+    def joint_positions(self) -> Array:
+        """Joint encoders ``[θ1, θ2, l]``, shape (3,), rad, rad, m."""
+        ...
 
-    def advance(self, command: JointCommand, dt: float) -> None: ...
+    def advance(self, command: JointCommand, dt: float) -> None:
+        """Hold ``command`` for ``dt`` seconds."""
+        ...
+
+
+@runtime_checkable
+class SimulatedSlave(Slave, Protocol):
+    """A simulated slave that also knows the tissue force on its tip (ground truth).
+
+    :func:`~flexteleop.ctr.simulate_ctr_teleop` records :meth:`tip_force` when the slave
+    has it, and zeros otherwise.
+    """
+
+    def tip_force(self) -> Array:
+        """Force the environment applies to the tip, shape (3,), N (base frame)."""
+        ...
 
 
 @runtime_checkable

@@ -1,9 +1,14 @@
-"""The fixed-rate simulation loop of the CTR teleoperator.
+"""Simulation of the CTR teleoperator through the one fixed-rate loop.
 
-Per controller tick of length ``h = 1/rate``: the sensor reads the slave, the master
-reports its position, the controller computes its command, the master receives the
-force and the slave's joint drives are integrated exactly over ``h`` with the command
-held, after which the slave's backbone is re-solved under the tissue force.
+:func:`simulate_ctr_teleop` runs :func:`flexteleop.runtime.run_loop` on a
+:class:`~flexteleop.runtime.SimulatedClock`. Per controller tick of length
+``h = 1/rate``: the sensor reads the slave, the master reports its position, the
+controller computes its command, the master receives the force and the slave holds the
+joint command over ``h`` (the simulated :class:`~flexteleop.ctr.CtrSlave` integrates
+its joint drives exactly and re-solves the backbone under the tissue force).
+:class:`CtrGroundTruthRecorder` stores each tick in preallocated arrays; it needs only
+the :class:`~flexteleop.ctr.Slave` Protocol (plus ``tip_force()`` and ``counters`` when
+the slave has them).
 """
 
 from __future__ import annotations
@@ -16,12 +21,23 @@ from pathlib import Path
 import numpy as np
 
 from flexteleop._validation import check_positive
-from flexteleop.ctr.interfaces import Array, CtrController, Master, ShapeSensor
-from flexteleop.ctr.plant import CtrSlave
+from flexteleop.core.interfaces import MasterReading
+from flexteleop.ctr.interfaces import (
+    Array,
+    CtrCommand,
+    CtrController,
+    Master,
+    ShapeReading,
+    ShapeSensor,
+    Slave,
+)
 from flexteleop.errors import SimulationDivergedError
 from flexteleop.files import write_csv, write_npz
+from flexteleop.runtime.clock import SimulatedClock
+from flexteleop.runtime.loop import run_loop
 
-__all__ = ["CtrSimulationResult", "settling_time", "simulate_ctr_teleop"]
+__all__ = ["CtrGroundTruthRecorder", "CtrSimulationResult", "settling_time",
+           "simulate_ctr_teleop"]
 
 
 @dataclass(frozen=True)
@@ -132,8 +148,63 @@ def settling_time(t: Array, x: Array, target: float, band: float) -> float:
     return float(t[0] if idx.size == 0 else t[idx[-1] + 1])
 
 
+class CtrGroundTruthRecorder:
+    """Records a CTR run tick by tick into preallocated arrays (a loop Recorder).
+
+    Parameters
+    ----------
+    n_ticks : int
+        Rows to allocate.
+    snapshot_ticks : mapping of int to float
+        Tick index -> requested time (s) at which to store the true backbone.
+    divergence_bound : float
+        Raise :class:`SimulationDivergedError` if the true tip leaves a ball of this
+        radius (m) around the base, or the master force exceeds ``1e3 × divergence_bound``
+        N, or a recorded signal is not finite.
+    """
+
+    _KEYS = ("p", "q", "qm", "th", "thd", "qd", "fs", "fe")
+
+    def __init__(self, n_ticks: int, snapshot_ticks: dict[int, float] | None = None,
+                 divergence_bound: float = 1.0) -> None:
+        self.rec = {k: np.zeros((n_ticks, 3)) for k in self._KEYS}
+        self.saturated = np.zeros(n_ticks, dtype=bool)
+        self.snapshot_ticks = dict(snapshot_ticks or {})
+        self.snapshot_times: list[float] = []
+        self.snapshots: list[Array] = []
+        self.divergence_bound = float(divergence_bound)
+
+    def record(self, k: int, t: float, master: MasterReading, reading: ShapeReading,
+               command: CtrCommand, plant: Slave) -> None:
+        """Row ``k``; checks that the run stays finite and bounded."""
+        rec = self.rec
+        bb = plant.backbone()
+        tip = bb.positions[-1]
+        tip_force = getattr(plant, "tip_force", None)
+        rec["p"][k], rec["q"][k], rec["qm"][k] = master.position, tip, reading.tip
+        rec["th"][k] = plant.joint_positions()
+        rec["thd"][k], rec["qd"][k] = command.joints.theta_d, command.q_desired
+        rec["fs"][k] = command.master_force
+        rec["fe"][k] = tip_force() if tip_force is not None else 0.0
+        self.saturated[k] = command.saturated
+        if k in self.snapshot_ticks:
+            self.snapshot_times.append(float(t))
+            self.snapshots.append(np.array(bb.positions, dtype=np.float64))
+        finite = all(np.all(np.isfinite(rec[key][k])) for key in rec)
+        if not finite:
+            raise SimulationDivergedError("non-finite signal in the CTR teleoperator", t)
+        q_norm = float(np.linalg.norm(rec["q"][k]))
+        f_norm = float(np.linalg.norm(command.master_force))
+        if q_norm > self.divergence_bound or f_norm > 1e3 * self.divergence_bound:
+            raise SimulationDivergedError(
+                f"CTR teleoperator left its bounded region (|q| = {q_norm:.3g} m,"
+                f" |fs| = {f_norm:.3g} N)",
+                t,
+            )
+
+
 def simulate_ctr_teleop(
-    slave: CtrSlave,
+    slave: Slave,
     sensor: ShapeSensor,
     master: Master,
     controller: CtrController,
@@ -145,10 +216,15 @@ def simulate_ctr_teleop(
 ) -> CtrSimulationResult:
     """Run the teleoperator for ``duration`` seconds at the controller's rate.
 
+    The run goes through :func:`flexteleop.runtime.run_loop` on a simulated clock
+    (one clock for every part: tick ``k`` is at ``k / rate_hz``).
+
     Parameters
     ----------
-    slave : CtrSlave
-        Plant (its ``state()`` is recorded; the controller never sees it).
+    slave : Slave
+        Plant (any :class:`~flexteleop.ctr.Slave`; its backbone tip, joints and, if it
+        has ``tip_force()``, the tissue force are recorded; the controller never sees
+        them).
     sensor : ShapeSensor
         Shape sensor + encoders.
     master : Master
@@ -176,53 +252,24 @@ def simulate_ctr_teleop(
     h = 1.0 / check_positive("rate_hz", controller.rate_hz)
     n = int(round(duration / h)) + 1
     snap_idx = {min(n - 1, max(0, int(round(ts / h)))): ts for ts in snapshot_times}
-    rec = {k: np.zeros((n, 3)) for k in ("p", "q", "qm", "th", "thd", "qd", "fs", "fe")}
-    sat = np.zeros(n, dtype=bool)
-    snaps_t: list[float] = []
-    snaps: list[Array] = []
-    reading = sensor.read(slave)
-    controller.reset(reading, master.read())
-    t: Array = np.arange(n, dtype=np.float64) * h
-    for k in range(n):
-        if k > 0:
-            reading = sensor.read(slave)
-        mr = master.read()
-        cmd = controller.step(reading, mr)
-        st = slave.state()
-        rec["p"][k], rec["q"][k], rec["qm"][k] = mr.position, st.tip, reading.tip
-        rec["th"][k], rec["thd"][k], rec["qd"][k] = st.joints, cmd.joints.theta_d, cmd.q_desired
-        rec["fs"][k], rec["fe"][k] = cmd.master_force, st.tip_force
-        sat[k] = cmd.saturated
-        if k in snap_idx:
-            snaps_t.append(float(t[k]))
-            snaps.append(slave.backbone().positions.copy())
-        finite = all(np.all(np.isfinite(rec[key][k])) for key in rec)
-        if not finite:
-            raise SimulationDivergedError("non-finite signal in the CTR teleoperator", t[k])
-        if np.linalg.norm(st.tip) > divergence_bound or (
-            np.linalg.norm(cmd.master_force) > 1e3 * divergence_bound
-        ):
-            raise SimulationDivergedError(
-                f"CTR teleoperator left its bounded region (|q| = {np.linalg.norm(st.tip):.3g} m,"
-                f" |fs| = {np.linalg.norm(cmd.master_force):.3g} N)",
-                t[k],
-            )
-        if k < n - 1:
-            master.advance(cmd.master_force, h)
-            slave.advance(cmd.joints, h)
-        if progress is not None and (k % 50 == 0 or k == n - 1):
-            progress(k + 1, n)
+    recorder = CtrGroundTruthRecorder(n, snap_idx, divergence_bound)
+    loop = run_loop(master=master, sensor=sensor, plant=slave, controller=controller,
+                    clock=SimulatedClock(h), n_ticks=n, recorder=recorder, progress=progress)
+    rec, sat = recorder.rec, recorder.saturated
     counters: dict[str, int] = {}
     ctr_counters = getattr(controller, "counters", None)
     if ctr_counters is not None:
         counters.update({k: int(v) for k, v in vars(ctr_counters).items()})
-    counters.update({k: int(v) for k, v in vars(slave.counters).items()})
+    slave_counters = getattr(slave, "counters", None)
+    if slave_counters is not None:
+        counters.update({k: int(v) for k, v in vars(slave_counters).items()})
     msg = (
         f"{n} ticks at {1.0 / h:g} Hz; saturated {int(sat.sum())} ticks; "
         f"final |p - q| = {np.linalg.norm(rec['p'][-1] - rec['q'][-1]):.3g} m"
     )
+    snaps = recorder.snapshots
     return CtrSimulationResult(
-        t, rec["p"], rec["q"], rec["qm"], rec["th"], rec["thd"], rec["qd"], rec["fs"],
-        rec["fe"], sat, np.asarray(snaps_t, dtype=np.float64),
+        loop.t_s, rec["p"], rec["q"], rec["qm"], rec["th"], rec["thd"], rec["qd"], rec["fs"],
+        rec["fe"], sat, np.asarray(recorder.snapshot_times, dtype=np.float64),
         np.asarray(snaps) if snaps else np.zeros((0, 0, 3)), counters, msg,
     )
