@@ -24,6 +24,8 @@ _COMMANDS: dict[str, tuple[str, str, str]] = {
     "rod": ("flexteleop.cli.rod", "rod", "Static Cosserat rod under a tip load."),
     "ctr": ("flexteleop.cli.ctr", "ctr", "Concentric tube robot kinematics."),
     "bench": ("flexteleop.cli.bench", "bench", "Benchmarks against reference solvers."),
+    "serve": ("flexteleop.cli.serve", "serve", "Serve a scenario to a master device (UDP)."),
+    "device": ("flexteleop.cli.device", "device", "Master devices: the simulated one."),
 }
 
 

@@ -1,0 +1,69 @@
+"""``flexteleop device sim SCENARIO``: the simulated haptic device, in its own process."""
+
+from __future__ import annotations
+
+import signal
+import threading
+
+import click
+
+from flexteleop.cli._common import emit_json
+
+
+@click.group("device")
+def device() -> None:
+    """Master devices (the protocol: docs/devices.md)."""
+
+
+@device.command("sim")
+@click.argument("scenario")
+@click.option("--connect", default="127.0.0.1:47000", show_default=True,
+              help="HOST:PORT of flexteleop serve.")
+@click.option("--allow-remote", is_flag=True, help="Allow a non-loopback server address.")
+@click.option("--duration-s", type=float, default=None,
+              help="s [default: the scenario's duration_s].")
+@click.option("--rate-hz", type=float, default=1000.0, show_default=True,
+              help="Device rate, Hz.")
+@click.option("--no-enable", is_flag=True, help="Do not send 'enable'.")
+@click.option("--silent-after-s", type=float, default=None,
+              help="Stop sending after this time, s (shows the server's watchdog).")
+@click.option("--out", "out_csv", type=click.Path(dir_okay=False), default=None,
+              help="Write the device log (CSV) here.")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
+def sim(scenario: str, connect: str, allow_remote: bool, duration_s: float | None,
+        rate_hz: float, no_enable: bool, silent_after_s: float | None, out_csv: str | None,
+        as_json: bool) -> None:
+    """Play SCENARIO's master (and operator) against a server over UDP."""
+    import warnings
+
+    from flexteleop.onedof.scenario import load_scenario
+    from flexteleop.runtime.devices.sim_device import SimDevice
+    from flexteleop.runtime.devices.udp import NonLoopbackWarning, UdpEndpoint, parse_address
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NonLoopbackWarning)
+        host, port = parse_address(connect, allow_remote=allow_remote, name="connect")
+    for w in caught:
+        click.echo(f"warning: {w.message}", err=True)
+    sc = load_scenario(scenario)
+    duration = sc.duration_s if duration_s is None else duration_s
+    stop = threading.Event()
+    old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        with UdpEndpoint("::1" if ":" in host else "127.0.0.1", 0) as ep:
+            dev = SimDevice(sc, ep, (host, port), rate_hz=rate_hz, duration_s=duration,
+                            enable=not no_enable, silent_after_s=silent_after_s)
+            run = dev.run(should_stop=stop.is_set)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    if out_csv is not None:
+        run.save_csv(out_csv)
+    info = {"scenario": sc.name, "ticks": int(run.log["t_s"].size), "sent": run.sent,
+            "replies": run.replies, "bad_replies": run.bad_replies,
+            "final_state": run.final_state}
+    if as_json:
+        emit_json(info)
+    else:
+        click.echo(f"{sc.name}: {info['ticks']} ticks, sent {run.sent}, "
+                   f"{run.replies} replies, server state {run.final_state}")

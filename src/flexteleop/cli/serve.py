@@ -1,0 +1,81 @@
+"""``flexteleop serve SCENARIO``: run a scenario's controller and slave against a network master.
+
+The master connects over UDP (CRTK messages, ``docs/devices.md``). The log is written
+completely even when the run is stopped with Ctrl-C or SIGTERM (the loop stops at the
+end of a tick, then the files are written atomically).
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+
+import click
+
+from flexteleop.cli._common import emit_json
+
+
+@click.command("serve")
+@click.argument("scenario")
+@click.option("--listen", default="127.0.0.1:47000", show_default=True,
+              help="HOST:PORT to bind (port 0: any free port; the bound one is printed).")
+@click.option("--allow-remote", is_flag=True,
+              help="Allow a non-loopback --listen address (a warning is printed).")
+@click.option("--duration-s", type=float, default=None,
+              help="Loop time, s [default: the scenario's duration_s].")
+@click.option("--rate-hz", type=float, default=None,
+              help="Controller rate, Hz [default: the scenario's; required if continuous].")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Write <name>_log.csv/.npz, _events.csv and _summary.json here.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@click.option("--watchdog-ms", type=float, default=30.0, show_default=True,
+              help="FAULT after this long without a valid master message, ms.")
+@click.option("--max-force-n", type=float, default=10.0, show_default=True,
+              help="Limit of the force sent to the master, N.")
+@click.option("--overrun-streak", type=int, default=20, show_default=True,
+              help="Deadline misses in a row that make a FAULT.")
+@click.option("--until-disabled", is_flag=True,
+              help="End when the master sends 'disable' after having enabled.")
+@click.option("--cpu", type=int, default=None, help="Pin to this CPU where allowed.")
+@click.option("--rt-priority", type=int, default=None,
+              help="Ask for SCHED_FIFO at this priority where allowed.")
+def serve(scenario: str, listen: str, allow_remote: bool, duration_s: float | None,
+          rate_hz: float | None, out_dir: str | None, as_json: bool, watchdog_ms: float,
+          max_force_n: float, overrun_streak: int, until_disabled: bool, cpu: int | None,
+          rt_priority: int | None) -> None:
+    """Serve SCENARIO (a shipped name or a TOML file) to a master device over UDP."""
+    from flexteleop.onedof.scenario import load_scenario
+    from flexteleop.runtime.devices.udp import NonLoopbackWarning, UdpEndpoint, parse_address
+    from flexteleop.runtime.safety import SafetyConfig
+    from flexteleop.runtime.server import serve as run_server
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NonLoopbackWarning)
+        host, port = parse_address(listen, allow_remote=allow_remote)
+    for w in caught:
+        click.echo(f"warning: {w.message}", err=True)
+    config = SafetyConfig(watchdog_s=watchdog_ms * 1e-3, max_master_force_N=max_force_n,
+                          overrun_streak=overrun_streak)
+    sc = load_scenario(scenario)
+    duration = sc.duration_s if duration_s is None else duration_s
+    with UdpEndpoint(host, port) as ep:
+        h, p = ep.address
+        click.echo(f"listening on {h}:{p}", err=True)
+        sys.stderr.flush()
+        run = run_server(sc, ep, duration_s=duration, rate_hz=rate_hz, config=config,
+                         cpu=cpu, realtime_priority=rt_priority, until_disabled=until_disabled)
+    if out_dir is not None:
+        for path in run.save(out_dir, sc.name):
+            if not as_json:
+                click.echo(f"wrote {path}", err=True)
+    s = run.summary
+    if as_json:
+        emit_json({**s, "scenario": sc.name, "stop": run.stop_reason})
+    else:
+        click.echo(
+            f"{sc.name}: {s['ticks']} ticks at {s['rate_hz']:g} Hz (achieved "
+            f"{s['achieved_rate_hz']:g} Hz), period p99 {s['period_us']['p99']:.1f} us, "
+            f"max {s['period_us']['max']:.1f} us, {s['deadline_misses']} deadline misses; "
+            f"{s['messages']['received']} messages, "
+            f"{sum(s['messages']['dropped'].values())} dropped; "
+            f"{len(s['faults'])} faults; final state {s['state']} ({run.stop_reason})")

@@ -1,0 +1,195 @@
+"""The simulated haptic device: a master that speaks the CRTK/UDP protocol.
+
+It runs in its own process (``flexteleop device sim``) and plays the master of a
+scenario:
+
+* 1-DOF: the master mass-damper of eq. (2) on the x axis (``m``, ``c`` of the
+  scenario), pushed by the scenario's operator force ``fh(t)`` and by the force the
+  server sends (:class:`~flexteleop.runtime.onedof.OneDofMaster`);
+* CTR: the scenario's master (:mod:`flexteleop.ctr.master`): an ideal position source
+  following its trajectory (step or waypoints; the force is felt, not obeyed), or the
+  3-axis mass-damper pushed by the operator (``type = "dynamic"``).
+
+Each device tick (its own wall clock, default 1 kHz): read the server's latest
+``servo_cf`` (by ``seq``), send ``measured_cp`` and ``measured_cv``, then advance the
+master one period with that force held. It sends ``enable`` once its first pose is out
+(repeated every 50 ms, at most 20 times, while the server still says DISABLED, in case
+the server starts later) and ``disable`` at the end. Device time starts at its first
+tick.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flexteleop._validation import check_nonnegative, check_positive
+from flexteleop.core.interfaces import Array
+from flexteleop.runtime.clock import WallClock
+from flexteleop.runtime.devices.crtk import (
+    BadMessage,
+    decode_servo_reply,
+    encode_master_message,
+    encode_state_command,
+)
+
+__all__ = ["DeviceRun", "SimDevice", "device_master"]
+
+_STATE_CODE = {"DISABLED": 0, "ENABLED": 1, "PAUSED": 2, "FAULT": 3}
+
+
+class _TickTime:
+    """The device's simulated time: ``now() = k · h`` for the current tick ``k``."""
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self.k = 0
+
+    def now(self) -> float:
+        return self.k * self.period_s
+
+
+def device_master(scenario: Any, time_source: Any) -> Any:
+    """The master model of a scenario (module docstring), ``read()``/``advance()``.
+
+    Parameters
+    ----------
+    scenario : Scenario or CtrScenario
+    time_source : object with ``now()``
+        The device's time, s.
+    """
+    if getattr(scenario, "kind", None) == "ctr":
+        from flexteleop.ctr.plant import CtrSlave
+
+        slave = CtrSlave(scenario.pair, np.asarray(scenario.joints), n_nodes=scenario.n_nodes)
+        return scenario.master.build(np.asarray(slave.backbone().positions[-1]))
+    from flexteleop.runtime.onedof import OneDofMaster
+
+    return OneDofMaster(scenario.params, scenario.operator, time_source)
+
+
+@dataclass
+class DeviceRun:
+    """What the device did: per-tick columns and counters."""
+
+    log: dict[str, Array]
+    sent: int
+    replies: int
+    bad_replies: int
+    final_state: str
+
+    def save_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Write the log atomically."""
+        from flexteleop.files import write_csv
+
+        return write_csv(path, self.log)
+
+
+class SimDevice:
+    """A simulated master device talking to ``flexteleop serve``.
+
+    Parameters
+    ----------
+    scenario : Scenario or CtrScenario
+        Whose master (and operator) to play.
+    transport : object with ``poll``/``send``
+        A :class:`~flexteleop.runtime.devices.udp.UdpEndpoint` bound to an ephemeral port.
+    server : tuple
+        The server's ``(host, port)``.
+    rate_hz : float
+        Device rate, Hz.
+    duration_s : float
+        s.
+    enable : bool
+        Send ``enable`` after the first pose.
+    silent_after_s : float or None
+        Stop sending anything after this time, s (to show the watchdog).
+    """
+
+    def __init__(self, scenario: Any, transport: Any, server: tuple[str, int], *,
+                 rate_hz: float = 1000.0, duration_s: float = 1.0, enable: bool = True,
+                 silent_after_s: float | None = None) -> None:
+        self.rate_hz = check_positive("rate_hz", rate_hz)
+        self.duration_s = check_positive("duration_s", duration_s)
+        self.silent_after_s = (None if silent_after_s is None
+                               else check_nonnegative("silent_after_s", silent_after_s))
+        self.transport = transport
+        self.server = server
+        self.enable = bool(enable)
+        self.time = _TickTime(1.0 / self.rate_hz)
+        self.master = device_master(scenario, self.time)
+
+    def _velocity(self, p: Array, p_prev: Array | None, h: float) -> Array:
+        vel = getattr(self.master, "velocity", None)
+        if vel is not None:
+            v = vel()
+            return np.array([v, 0.0, 0.0]) if np.ndim(v) == 0 else np.asarray(v, dtype=float)
+        return np.zeros(3) if p_prev is None else (p - p_prev) / h
+
+    def run(self, should_stop: Any = None) -> DeviceRun:
+        """Run for ``duration_s`` (or until ``should_stop()``)."""
+        h = 1.0 / self.rate_hz
+        n = int(round(self.duration_s * self.rate_hz)) + 1
+        p_log, f_log = np.zeros((n, 3)), np.zeros((n, 3))
+        st_log = np.zeros(n)
+        clock = WallClock(h)
+        force = np.zeros(3)
+        last_seq = -1
+        state = "DISABLED"
+        seq = 0
+        replies = bad = 0
+        enables = 0
+        p_prev: Array | None = None
+        silent_k = (math.inf if self.silent_after_s is None
+                    else round(self.silent_after_s * self.rate_hz))
+        clock.start()
+        k_done = 0
+        try:
+            for k in range(n):
+                clock.wait_tick(k)
+                self.time.k = k
+                for data, _ in self.transport.poll(64):
+                    try:
+                        rep = decode_servo_reply(data)
+                    except BadMessage:
+                        bad += 1
+                        continue
+                    replies += 1
+                    if rep.seq > last_seq:
+                        last_seq = rep.seq
+                        force[:] = rep.force
+                        state = rep.operating_state
+                p = np.asarray(self.master.read().position, dtype=np.float64)
+                if k < silent_k:
+                    v = self._velocity(p, p_prev, h)
+                    self.transport.send(encode_master_message(seq, k * h, p, v), self.server)
+                    seq += 1
+                    if self.enable and state == "DISABLED" and enables < 20 and k % 50 == 0:
+                        self.transport.send(encode_state_command(seq, "enable"), self.server)
+                        seq += 1
+                        enables += 1
+                p_log[k], f_log[k], st_log[k] = p, force, _STATE_CODE.get(state, 0)
+                p_prev = p
+                k_done = k + 1
+                if k < n - 1:
+                    self.master.advance(force.copy(), h)
+                if should_stop is not None and should_stop():
+                    break
+        finally:
+            clock.stop()
+            if self.silent_after_s is None:
+                self.transport.send(encode_state_command(seq, "disable"), self.server)
+                seq += 1
+        t = np.arange(k_done, dtype=np.float64) * h
+        log = {"t_s": t}
+        for i, ax in enumerate("xyz"):
+            log[f"p_{ax}_m"] = p_log[:k_done, i]
+        for i, ax in enumerate("xyz"):
+            log[f"f_{ax}_N"] = f_log[:k_done, i]
+        log["state_1"] = st_log[:k_done]
+        return DeviceRun(log, seq, replies, bad, state)
