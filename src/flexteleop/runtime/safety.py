@@ -20,7 +20,9 @@ Faults, each logged with its time and cause: ``watchdog`` (ENABLED or PAUSED and
 valid master message for more than ``watchdog_s``; checked every tick, so the FAULT
 comes within one tick), ``controller`` (the controller raised, or answered a non-finite
 command), ``overrun`` (``overrun_streak`` deadline misses in a row), ``plant`` (the
-plant raised; the run then stops), ``signal`` (SIGINT/SIGTERM: a safe stop).
+plant raised; the run then stops). SIGINT/SIGTERM is not a fault: the loop stops at the
+end of the tick (a ``stop`` event), the state goes to DISABLED and the master is sent
+zero force.
 
 Limits: the master force is saturated to ``max_master_force_N`` (its norm), the slave
 command to its force and velocity limits (:class:`SafetyConfig`); each saturated tick is
@@ -106,10 +108,12 @@ class Supervisor:
     events: list[Event] = field(default_factory=list)
     faults: list[Event] = field(default_factory=list)
     needs_reset: bool = False
+    ever_enabled: bool = False
 
     def _to(self, t: float, new: OperatingState, why: str) -> None:
         self.events.append(Event(t, "state", f"{self.state.name}->{new.name} ({why})"))
         self.state = new
+        self.ever_enabled |= new == OperatingState.ENABLED
 
     def command(self, t: float, command: str, pose_fresh: bool) -> None:
         """Apply a ``state_command`` received at time ``t`` (s)."""

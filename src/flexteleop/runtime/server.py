@@ -176,7 +176,11 @@ def _clip_norm(f: Array, limit: float) -> tuple[Array, bool]:
 
 
 class OneDofBinding:
-    """1-DOF safety: hold ``q1`` by the slave PD (``kc3``, ``kc4``); force/speed limits.
+    """1-DOF safety: hold ``q1`` by a PD (``kc3``, ``kc4``) with the measured link force.
+
+    ``fs = kl (q1 − q2) − kc3 (q1 − q1_hold) − kc4 q̇1``: the first term balances the
+    link force on the actuator (eq. (1), from the measured positions), so the actuator
+    comes to rest exactly at ``q1_hold`` whatever the environment does to the tip.
 
     Parameters
     ----------
@@ -197,6 +201,7 @@ class OneDofBinding:
         self.config = config
         self._q1_prev: float | None = None
         self._dq1 = 0.0
+        self.kl = float(params.slave.kl)
 
     def observe(self, reading: Any) -> None:
         """Backward-difference actuator speed."""
@@ -209,8 +214,9 @@ class OneDofBinding:
         return float(reading.q1)
 
     def hold_command(self, reading: Any, reference: float) -> Any:
-        """``fs = −kc3 (q1 − q1_hold) − kc4 q̇1``, ``fm = 0``."""
-        fs = -self.kc3 * (reading.q1 - reference) - self.kc4 * self._dq1
+        """``fs = kl (q1 − q2) − kc3 (q1 − q1_hold) − kc4 q̇1``, ``fm = 0``."""
+        fs = (self.kl * (reading.q1 - reading.q2) - self.kc3 * (reading.q1 - reference)
+              - self.kc4 * self._dq1)
         fs = max(-self.config.max_slave_force_N, min(self.config.max_slave_force_N, fs))
         return self._cmd(reading.t, 0.0, fs)
 
@@ -690,9 +696,7 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
         if plant.failed:
             reason[0] = "plant"
             return True
-        if until_disabled and sup.state == OperatingState.DISABLED and any(
-                e.kind == "state" and e.detail.startswith("ENABLED->DISABLED")
-                or e.detail.startswith("PAUSED->DISABLED") for e in sup.events[-3:]):
+        if until_disabled and sup.state == OperatingState.DISABLED and sup.ever_enabled:
             reason[0] = "disabled"
             return True
         return should_stop is not None and bool(should_stop())

@@ -1,0 +1,231 @@
+"""Safety of the served loop, on a simulated clock with a scripted master (no sockets).
+
+Each test scripts the datagrams a master sends at given ticks and asserts on the log,
+the events and the summary: the state machine with its explicit enable, the watchdog
+(FAULT within one tick, zero force, the slave holds), bad datagrams counted by kind,
+the limits, a controller exception and an overrun streak.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexteleop.onedof.scenario import load_scenario
+from flexteleop.runtime import SimulatedClock
+from flexteleop.runtime.devices.crtk import encode_master_message, encode_state_command
+from flexteleop.runtime.safety import OperatingState, OverrunMonitor, SafetyConfig, Supervisor
+from flexteleop.runtime.server import serve
+
+DATA = Path(__file__).parent / "data"
+H = 1e-3
+S = OperatingState
+
+
+class ScriptedMaster:
+    """A transport: each tick the master's pose (while ``talking(k)``) plus scripted extras."""
+
+    def __init__(self, clock, position=lambda t: (0.002, 0.0, 0.0), talking=lambda k: True,
+                 extras=None):
+        self.clock, self.position, self.talking = clock, position, talking
+        self.extras = extras or {}
+        self.seq = 0
+        self.sent = []
+
+    def poll(self, max_datagrams=64):
+        k = round(self.clock.now() / H)
+        out = []
+        if self.talking(k):
+            out.append((encode_master_message(self.seq, k * H, self.position(k * H)), "m"))
+            self.seq += 1
+        for item in self.extras.get(k, ()):
+            if item == "DUP":  # the pose of this tick again
+                out.append(out[0])
+            elif isinstance(item, str):
+                out.append((encode_state_command(self.seq, item), "m"))
+                self.seq += 1
+            else:
+                out.append((item, "m"))
+        return out
+
+    def send(self, data, address):
+        self.sent.append(json.loads(data))
+        return True
+
+
+def _run(extras=None, talking=lambda k: True, duration=0.3, config=None, scenario=None,
+         position=lambda t: (0.002, 0.0, 0.0)):
+    sc = scenario or load_scenario(DATA / "onedof_1khz.toml")
+    clock = SimulatedClock(H)
+    tr = ScriptedMaster(clock, position, talking, extras)
+    run = serve(sc, tr, duration_s=duration, clock=clock, config=config, handle_signals=False)
+    return run, tr
+
+
+def _state(run):
+    return run.log["state_1"].astype(int)
+
+
+def test_starts_disabled_and_needs_an_explicit_enable():
+    run, tr = _run(duration=0.1)
+    assert np.all(_state(run) == S.DISABLED)
+    assert np.all(run.log["fm_x_N"] == 0.0)  # no force while DISABLED
+    assert np.allclose(run.log["q_x_m"], 0.0, atol=1e-12)  # the slave holds
+    assert run.summary["state"] == "DISABLED" and run.summary["faults"] == []
+    # one reply per tick to the sender, with the state
+    assert len(tr.sent) == run.loop.ticks
+    assert all(r["operating_state"] == "DISABLED" for r in tr.sent)
+    assert [r["seq"] for r in tr.sent] == list(range(run.loop.ticks))
+
+
+def test_state_machine_transitions():
+    script = {10: ["enable"], 60: ["pause"], 80: ["resume"], 120: ["disable"],
+              130: ["resume"], 140: ["pause"], 150: ["enable"]}
+    run, tr = _run(extras=script, duration=0.2)
+    st = _state(run)
+    assert st[9] == S.DISABLED and st[10] == S.ENABLED and st[59] == S.ENABLED
+    assert st[60] == S.PAUSED and st[79] == S.PAUSED and st[80] == S.ENABLED
+    assert st[120] == S.DISABLED and st[130] == S.DISABLED  # resume needs PAUSED
+    assert st[140] == S.DISABLED and st[150] == S.ENABLED
+    kinds = [(e.kind, e.detail.split(" ")[0]) for e in run.events]
+    assert ("ignored", "resume") in kinds and ("ignored", "pause") in kinds
+    # force to the master only while ENABLED; teleoperation moved the slave then
+    fm = run.log["fm_x_N"]
+    assert np.all(fm[st != S.ENABLED] == 0.0) and np.any(fm[st == S.ENABLED] != 0.0)
+    assert run.log["q_x_m"][59] > 1e-5
+
+
+def test_enable_is_refused_without_a_fresh_pose():
+    run, _ = _run(extras={5: ["enable"]}, talking=lambda k: False, duration=0.05)
+    assert np.all(_state(run) == S.DISABLED)
+    assert any(e.kind == "refused" for e in run.events)
+
+
+def test_watchdog_faults_within_one_tick_and_holds():
+    cfg = SafetyConfig(watchdog_s=0.03)
+    last = 100  # the master's last pose is at tick 100
+    run, tr = _run(extras={5: ["enable"], 250: ["disable"], 260: ["resume"]},
+                   talking=lambda k: k <= last, duration=1.2, config=cfg)
+    st = _state(run)
+    t = run.log["t_s"]
+    fault_tick = int(np.argmax(st == S.FAULT))
+    # the first tick more than 30 ms after the last valid message
+    assert t[fault_tick] - t[last] > 0.03 and t[fault_tick - 1] - t[last] <= 0.03 + 1e-12
+    assert np.all(st[fault_tick:] == S.FAULT)  # disable/resume do not leave FAULT
+    assert np.all(run.log["fm_x_N"][fault_tick:] == 0.0)
+    assert run.summary["faults"] == [{"t_s": pytest.approx(t[fault_tick]), "cause": "watchdog"}]
+    # the slave holds its position: the actuator is pulled back to where it was at the
+    # fault (a PD on its mass, the link force compensated: settled to 1e-3 after 1 s)
+    q1 = run.log["q1_m"]
+    assert abs(q1[-1] - q1[fault_tick]) < 1e-3 * abs(q1[fault_tick])
+    assert np.ptp(q1[-100:]) < 1e-3 * abs(q1[fault_tick])
+    assert tr.sent[-1]["operating_state"] == "FAULT"
+    assert tr.sent[-1]["servo_cf"]["Force"] == [0.0, 0.0, 0.0]
+
+
+def test_fault_is_left_only_by_an_explicit_enable():
+    run, _ = _run(extras={5: ["enable"], 200: ["enable"]},
+                  talking=lambda k: k <= 50 or k >= 190, duration=0.25)
+    st = _state(run)
+    assert st[100] == S.FAULT and st[199] == S.FAULT and st[200] == S.ENABLED
+    assert run.summary["state"] == "ENABLED" or run.summary["state"] == "DISABLED"
+
+
+def test_bad_messages_are_dropped_and_counted_by_kind():
+    good = encode_master_message(0, 0.0, (0.0, 0.0, 0.0))
+    bad = {
+        20: [b"{nope"], 21: [good.replace(b"0.0", b"NaN", 1)],
+        22: [b'{"seq": 999999, "measured_cp": {"Timestamp": 0, "Valid": true, '
+             b'"Position": {"Translation": [0, 0]}}}'],
+        23: [b'{"seq": 999999, "hello": 1}'], 24: [b"x" * 5000],
+        25: [good],                                   # seq 0 again: stale
+        26: ["DUP"],
+    }
+    run, _ = _run(extras={5: ["enable"], **bad}, duration=0.1)
+    d = run.summary["messages"]["dropped"]
+    assert d == {"malformed": 1, "non_finite": 1, "wrong_size": 1, "unknown_key": 1,
+                 "oversized": 1, "stale": 1, "duplicate": 1, "invalid": 0}
+    m = run.summary["messages"]
+    assert m["received"] == m["accepted"] + sum(d.values())
+    assert np.all(_state(run)[5:] == S.ENABLED)  # nothing bad reached the controller
+
+
+def test_force_limit_saturates_and_counts():
+    cfg = SafetyConfig(max_master_force_N=0.5)
+    run, _ = _run(extras={5: ["enable"]}, duration=0.2, config=cfg,
+                  position=lambda t: (0.01, 0.0, 0.0))  # 10 mm: |fm| up to about 10 N
+    fm = run.log["fm_x_N"]
+    assert np.max(np.abs(fm)) == pytest.approx(0.5)
+    sat = run.log["force_saturated_bool"]
+    assert run.summary["saturated"]["force"] == int(sat.sum()) > 0
+    at_limit = np.isclose(np.abs(fm), 0.5, rtol=1e-12, atol=0.0)
+    assert np.all(sat[at_limit] == 1)  # every tick at the limit is counted
+
+
+def test_velocity_limit_cuts_the_slave_force():
+    cfg = SafetyConfig(max_slave_speed_m_s=0.01)
+    run, _ = _run(extras={5: ["enable"]}, duration=0.3, config=cfg,
+                  position=lambda t: (0.01, 0.0, 0.0))
+    v1 = np.diff(run.log["q1_m"]) / H
+    assert run.summary["saturated"]["velocity"] > 0
+    assert np.max(np.abs(v1)) < 0.05  # without the limit the actuator goes > 0.1 m/s
+    free, _ = _run(extras={5: ["enable"]}, duration=0.3, position=lambda t: (0.01, 0.0, 0.0))
+    assert np.max(np.abs(np.diff(free.log["q1_m"]) / H)) > 0.1
+
+
+class _Exploding:
+    def __init__(self, inner, at):
+        self.inner, self.at, self.n = inner, at, 0
+
+    def reset(self, reading, master):
+        self.inner.reset(reading, master)
+
+    def step(self, reading, master):
+        self.n += 1
+        if self.n == self.at:
+            raise RuntimeError("boom")
+        return self.inner.step(reading, master)
+
+
+def test_controller_exception_is_a_fault_with_its_cause(monkeypatch):
+    import flexteleop.runtime.server as srv
+
+    real = srv.build_system
+
+    def build(*a, **kw):
+        system, clock = real(*a, **kw)
+        system.controller = _Exploding(system.controller, 30)
+        return system, clock
+
+    monkeypatch.setattr(srv, "build_system", build)
+    run, _ = _run(extras={5: ["enable"]}, duration=0.1)
+    st = _state(run)
+    assert st[5 + 29] == S.FAULT and st[5 + 28] == S.ENABLED
+    assert run.summary["faults"][0]["cause"] == "controller"
+    assert any("boom" in e.detail for e in run.events)
+    assert np.all(run.log["fm_x_N"][5 + 29:] == 0.0)
+
+
+def test_overrun_streak_is_a_fault():
+    sup = Supervisor(SafetyConfig(overrun_streak=3))
+    mon = OverrunMonitor(sup, 1e-3)
+    for k, (late, comp) in enumerate([(0, 2e-3), (0, 0), (5e-4, 6e-4), (0, 2e-3),
+                                      (0, 1.5e-3)]):
+        mon.after_tick(k, k * 1e-3, late, comp)
+    assert sup.state == S.FAULT and sup.faults[0].kind == "overrun"
+    assert sup.faults[0].t_s == pytest.approx(4e-3) and mon.misses == 4
+
+
+def test_ctr_served_on_a_simulated_clock_follows_the_master():
+    sc = load_scenario(Path(__file__).parents[1] / "data" / "ctr_short.toml")
+    sc = sc.with_duration(0.05)
+    tip0 = sc.build().slave.backbone().positions[-1]
+    target = tip0 + np.array([0.0, 0.0, 0.004])
+    run, _ = _run(extras={2: ["enable"]}, duration=0.05, scenario=sc,
+                  position=lambda t: tuple(target))
+    st = _state(run)
+    assert np.all(st[2:] == S.ENABLED)
+    qz = run.log["q_z_m"]
+    assert qz[-1] > tip0[2] + 1e-4  # the tip moved towards the master
+    assert run.log["fe_z_N"].shape == qz.shape
