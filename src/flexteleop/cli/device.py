@@ -27,12 +27,14 @@ def device() -> None:
 @click.option("--no-enable", is_flag=True, help="Do not send 'enable'.")
 @click.option("--silent-after-s", type=float, default=None,
               help="Stop sending after this time, s (shows the server's watchdog).")
+@click.option("--sync", is_flag=True,
+              help="Lock-step: advance one period per server reply (for loaded machines).")
 @click.option("--out", "out_csv", type=click.Path(dir_okay=False), default=None,
               help="Write the device log (CSV) here.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
 def sim(scenario: str, connect: str, allow_remote: bool, duration_s: float | None,
-        rate_hz: float, no_enable: bool, silent_after_s: float | None, out_csv: str | None,
-        as_json: bool) -> None:
+        rate_hz: float, no_enable: bool, silent_after_s: float | None, sync: bool,
+        out_csv: str | None, as_json: bool) -> None:
     """Play SCENARIO's master (and operator) against a server over UDP."""
     import warnings
 
@@ -52,7 +54,7 @@ def sim(scenario: str, connect: str, allow_remote: bool, duration_s: float | Non
     try:
         with UdpEndpoint("::1" if ":" in host else "127.0.0.1", 0) as ep:
             dev = SimDevice(sc, ep, (host, port), rate_hz=rate_hz, duration_s=duration,
-                            enable=not no_enable, silent_after_s=silent_after_s)
+                            enable=not no_enable, silent_after_s=silent_after_s, sync=sync)
             run = dev.run(should_stop=stop.is_set)
     finally:
         for s, h in old.items():

@@ -7,7 +7,9 @@ end of a tick, then the files are written atomically).
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 import warnings
 
 import click
@@ -58,12 +60,21 @@ def serve(scenario: str, listen: str, allow_remote: bool, duration_s: float | No
                           overrun_streak=overrun_streak)
     sc = load_scenario(scenario)
     duration = sc.duration_s if duration_s is None else duration_s
-    with UdpEndpoint(host, port) as ep:
-        h, p = ep.address
-        click.echo(f"listening on {h}:{p}", err=True)
-        sys.stderr.flush()
-        run = run_server(sc, ep, duration_s=duration, rate_hz=rate_hz, config=config,
-                         cpu=cpu, realtime_priority=rt_priority, until_disabled=until_disabled)
+    stop = threading.Event()
+    # handlers first: a signal at any time from now on is a safe stop with a full log
+    old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        with UdpEndpoint(host, port) as ep:
+            h, p = ep.address
+            click.echo(f"listening on {h}:{p}", err=True)
+            sys.stderr.flush()
+            run = run_server(sc, ep, duration_s=duration, rate_hz=rate_hz, config=config,
+                             cpu=cpu, realtime_priority=rt_priority,
+                             until_disabled=until_disabled, handle_signals=False,
+                             stop_event=stop)
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
     if out_dir is not None:
         for path in run.save(out_dir, sc.name):
             if not as_json:

@@ -628,7 +628,7 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
           clock: Clock | None = None, wall_clock: bool = True, cpu: int | None = None,
           realtime_priority: int | None = None, handle_signals: bool = True,
           should_stop: Callable[[], bool] | None = None,
-          until_disabled: bool = False,
+          until_disabled: bool = False, stop_event: threading.Event | None = None,
           on_tick: Callable[[int], None] | None = None) -> ServerRun:
     """Serve a scenario's controller and slave to a network master for ``duration_s``.
 
@@ -649,6 +649,9 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
         Passed to the :class:`WallClock` (applied where allowed).
     handle_signals : bool
         SIGINT/SIGTERM stop the loop safely (the log stays complete).
+    stop_event : threading.Event, optional
+        Set by the caller's own signal handlers (installed before the server starts):
+        a safe stop, as for a signal.
     should_stop : callable, optional
         Also ends the run when it returns True.
     until_disabled : bool
@@ -682,7 +685,7 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
     n = int(round(duration * system.rate_hz)) + 1
     log = ServerLog(n, system.binding, master, ctrl, sup, clk)
     monitor = OverrunMonitor(sup, 1.0 / system.rate_hz)
-    stop_flag = threading.Event()
+    stop_flag = stop_event if stop_event is not None else threading.Event()
     reason = ["duration"]
     tick_counter = [0]
 

@@ -332,6 +332,8 @@ def decode_servo_reply(data: bytes) -> ServoReply:
     seq = _seq(obj)
     cf = obj.get("servo_cf")
     ts, valid = _stamped(cf, _CF_KEYS, "servo_cf")
+    if not isinstance(cf, dict):  # (already refused by _stamped; narrows the type)
+        raise BadMessage("malformed", "servo_cf is not an object")
     if "Force" not in cf:
         raise BadMessage("malformed", "servo_cf.Force missing")
     force = _vector(cf["Force"], 3, "Force")

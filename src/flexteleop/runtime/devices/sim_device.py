@@ -10,12 +10,21 @@ scenario:
   following its trajectory (step or waypoints; the force is felt, not obeyed), or the
   3-axis mass-damper pushed by the operator (``type = "dynamic"``).
 
-Each device tick (its own wall clock, default 1 kHz): read the server's latest
-``servo_cf`` (by ``seq``), send ``measured_cp`` and ``measured_cv``, then advance the
-master one period with that force held. It sends ``enable`` once its first pose is out
-(repeated every 50 ms, at most 20 times, while the server still says DISABLED, in case
-the server starts later) and ``disable`` at the end. Device time starts at its first
-tick.
+Free-running (the default, as a real device): each device tick (its own wall clock,
+default 1 kHz) reads the server's latest ``servo_cf`` (by ``seq``), sends
+``measured_cp`` and ``measured_cv``, then advances the master one period with that
+force held. Device time starts at its first tick.
+
+Lock-step (``sync=True``, ``--sync``): the device advances its master one server period
+per ``servo_cf`` reply received while the server is ENABLED, and answers each with its
+new pose, so the master's and the slave's simulated times stay locked even when a loaded
+machine cannot hold the rate (device time starts at the first ENABLED reply; the
+master-to-slave channel has a one-period delay). Before that, and whenever no reply
+comes for 10 ms, it re-sends its pose (so the server's watchdog sees it alive).
+
+Either way it sends ``enable`` once its first pose is out (repeated every 50 ms, at most
+20 times, while the server still says DISABLED, in case the server starts later) and
+``disable`` at the end.
 """
 
 from __future__ import annotations
@@ -108,12 +117,18 @@ class SimDevice:
     enable : bool
         Send ``enable`` after the first pose.
     silent_after_s : float or None
-        Stop sending anything after this time, s (to show the watchdog).
+        Stop sending anything after this time, s (to show the watchdog; free-running).
+    sync : bool
+        Lock-step with the server's replies (module docstring); ``rate_hz`` must then be
+        the server's rate.
+    max_wall_s : float or None
+        Lock-step: give up after this much wall time, s (default ``10 duration + 30``).
     """
 
     def __init__(self, scenario: Any, transport: Any, server: tuple[str, int], *,
                  rate_hz: float = 1000.0, duration_s: float = 1.0, enable: bool = True,
-                 silent_after_s: float | None = None) -> None:
+                 silent_after_s: float | None = None, sync: bool = False,
+                 max_wall_s: float | None = None) -> None:
         self.rate_hz = check_positive("rate_hz", rate_hz)
         self.duration_s = check_positive("duration_s", duration_s)
         self.silent_after_s = (None if silent_after_s is None
@@ -123,6 +138,9 @@ class SimDevice:
         self.enable = bool(enable)
         self.time = _TickTime(1.0 / self.rate_hz)
         self.master = device_master(scenario, self.time)
+        self.sync = bool(sync)
+        self.max_wall_s = (10.0 * self.duration_s + 30.0 if max_wall_s is None
+                           else check_positive("max_wall_s", max_wall_s))
 
     def _velocity(self, p: Array, p_prev: Array | None, h: float) -> Array:
         vel = getattr(self.master, "velocity", None)
@@ -132,7 +150,9 @@ class SimDevice:
         return np.zeros(3) if p_prev is None else (p - p_prev) / h
 
     def run(self, should_stop: Any = None) -> DeviceRun:
-        """Run for ``duration_s`` (or until ``should_stop()``)."""
+        """Run for ``duration_s`` of device time (or until ``should_stop()``)."""
+        if self.sync:
+            return self._run_sync(should_stop)
         h = 1.0 / self.rate_hz
         n = int(round(self.duration_s * self.rate_hz)) + 1
         p_log, f_log = np.zeros((n, 3)), np.zeros((n, 3))
@@ -192,4 +212,74 @@ class SimDevice:
         for i, ax in enumerate("xyz"):
             log[f"f_{ax}_N"] = f_log[:k_done, i]
         log["state_1"] = st_log[:k_done]
+        return DeviceRun(log, seq, replies, bad, state)
+
+    def _run_sync(self, should_stop: Any) -> DeviceRun:
+        import time
+
+        h = 1.0 / self.rate_hz
+        n = int(round(self.duration_s * self.rate_hz)) + 1
+        p_log, f_log = np.zeros((n, 3)), np.zeros((n, 3))
+        st_log = np.zeros(n)
+        last_seq = -1
+        state = "DISABLED"
+        seq = replies = bad = enables = 0
+        k = 0
+        p_prev: Array | None = None
+        t_end = time.monotonic() + self.max_wall_s
+        last_send = last_enable = -math.inf
+
+        def send_pose() -> None:
+            nonlocal seq, p_prev, last_send
+            p = np.asarray(self.master.read().position, dtype=np.float64)
+            v = self._velocity(p, p_prev, h)
+            self.transport.send(encode_master_message(seq, k * h, p, v), self.server)
+            seq += 1
+            p_prev = p
+            last_send = time.monotonic()
+
+        send_pose()
+        try:
+            while k < n and time.monotonic() < t_end:
+                if should_stop is not None and should_stop():
+                    break
+                if self.enable and state in ("DISABLED", "PAUSED") and enables < 20 and (
+                        time.monotonic() - last_enable > 0.05):
+                    self.transport.send(encode_state_command(seq, "enable"), self.server)
+                    seq += 1
+                    enables += 1
+                    last_enable = time.monotonic()
+                self.transport.wait(0.01)
+                advanced = False
+                for data, _ in self.transport.poll(64):
+                    try:
+                        rep = decode_servo_reply(data)
+                    except BadMessage:
+                        bad += 1
+                        continue
+                    replies += 1
+                    if rep.seq <= last_seq:
+                        continue
+                    last_seq = rep.seq
+                    state = rep.operating_state
+                    if state == "ENABLED" and k < n:
+                        self.time.k = k
+                        p = np.asarray(self.master.read().position, dtype=np.float64)
+                        p_log[k], f_log[k], st_log[k] = p, rep.force, 1
+                        self.master.advance(np.array(rep.force, dtype=np.float64), h)
+                        k += 1
+                        self.time.k = k
+                        advanced = True
+                if advanced or time.monotonic() - last_send > 0.01:
+                    send_pose()
+        finally:
+            self.transport.send(encode_state_command(seq, "disable"), self.server)
+            seq += 1
+        t = np.arange(k, dtype=np.float64) * h
+        log = {"t_s": t}
+        for i, ax in enumerate("xyz"):
+            log[f"p_{ax}_m"] = p_log[:k, i]
+        for i, ax in enumerate("xyz"):
+            log[f"f_{ax}_N"] = f_log[:k, i]
+        log["state_1"] = st_log[:k]
         return DeviceRun(log, seq, replies, bad, state)

@@ -9,6 +9,7 @@ datagram is seen as such (the kernel truncates it to the buffer) and can be coun
 from __future__ import annotations
 
 import ipaddress
+import select
 import socket
 import warnings
 from typing import Any
@@ -117,6 +118,11 @@ class UdpEndpoint:
             except ConnectionResetError:  # ICMP port unreachable from an earlier send
                 continue
         return out
+
+    def wait(self, timeout_s: float) -> bool:
+        """Block up to ``timeout_s`` seconds for a datagram; True if one is waiting."""
+        ready, _, _ = select.select([self.sock], [], [], max(0.0, float(timeout_s)))
+        return bool(ready)
 
     def send(self, data: bytes, address: Any) -> bool:
         """Send one datagram; False if the OS refused it (never raises on a full buffer)."""

@@ -1,0 +1,149 @@
+"""``flexteleop serve`` and ``flexteleop device sim`` as two processes over 127.0.0.1.
+
+The server binds an ephemeral port and prints it; the device connects, enables, plays
+the scenario's master for a short time and disables; the server then stops
+(``--until-disabled``) and writes its log. The device runs in lock-step with the
+server's replies (``--sync``): on a loaded 2-core machine neither process holds 1 kHz,
+and two free-running simulations would then drift apart in simulated time. Assertions
+are on the log only (never on timing; the watchdog and overrun limits are relaxed so
+that a loaded machine cannot turn a slow tick into a fault): the logged tip follows the
+master as in simulation. Every wait is bounded.
+"""
+
+import json
+import os
+import selectors
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexteleop.onedof import simulate_1dof
+from flexteleop.onedof.scenario import load_scenario
+
+DATA = Path(__file__).parent / "data"
+SRC = Path(__file__).parents[2] / "src"
+TIMEOUT_S = 90.0
+
+
+def _env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = f"{SRC}{os.pathsep}{env.get('PYTHONPATH', '')}"
+    return env
+
+
+def _cli(*args):
+    return [sys.executable, "-m", "flexteleop.cli.main", *args]
+
+
+def _start_server(scenario, out, *extra):
+    proc = subprocess.Popen(
+        _cli("serve", str(scenario), "--listen", "127.0.0.1:0", "--out", str(out), "--json",
+             *extra),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stderr, selectors.EVENT_READ)
+    deadline = time.monotonic() + 60.0
+    line = b""
+    while time.monotonic() < deadline:  # bounded wait for "listening on HOST:PORT"
+        if sel.select(timeout=1.0):
+            line = proc.stderr.readline()
+            if line.startswith(b"listening on ") or not line:
+                break
+    sel.close()
+    if not line.startswith(b"listening on "):
+        proc.kill()
+        out_, err = proc.communicate(timeout=10)
+        pytest.fail(f"server did not start: {line!r} {err!r}")
+    return proc, line.split()[-1].decode()
+
+
+def _serve_with_device(scenario, tmp_path, device_s, *server_extra):
+    out = tmp_path / "out"
+    server, address = _start_server(
+        scenario, out, "--duration-s", "60", "--until-disabled", "--watchdog-ms", "2000",
+        "--overrun-streak", "100000000", *server_extra)
+    try:
+        dev = subprocess.run(
+            _cli("device", "sim", str(scenario), "--connect", address, "--duration-s",
+                 str(device_s), "--sync", "--json"),
+            capture_output=True, env=_env(), timeout=TIMEOUT_S)
+        assert dev.returncode == 0, dev.stderr
+        stdout, stderr = server.communicate(timeout=TIMEOUT_S)
+    finally:
+        if server.poll() is None:
+            server.kill()
+            server.communicate(timeout=10)
+    assert server.returncode == 0, stderr
+    summary = json.loads(stdout)
+    name = summary["scenario"]
+    log = dict(np.load(out / f"{name}_log.npz"))
+    return summary, json.loads(dev.stdout), log, out
+
+
+def test_two_processes_teleoperate_the_1dof_system(tmp_path):
+    sc = load_scenario(DATA / "onedof_1khz.toml")
+    summary, device, log, out = _serve_with_device(sc.source, tmp_path, 2.5)
+    assert summary["stop"] == "disabled" and summary["faults"] == []
+    assert summary["messages"]["received"] >= device["ticks"] * 0.9  # loopback loses little
+    assert sum(summary["messages"]["dropped"].values()) == 0
+    on = log["state_1"] == 1
+    assert on.sum() > 500
+    # In simulation the operator's constant 1 N settles the master and tip at the static
+    # equilibrium; the networked run must reach the same (statics do not depend on timing).
+    sim = simulate_1dof(sc.params, sc.environment, sc.operator, controller=sc.controller,
+                        duration_s=5.0, rate_hz=1000.0)
+    last = np.nonzero(on)[0][-200:]
+    p, q2 = log["p_x_m"][last].mean(), log["q_x_m"][last].mean()
+    assert p == pytest.approx(sim.p_m[-1], rel=0.05)
+    assert q2 == pytest.approx(sim.q2_m[-1], rel=0.05)
+    assert log["fm_x_N"][last].mean() == pytest.approx(sim.fm_N[-1], rel=0.05)
+    # the files: a CSV with the same rows as the NPZ, unit-suffixed columns, events
+    header = (out / "onedof_1khz_log.csv").read_text().splitlines()[0].split(",")
+    assert header[:3] == ["t_s", "wall_s", "state_1"] and "q2_m" in header
+    assert "ENABLED->DISABLED" in (out / "onedof_1khz_events.csv").read_text()
+
+
+def test_two_processes_teleoperate_the_ctr(tmp_path):
+    sc = load_scenario("fig11")
+    summary, device, log, _ = _serve_with_device("fig11", tmp_path, 1.5)
+    assert summary["stop"] == "disabled" and summary["faults"] == []
+    on = np.nonzero(log["state_1"] == 1)[0]
+    p = np.c_[log["p_x_m"], log["p_y_m"], log["p_z_m"]]
+    q = np.c_[log["q_x_m"], log["q_y_m"], log["q_z_m"]]
+    step = float(np.linalg.norm(p[on[0]] - q[on[0]]))
+    assert step == pytest.approx(0.008, rel=1e-6)  # fig11: the master 8 mm above the tip
+    # as in simulation (fig11: settled within 2 % of the step well before 1 s of ticks)
+    sim = sc.with_duration(1.0).run()
+    assert sim.tip_error[-1] < 0.02 * step
+    err = np.linalg.norm(p[on[-1]] - q[on[-1]])
+    assert len(on) > 1000 and err < 0.02 * step
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_stops_safely_with_a_complete_log(tmp_path, sig):
+    out = tmp_path / "out"
+    server, _ = _start_server(DATA / "onedof_1khz.toml", out, "--duration-s", "60")
+    try:
+        time.sleep(0.5)
+        server.send_signal(sig)
+        stdout, stderr = server.communicate(timeout=TIMEOUT_S)
+    finally:
+        if server.poll() is None:
+            server.kill()
+            server.communicate(timeout=10)
+    assert server.returncode == 0, stderr
+    summary = json.loads(stdout)
+    assert summary["stop"] == "signal" and summary["state"] == "DISABLED"
+    assert 1 <= summary["ticks"] < 60_000
+    log = np.load(out / "onedof_1khz_log.npz")
+    rows = (out / "onedof_1khz_log.csv").read_text().splitlines()
+    assert log["t_s"].size == summary["ticks"] == len(rows) - 1
+    np.testing.assert_allclose(np.diff(log["t_s"]), 1e-3, rtol=1e-9)  # no tick missing
+    assert "stop" in (out / "onedof_1khz_events.csv").read_text()
+    assert json.loads((out / "onedof_1khz_summary.json").read_text())["ticks"] == \
+        summary["ticks"]
