@@ -33,8 +33,6 @@ from flexteleop.runtime import SimulatedClock, WallClock, run_loop
 from flexteleop.runtime import clock as clock_module
 from flexteleop.runtime.onedof import simulate_1dof_loop
 
-DATA = Path(__file__).parent / "data"
-
 
 class _Cmd:
     def __init__(self, k):
@@ -170,7 +168,7 @@ def _rel_err(a, b):
 def test_onedof_loop_agrees_with_fast_simulator(params, env, op, ctrl, rate, delay, tol_x,
                                                  tol_f):
     p = (TeleoperatorParams.paper() if params == "paper"
-         else load_scenario(DATA / "onedof_1khz.toml").params)
+         else load_scenario("teleop_1khz").params)
     fast = simulate_1dof(p, env, op, controller=ctrl, duration_s=1.0, rate_hz=rate,
                          delay_s=delay)
     loop = simulate_1dof_loop(p, env, op, controller=ctrl, duration_s=1.0, rate_hz=rate,
@@ -232,3 +230,14 @@ def test_ctr_runs_through_the_protocol_seam():
         np.testing.assert_array_equal(getattr(res, name), getattr(ref, name), err_msg=name)
     assert np.all(res.tip_force == 0.0) and np.any(ref.tip_force != 0.0)  # no ground truth
     assert res.t.shape == (11,) and np.ptp(res.tip_position[:, 2]) > 0.0
+
+
+def test_teleop_1khz_scenario_is_stable_at_1khz_with_a_network_delay():
+    # the numbers quoted in src/flexteleop/scenarios/teleop_1khz.toml
+    sc = load_scenario("teleop_1khz")
+    rho = [simulate_1dof(sc.params, sc.environment, sc.operator, duration_s=0.01,
+                         rate_hz=1000.0, delay_s=d).spectral_radius for d in (0.0, 0.002)]
+    assert rho[0] == pytest.approx(0.991, abs=5e-4) and rho[1] == pytest.approx(0.993, abs=5e-4)
+    paper = simulate_1dof(TeleoperatorParams.paper(), sc.environment, sc.operator,
+                          duration_s=0.01, rate_hz=5000.0)
+    assert paper.spectral_radius > 1.0  # the paper's gains: unstable below ~5.3 kHz

@@ -18,7 +18,6 @@ from flexteleop.runtime.devices.crtk import encode_master_message, encode_state_
 from flexteleop.runtime.safety import OperatingState, OverrunMonitor, SafetyConfig, Supervisor
 from flexteleop.runtime.server import serve
 
-DATA = Path(__file__).parent / "data"
 H = 1e-3
 S = OperatingState
 
@@ -56,7 +55,7 @@ class ScriptedMaster:
 
 def _run(extras=None, talking=lambda k: True, duration=0.3, config=None, scenario=None,
          position=lambda t: (0.002, 0.0, 0.0)):
-    sc = scenario or load_scenario(DATA / "onedof_1khz.toml")
+    sc = scenario or load_scenario("teleop_1khz")
     clock = SimulatedClock(H)
     tr = ScriptedMaster(clock, position, talking, extras)
     run = serve(sc, tr, duration_s=duration, clock=clock, config=config, handle_signals=False)

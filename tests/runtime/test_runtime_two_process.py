@@ -25,7 +25,6 @@ import pytest
 from flexteleop.onedof import simulate_1dof
 from flexteleop.onedof.scenario import load_scenario
 
-DATA = Path(__file__).parent / "data"
 SRC = Path(__file__).parents[2] / "src"
 TIMEOUT_S = 90.0
 
@@ -86,8 +85,8 @@ def _serve_with_device(scenario, tmp_path, device_s, *server_extra):
 
 
 def test_two_processes_teleoperate_the_1dof_system(tmp_path):
-    sc = load_scenario(DATA / "onedof_1khz.toml")
-    summary, device, log, out = _serve_with_device(sc.source, tmp_path, 2.5)
+    sc = load_scenario("teleop_1khz")
+    summary, device, log, out = _serve_with_device("teleop_1khz", tmp_path, 2.5)
     assert summary["stop"] == "disabled" and summary["faults"] == []
     assert summary["messages"]["received"] >= device["ticks"] * 0.9  # loopback loses little
     assert sum(summary["messages"]["dropped"].values()) == 0
@@ -103,9 +102,9 @@ def test_two_processes_teleoperate_the_1dof_system(tmp_path):
     assert q2 == pytest.approx(sim.q2_m[-1], rel=0.05)
     assert log["fm_x_N"][last].mean() == pytest.approx(sim.fm_N[-1], rel=0.05)
     # the files: a CSV with the same rows as the NPZ, unit-suffixed columns, events
-    header = (out / "onedof_1khz_log.csv").read_text().splitlines()[0].split(",")
+    header = (out / "teleop_1khz_log.csv").read_text().splitlines()[0].split(",")
     assert header[:3] == ["t_s", "wall_s", "state_1"] and "q2_m" in header
-    assert "ENABLED->DISABLED" in (out / "onedof_1khz_events.csv").read_text()
+    assert "ENABLED->DISABLED" in (out / "teleop_1khz_events.csv").read_text()
 
 
 def test_two_processes_teleoperate_the_ctr(tmp_path):
@@ -127,7 +126,7 @@ def test_two_processes_teleoperate_the_ctr(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_stops_safely_with_a_complete_log(tmp_path, sig):
     out = tmp_path / "out"
-    server, _ = _start_server(DATA / "onedof_1khz.toml", out, "--duration-s", "60")
+    server, _ = _start_server("teleop_1khz", out, "--duration-s", "60")
     try:
         time.sleep(0.5)
         server.send_signal(sig)
@@ -140,10 +139,10 @@ def test_signal_stops_safely_with_a_complete_log(tmp_path, sig):
     summary = json.loads(stdout)
     assert summary["stop"] == "signal" and summary["state"] == "DISABLED"
     assert 1 <= summary["ticks"] < 60_000
-    log = np.load(out / "onedof_1khz_log.npz")
-    rows = (out / "onedof_1khz_log.csv").read_text().splitlines()
+    log = np.load(out / "teleop_1khz_log.npz")
+    rows = (out / "teleop_1khz_log.csv").read_text().splitlines()
     assert log["t_s"].size == summary["ticks"] == len(rows) - 1
     np.testing.assert_allclose(np.diff(log["t_s"]), 1e-3, rtol=1e-9)  # no tick missing
-    assert "stop" in (out / "onedof_1khz_events.csv").read_text()
-    assert json.loads((out / "onedof_1khz_summary.json").read_text())["ticks"] == \
+    assert "stop" in (out / "teleop_1khz_events.csv").read_text()
+    assert json.loads((out / "teleop_1khz_summary.json").read_text())["ticks"] == \
         summary["ticks"]
