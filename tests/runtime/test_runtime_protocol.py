@@ -184,3 +184,22 @@ def test_endpoint_never_blocks_and_sees_oversized_datagrams():
             decode_master_message(got[1][0])
         assert info.value.kind == "oversized"
         assert ep.send(b"{}", client.getsockname())
+
+
+def test_docs_quote_the_code_s_defaults():
+    from pathlib import Path
+
+    from flexteleop.runtime.clock import WallClock
+    from flexteleop.runtime.safety import SafetyConfig
+
+    doc = (Path(__file__).parents[2] / "docs" / "devices.md").read_text()
+    c = SafetyConfig()
+    assert f"at most **{MAX_DATAGRAM_BYTES} bytes**" in doc
+    assert f"for more than {c.watchdog_s * 1e3:g} ms" in doc
+    assert f"saturated to {c.max_master_force_N:g} N in norm" in doc
+    assert f"saturated to {c.max_slave_force_N:g} N" in doc
+    assert f"faster than {c.max_slave_speed_m_s:g} m/s" in doc
+    v = c.max_joint_speed
+    assert f"({v[0]:g} rad/s, {v[1]:g} rad/s, {v[2]:g} m/s)" in doc
+    assert f"({c.overrun_streak} deadline misses in a row" in doc
+    assert f"until {WallClock(1e-3)._spin_ns * 1e-6:g} ms before the deadline" in doc
