@@ -1,0 +1,41 @@
+"""``flexteleop serve`` and ``flexteleop device sim``: registration and refusals."""
+
+import pytest
+from click.testing import CliRunner
+
+from flexteleop.cli.main import cli, main
+
+
+def _fails(argv, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 1
+    return capsys.readouterr().err
+
+
+def test_commands_are_registered():
+    out = CliRunner().invoke(cli, ["--help"]).output
+    assert "serve" in out and "device" in out
+    help_serve = CliRunner().invoke(cli, ["serve", "--help"]).output
+    for opt in ("--listen", "--duration-s", "--out", "--json", "--allow-remote",
+                "--watchdog-ms", "--until-disabled"):
+        assert opt in help_serve
+    assert "--sync" in CliRunner().invoke(cli, ["device", "sim", "--help"]).output
+
+
+def test_non_loopback_needs_the_flag(capsys):
+    err = _fails(["serve", "teleop_1khz", "--listen", "10.1.2.3:0"], capsys)
+    assert err.startswith("error: listen:") and "--allow-remote" in err
+    err = _fails(["device", "sim", "teleop_1khz", "--connect", "10.1.2.3:5"], capsys)
+    assert err.startswith("error: connect:")
+
+
+def test_continuous_scenario_needs_a_rate(capsys):
+    err = _fails(["serve", "fig3", "--listen", "127.0.0.1:0", "--duration-s", "0.01"],
+                 capsys)
+    assert "error: rate_hz" in err and "--rate-hz" in err
+
+
+def test_unknown_scenario_is_an_error(capsys):
+    err = _fails(["serve", "no-such-scenario", "--listen", "127.0.0.1:0"], capsys)
+    assert err.startswith("error:") and "no-such-scenario" in err
