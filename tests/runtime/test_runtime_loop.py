@@ -241,3 +241,22 @@ def test_teleop_1khz_scenario_is_stable_at_1khz_with_a_network_delay():
     paper = simulate_1dof(TeleoperatorParams.paper(), sc.environment, sc.operator,
                           duration_s=0.01, rate_hz=5000.0)
     assert paper.spectral_radius > 1.0  # the paper's gains: unstable below ~5.3 kHz
+
+
+def test_wall_clock_pins_the_cpu_where_allowed_and_restores_it():
+    import os
+
+    if not hasattr(os, "sched_getaffinity"):
+        pytest.skip("no CPU affinity on this OS")
+    before = os.sched_getaffinity(0)
+    cpu = min(before)
+    clk = WallClock(1e-3, cpu=cpu)
+    try:
+        clk.start()
+        if clk.os_settings["affinity"].startswith("cpu"):
+            assert os.sched_getaffinity(0) == {cpu}
+        else:  # refused: recorded, not raised
+            assert clk.os_settings["affinity"].startswith("refused")
+    finally:
+        clk.stop()
+    assert os.sched_getaffinity(0) == before
