@@ -114,6 +114,7 @@ class OneDofSlave:
         self._maps: dict[float, list[tuple[Array, Array, Array]]] = {}
         self.n_switch_intervals = 0
         self.n_events = 0
+        self.elapsed_s = 0.0  # (only to say when in an error message)
 
     def _regimes(self, dt: float) -> list[tuple[Array, Array, Array]]:
         maps = self._maps.get(dt)
@@ -149,9 +150,12 @@ class OneDofSlave:
         x_new = phi @ self.x + g_fs * fs + g_0
         if self.law.unilateral and self._regime(x_new) != r:
             x_new = self._switching_interval(fs, dt)
-        if not np.all(np.isfinite(x_new)) or float(np.max(np.abs(x_new))) > _BOUND:
-            raise SimulationDivergedError("1-DOF slave diverged", math.nan)
+        a, b, c, d = (float(v) for v in x_new)
+        if not (abs(a) <= _BOUND and abs(b) <= _BOUND and abs(c) <= _BOUND
+                and abs(d) <= _BOUND):  # (False for NaN too)
+            raise SimulationDivergedError("1-DOF slave diverged", self.elapsed_s + dt)
         self.x = x_new
+        self.elapsed_s += dt
 
     def _switching_interval(self, fs: float, dt: float) -> Array:
         # the same event-located integration as the fast simulator's fallback

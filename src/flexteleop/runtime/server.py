@@ -360,7 +360,8 @@ class SupervisedController:
                     self.inner.reset(reading, master)
                     sup.needs_reset = False
                 cmd = self.inner.step(reading, master)
-                if not np.all(np.isfinite(np.asarray(cmd.master_force, dtype=np.float64))):
+                fx, fy, fz = (float(v) for v in cmd.master_force)
+                if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)):
                     raise FloatingPointError("non-finite master force")
             except Exception as exc:  # any controller failure is a FAULT, never a crash
                 sup.fault(self.clock.now(), "controller", f"{type(exc).__name__}: {exc}")

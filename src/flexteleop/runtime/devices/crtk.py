@@ -161,11 +161,16 @@ def _number(v: Any, where: str) -> float:
 
 
 def _vector(v: Any, n: int, where: str) -> tuple[float, ...]:
-    if not isinstance(v, list):
+    if type(v) is not list:
         raise BadMessage("malformed", f"{where} is not a list")
     if len(v) != n:
         raise BadMessage("wrong_size", f"{where} has {len(v)} values, needs {n}")
-    return tuple(_number(x, where) for x in v)
+    for x in v:
+        # fast path for finite floats (x - x is 0.0 unless x is inf or nan); anything
+        # else (ints, bools, strings, huge ints) goes through the full check
+        if type(x) is not float or x - x != 0.0:
+            return tuple(_number(y, where) for y in v)
+    return tuple(v)
 
 
 def _seq(obj: dict[str, Any]) -> int:
@@ -308,7 +313,21 @@ def encode_state_command(seq: int, command: str) -> bytes:
 
 
 def encode_servo_reply(seq: int, t: float, force: Any, state: str) -> bytes:
-    """The server's reply: ``servo_cf`` with ``Force`` (N) and ``operating_state``."""
+    """The server's reply: ``servo_cf`` with ``Force`` (N) and ``operating_state``.
+
+    Raises
+    ------
+    BadMessage
+        ``non_finite`` if the time or a force component is NaN or infinite.
+    """
+    vals = (float(t), _f(force[0]), _f(force[1]), _f(force[2]))
+    if not all(math.isfinite(v) for v in vals):
+        raise BadMessage("non_finite", "servo_cf must be finite")
+    if state in OPERATING_STATES:
+        # the hot path (once per tick): repr of a finite float is valid JSON
+        return (f'{{"seq":{int(seq)},"servo_cf":{{"Timestamp":{vals[0]!r},"Valid":true,'
+                f'"Force":[{vals[1]!r},{vals[2]!r},{vals[3]!r}],"Torque":[0.0,0.0,0.0]}},'
+                f'"operating_state":"{state}"}}').encode()
     return json.dumps(
         {"seq": int(seq),
          "servo_cf": {"Timestamp": float(t), "Valid": True,
