@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flexteleop.errors import SimulationDivergedError
 from flexteleop.onedof.scenario import load_scenario
 from flexteleop.runtime import SimulatedClock
 from flexteleop.runtime.devices.crtk import encode_master_message, encode_state_command
@@ -228,3 +229,51 @@ def test_ctr_served_on_a_simulated_clock_follows_the_master():
     qz = run.log["q_z_m"]
     assert qz[-1] > tip0[2] + 1e-4  # the tip moved towards the master
     assert run.log["fe_z_N"].shape == qz.shape
+
+
+class _Failing:
+    def __init__(self, inner, at):
+        self.inner, self.at, self.n = inner, at, 0
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def advance(self, command, dt):
+        self.n += 1
+        if self.n == self.at:
+            raise SimulationDivergedError("slave blew up", self.n * dt)
+        self.inner.advance(command, dt)
+
+
+def test_plant_failure_is_a_fault_and_a_safe_stop(monkeypatch):
+    import flexteleop.runtime.server as srv
+
+    real = srv.build_system
+
+    def build(*a, **kw):
+        system, clock = real(*a, **kw)
+        system.plant = _Failing(system.plant, 40)
+        return system, clock
+
+    monkeypatch.setattr(srv, "build_system", build)
+    run, tr = _run(extras={5: ["enable"]}, duration=1.0)
+    assert run.stop_reason == "plant"
+    assert run.summary["faults"][0]["cause"] == "plant"
+    assert any("slave blew up" in e.detail for e in run.events)
+    assert run.loop.ticks == 40 and run.log["t_s"].size == 40  # stopped at that tick
+    assert tr.sent[-1]["operating_state"] == "FAULT"
+    assert tr.sent[-1]["servo_cf"]["Force"] == [0.0, 0.0, 0.0]
+
+
+def test_limits_contain_an_unstable_controller():
+    # the paper's gains at 1 kHz are unstable (spectral radius > 1): the limits keep the
+    # served slave bounded (a bang-bang within +-100 N) instead of letting it diverge
+    sc = load_scenario("palpation")
+    clock = SimulatedClock(H)
+    tr = ScriptedMaster(clock, lambda t: (0.002, 0.0, 0.0), lambda k: True, {5: ["enable"]})
+    run = serve(sc, tr, duration_s=0.5, rate_hz=1000.0, clock=clock, handle_signals=False)
+    cfg = SafetyConfig()
+    assert np.max(np.abs(run.log["fs_N"])) == pytest.approx(cfg.max_slave_force_N)
+    assert np.max(np.abs(run.log["fm_x_N"])) <= cfg.max_master_force_N * (1 + 1e-12)
+    assert run.summary["saturated"]["force"] > 0.5 * run.loop.ticks
+    assert np.max(np.abs(run.log["q1_m"])) < 0.05
