@@ -39,3 +39,18 @@ def test_continuous_scenario_needs_a_rate(capsys):
 def test_unknown_scenario_is_an_error(capsys):
     err = _fails(["serve", "no-such-scenario", "--listen", "127.0.0.1:0"], capsys)
     assert err.startswith("error:") and "no-such-scenario" in err
+
+
+def test_runtime_bench_is_registered_with_a_short_default(monkeypatch):
+    from flexteleop.bench import bench_names
+    from flexteleop.bench import runtime as rb
+    from flexteleop.errors import ParameterError
+
+    assert "runtime" in bench_names()
+    monkeypatch.delenv(rb.ENV_DURATION, raising=False)
+    assert rb._duration() == 2.0
+    monkeypatch.setenv(rb.ENV_DURATION, "60")
+    assert rb._duration() == 60.0
+    monkeypatch.setenv(rb.ENV_DURATION, "-1")
+    with pytest.raises(ParameterError, match=rb.ENV_DURATION):
+        rb._duration()

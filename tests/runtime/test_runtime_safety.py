@@ -179,6 +179,7 @@ class _Exploding:
         self.inner, self.at, self.n = inner, at, 0
 
     def reset(self, reading, master):
+        self.n = 0  # counts the steps since the last reset (the enable)
         self.inner.reset(reading, master)
 
     def step(self, reading, master):

@@ -13,6 +13,9 @@
   could replace it), wrapped so that a plant error is a ``plant`` fault and a safe stop;
 * :class:`ServerLog` recording every tick into preallocated arrays.
 
+Before the clock starts, the controller is reset and stepped once at rest (a warm-up:
+its one-time costs would otherwise land on the first ENABLED tick).
+
 The 1-DOF teleoperator uses the x components of the master pose and force.
 """
 
@@ -679,6 +682,7 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
         return SimulatedClock(period)
 
     system, clk = build_system(scenario, factory, rate_hz=rate_hz, config=config)
+    _warm_up(system)
     sup = Supervisor(config)
     master = NetworkMaster(transport, sup, clk, system.initial_position)
     ctrl = SupervisedController(system.controller, system.binding, sup, clk)
@@ -722,6 +726,22 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
     cols = log.columns(loop)
     summ = summary(loop, system.rate_hz, master, sup, ctrl)
     return ServerRun(loop, cols, summ, list(sup.events), reason[0])
+
+
+def _warm_up(system: _System) -> None:
+    """One controller reset and step at rest before the clock starts.
+
+    The first step of a controller pays one-time costs (the CTR controller builds and
+    compiles its rod model: tens of ms), which would otherwise be the first ENABLED
+    tick's. The controller is reset again when the master enables.
+    """
+    reading = system.sensor.read(system.plant)
+    master = MasterReading(0.0, system.initial_position.copy())
+    try:
+        system.controller.reset(reading, master)
+        system.controller.step(reading, master)
+    except Exception:  # a warm-up failure is not fatal: the served run reports faults
+        pass
 
 
 @contextmanager
