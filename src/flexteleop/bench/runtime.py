@@ -18,7 +18,11 @@ within ±100 µs of 1 ms, worst period under 2 ms, zero misses (``target_s`` of 
 
 Each configuration runs ``FLEXTELEOP_RUNTIME_BENCH_S`` seconds of device time (default
 2 s, so that ``flexteleop bench`` stays short; the goal run is
-``FLEXTELEOP_RUNTIME_BENCH_S=60 flexteleop bench runtime``). ``repeats`` is not used.
+``FLEXTELEOP_RUNTIME_BENCH_S=60 flexteleop bench runtime``). The server asks for
+``SCHED_FIFO`` at priority ``FLEXTELEOP_RUNTIME_BENCH_RT_PRIORITY`` if that is set (where
+the OS allows it; on a shared machine it takes a core from the others). ``repeats`` is
+not used. The ENABLED ticks include the first ones after the enable, which pay the
+controller's restart (the CTR controller rebuilds its rod model cold: a few ms).
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ from flexteleop.errors import ParameterError
 __all__ = ["RuntimeFigures", "measure_runtime", "suite"]
 
 ENV_DURATION = "FLEXTELEOP_RUNTIME_BENCH_S"
+ENV_RT_PRIORITY = "FLEXTELEOP_RUNTIME_BENCH_RT_PRIORITY"
 _CONFIGS: tuple[tuple[str, str, float], ...] = (
     ("ctr 1 kHz", "fig11", 1000.0),
     ("1dof 1 kHz", "teleop_1khz", 1000.0),
@@ -67,8 +72,8 @@ class RuntimeFigures:
         return dict(self.__dict__)
 
 
-def measure_runtime(label: str, scenario: str, rate_hz: float, duration_s: float
-                    ) -> RuntimeFigures:
+def measure_runtime(label: str, scenario: str, rate_hz: float, duration_s: float, *,
+                    realtime_priority: int | None = None) -> RuntimeFigures:
     """Serve ``scenario`` at ``rate_hz`` to a ``device sim`` subprocess for ``duration_s``.
 
     Raises
@@ -91,7 +96,8 @@ def measure_runtime(label: str, scenario: str, rate_hz: float, duration_s: float
         dev = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         try:
             run = serve(sc, ep, duration_s=duration_s + 60.0, rate_hz=rate_hz, config=cfg,
-                        until_disabled=True, handle_signals=False)
+                        until_disabled=True, handle_signals=False,
+                        realtime_priority=realtime_priority)
             dev.wait(timeout=30)
         finally:
             if dev.poll() is None:
@@ -130,9 +136,16 @@ def _duration() -> float:
 def suite(repeats: int) -> list[BenchRow]:
     """Rows: mean period, period p99, worst period, compute p99, per configuration."""
     d = _duration()
+    raw = os.environ.get(ENV_RT_PRIORITY)
+    prio = None
+    if raw:
+        try:
+            prio = int(raw)
+        except ValueError:
+            raise ParameterError(ENV_RT_PRIORITY, f"not an integer: {raw!r}") from None
     rows: list[BenchRow] = []
     for label, scenario, rate in _CONFIGS:
-        f = measure_runtime(label, scenario, rate, d)
+        f = measure_runtime(label, scenario, rate, d, realtime_priority=prio)
         h = 1.0 / rate
         goal = label.startswith("ctr")
         tag = (f"{label} [{f.ticks} ticks, {f.achieved_rate_hz:.2f} Hz, "
