@@ -278,3 +278,32 @@ def test_limits_contain_an_unstable_controller():
     assert np.max(np.abs(run.log["fm_x_N"])) <= cfg.max_master_force_N * (1 + 1e-12)
     assert run.summary["saturated"]["force"] > 0.5 * run.loop.ticks
     assert np.max(np.abs(run.log["q1_m"])) < 0.05
+
+
+class _FailingSensor:
+    def __init__(self, inner, at):
+        self.inner, self.at, self.n = inner, at, 0
+
+    def read(self, plant):
+        self.n += 1
+        if self.n == self.at:
+            from flexteleop.errors import SensorError
+
+            raise SensorError("fibre broke")
+        return self.inner.read(plant)
+
+
+def test_sensor_failure_is_a_fault_and_a_safe_stop(monkeypatch):
+    import flexteleop.runtime.server as srv
+
+    real = srv.build_system
+
+    def build(*a, **kw):
+        system, clock = real(*a, **kw)
+        system.sensor = _FailingSensor(system.sensor, 31)  # the warm-up read is the 1st
+        return system, clock
+
+    monkeypatch.setattr(srv, "build_system", build)
+    run, tr = _run(extras={5: ["enable"]}, duration=1.0)
+    assert run.stop_reason == "sensor" and run.summary["faults"][0]["cause"] == "sensor"
+    assert run.loop.ticks == 30 and tr.sent[-1]["operating_state"] == "FAULT"

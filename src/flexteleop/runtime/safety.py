@@ -19,10 +19,10 @@ slave holds the position it had when it left ENABLED.
 Faults, each logged with its time and cause: ``watchdog`` (ENABLED or PAUSED and no
 valid master message for more than ``watchdog_s``; checked every tick, so the FAULT
 comes within one tick), ``controller`` (the controller raised, or answered a non-finite
-command), ``overrun`` (``overrun_streak`` deadline misses in a row), ``plant`` (the
-plant raised; the run then stops). SIGINT/SIGTERM is not a fault: the loop stops at the
-end of the tick (a ``stop`` event), the state goes to DISABLED and the master is sent
-zero force.
+command), ``overrun`` (``overrun_streak`` deadline misses in a row), ``plant`` and
+``sensor`` (the plant or the sensor raised; the run then stops). SIGINT/SIGTERM is not
+a fault: the loop stops at the end of the tick (a ``stop`` event), the state goes to
+DISABLED and the master is sent zero force.
 
 Limits: the master force is saturated to ``max_master_force_N`` (its norm), the slave
 command to its force and velocity limits (:class:`SafetyConfig`); each saturated tick is

@@ -406,11 +406,28 @@ class _GuardedPlant:
 
 
 class _GuardedSensor:
-    def __init__(self, sensor: Any) -> None:
+    """The sensor; an exception after the first reading is a ``sensor`` fault and a stop
+    (the last good reading is used for that tick, so the slave is held)."""
+
+    def __init__(self, sensor: Any, supervisor: Supervisor, clock: Clock) -> None:
         self.sensor = sensor
+        self.supervisor = supervisor
+        self.clock = clock
+        self.last: Any = None
+        self.failed = False
 
     def read(self, plant: Any) -> Any:
-        return self.sensor.read(plant.plant if isinstance(plant, _GuardedPlant) else plant)
+        inner = plant.plant if isinstance(plant, _GuardedPlant) else plant
+        if self.failed:
+            return self.last
+        try:
+            self.last = self.sensor.read(inner)
+        except Exception as exc:
+            if self.last is None:
+                raise
+            self.failed = True
+            self.supervisor.fault(self.clock.now(), "sensor", f"{type(exc).__name__}: {exc}")
+        return self.last
 
 
 class ServerLog:
@@ -483,7 +500,7 @@ class ServerRun:
     events : list of Event
         State changes, refusals and faults, with their times.
     stop_reason : str
-        ``"duration"``, ``"signal"``, ``"plant"`` or ``"disabled"``.
+        ``"duration"``, ``"signal"``, ``"plant"``, ``"sensor"`` or ``"disabled"``.
     """
 
     loop: LoopResult
@@ -687,6 +704,7 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
     master = NetworkMaster(transport, sup, clk, system.initial_position)
     ctrl = SupervisedController(system.controller, system.binding, sup, clk)
     plant = _GuardedPlant(system.plant, sup, clk)
+    sensor = _GuardedSensor(system.sensor, sup, clk)
     n = int(round(duration * system.rate_hz)) + 1
     log = ServerLog(n, system.binding, master, ctrl, sup, clk)
     monitor = OverrunMonitor(sup, 1.0 / system.rate_hz)
@@ -701,8 +719,8 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
         if stop_flag.is_set():
             reason[0] = "signal"
             return True
-        if plant.failed:
-            reason[0] = "plant"
+        if plant.failed or sensor.failed:
+            reason[0] = "plant" if plant.failed else "sensor"
             return True
         if until_disabled and sup.state == OperatingState.DISABLED and sup.ever_enabled:
             reason[0] = "disabled"
@@ -711,7 +729,7 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
 
     ctx = _stop_on_signals(stop_flag) if handle_signals else _nullcontext()
     with ctx:
-        loop = run_loop(master=master, sensor=_GuardedSensor(system.sensor), plant=plant,
+        loop = run_loop(master=master, sensor=sensor, plant=plant,
                         controller=ctrl, clock=clk, n_ticks=n, recorder=log, monitor=monitor,
                         should_stop=stop)
     from flexteleop.runtime.safety import Event
