@@ -260,3 +260,23 @@ def test_wall_clock_pins_the_cpu_where_allowed_and_restores_it():
     finally:
         clk.stop()
     assert os.sched_getaffinity(0) == before
+
+
+def test_ctr_controller_sees_one_clock():
+    sc = load_scenario(Path(__file__).parents[1] / "data" / "ctr_short.toml")
+    s = sc.build()
+    seen = []
+
+    class Spy:
+        rate_hz = s.controller.rate_hz
+
+        def reset(self, reading, master):
+            s.controller.reset(reading, master)
+
+        def step(self, reading, master):
+            seen.append((reading.t, master.t))
+            return s.controller.step(reading, master)
+
+    simulate_ctr_teleop(s.slave, s.sensor, s.master, Spy(), sc.duration_s)
+    t = np.arange(len(seen)) / sc.rate_hz
+    np.testing.assert_allclose(np.array(seen), np.c_[t, t], rtol=0, atol=1e-15)

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -203,6 +204,24 @@ class CtrGroundTruthRecorder:
             )
 
 
+class _Stamped:
+    """A sensor or master whose readings carry the loop's clock time (one clock).
+
+    The parts may count time themselves (a simulated slave, a trajectory master); what
+    the controller sees is stamped with the time of the tick.
+    """
+
+    def __init__(self, part: Any, clock: SimulatedClock) -> None:
+        self.part = part
+        self.clock = clock
+
+    def read(self, *plant: Any) -> Any:
+        return replace(self.part.read(*plant), t=self.clock.now())
+
+    def advance(self, force: Array, dt: float) -> None:
+        self.part.advance(force, dt)
+
+
 def simulate_ctr_teleop(
     slave: Slave,
     sensor: ShapeSensor,
@@ -216,8 +235,9 @@ def simulate_ctr_teleop(
 ) -> CtrSimulationResult:
     """Run the teleoperator for ``duration`` seconds at the controller's rate.
 
-    The run goes through :func:`flexteleop.runtime.run_loop` on a simulated clock
-    (one clock for every part: tick ``k`` is at ``k / rate_hz``).
+    The run goes through :func:`flexteleop.runtime.run_loop` on a simulated clock: tick
+    ``k`` is at ``k / rate_hz``, and the sensor and master readings the controller sees
+    are stamped with that time (the parts' own time counters only drive their physics).
 
     Parameters
     ----------
@@ -253,8 +273,10 @@ def simulate_ctr_teleop(
     n = int(round(duration / h)) + 1
     snap_idx = {min(n - 1, max(0, int(round(ts / h)))): ts for ts in snapshot_times}
     recorder = CtrGroundTruthRecorder(n, snap_idx, divergence_bound)
-    loop = run_loop(master=master, sensor=sensor, plant=slave, controller=controller,
-                    clock=SimulatedClock(h), n_ticks=n, recorder=recorder, progress=progress)
+    clock = SimulatedClock(h)
+    loop = run_loop(master=_Stamped(master, clock), sensor=_Stamped(sensor, clock),
+                    plant=slave, controller=controller, clock=clock, n_ticks=n,
+                    recorder=recorder, progress=progress)
     rec, sat = recorder.rec, recorder.saturated
     counters: dict[str, int] = {}
     ctr_counters = getattr(controller, "counters", None)
