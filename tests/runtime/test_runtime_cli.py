@@ -54,3 +54,9 @@ def test_runtime_bench_is_registered_with_a_short_default(monkeypatch):
     monkeypatch.setenv(rb.ENV_DURATION, "-1")
     with pytest.raises(ParameterError, match=rb.ENV_DURATION):
         rb._duration()
+
+
+def test_bad_rate_is_an_error(capsys):
+    for rate in ("0", "-5", "nan"):
+        err = _fails(["serve", "fig11", "--listen", "127.0.0.1:0", "--rate-hz", rate], capsys)
+        assert err.startswith("error: rate_hz")

@@ -596,6 +596,8 @@ def build_system(scenario: Any, clock_factory: Callable[[float], Clock], *,
         No rate, or a bad one.
     """
     config = config if config is not None else SafetyConfig()
+    if rate_hz is not None and not (math.isfinite(float(rate_hz)) and float(rate_hz) > 0):
+        raise ParameterError("rate_hz", f"must be > 0, got {rate_hz}")
     if getattr(scenario, "kind", None) == "ctr":
         sc = scenario if rate_hz is None else replace(scenario, rate_hz=float(rate_hz))
         setup = sc.build()
@@ -613,8 +615,6 @@ def build_system(scenario: Any, clock_factory: Callable[[float], Clock], *,
         raise ParameterError("rate_hz", f"scenario {scenario.name!r} is continuous-time; "
                              "give a rate (--rate-hz)")
     rate = float(rate)
-    if not (math.isfinite(rate) and rate > 0):
-        raise ParameterError("rate_hz", f"must be > 0, got {rate}")
     clock = clock_factory(1.0 / rate)
     n_delay = delay_in_samples(scenario.delay_s, rate)
     ctrl = make_controller(scenario.controller, scenario.params, rate_hz=rate,
