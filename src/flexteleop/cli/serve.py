@@ -58,8 +58,13 @@ def serve(scenario: str, listen: str, allow_remote: bool, duration_s: float | No
         click.echo(f"warning: {w.message}", err=True)
     config = SafetyConfig(watchdog_s=watchdog_ms * 1e-3, max_master_force_N=max_force_n,
                           overrun_streak=overrun_streak)
+    from flexteleop._validation import check_positive
+
+    if rate_hz is not None:
+        check_positive("rate_hz", rate_hz)
     sc = load_scenario(scenario)
     duration = sc.duration_s if duration_s is None else duration_s
+    check_positive("duration_s", duration)
     stop = threading.Event()
     # handlers first: a signal at any time from now on is a safe stop with a full log
     old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
