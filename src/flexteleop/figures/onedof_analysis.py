@@ -24,8 +24,9 @@ from flexteleop.onedof.analysis.stability import (
     stiffness_limit_vs_rate,
 )
 from flexteleop.onedof.analysis.transparency import transparency
-from flexteleop.onedof.linear import LINEAR_CONTROLLERS, param_arrays
+from flexteleop.onedof.linear import get_linear_controller, param_arrays
 from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 CONTROLLERS = ("proposed", "conventional", "feedforward")
 KE = 500.0  # the paper's environment, N/m
@@ -78,10 +79,21 @@ def figure_transparency(config: FigureConfig) -> FigureResult:
 
     p = TeleoperatorParams.paper()
     w = frequency_grid(1e-2, 1e3, 300)
-    res = [transparency(p, ke=KE, controller=c, omega=w) for c in CONTROLLERS]
-    res.append(transparency(p, ke=KE, controller="proposed", rate_hz=20000.0, omega=w))
-    res.append(transparency(p.with_overrides(PASSIVE_GAINS), ke=KE, controller="proposed",
-                            omega=w))
+    res = [
+        transparency(LoopSpec.from_options(p, controller=c), ke=KE, omega=w) for c in CONTROLLERS
+    ]
+    res.append(
+        transparency(
+            LoopSpec.from_options(p, controller="proposed", rate_hz=20000.0), ke=KE, omega=w
+        )
+    )
+    res.append(
+        transparency(
+            LoopSpec.from_options(p.with_overrides(PASSIVE_GAINS), controller="proposed"),
+            ke=KE,
+            omega=w,
+        )
+    )
     fig = plot_transparency(res)[0].figure
     ax = fig.axes[0]
     ax.get_lines()[-3].set_label("proposed, absolutely-stable gains")
@@ -90,7 +102,7 @@ def figure_transparency(config: FigureConfig) -> FigureResult:
     for key, r in zip([*CONTROLLERS, "proposed_20kHz", "proposed_passive_gains"], res,
                       strict=True):
         i = int(np.argmin(np.abs(w - PAPER_OMEGA)))
-        formula = LINEAR_CONTROLLERS[r.controller].kt_formula(
+        formula = get_linear_controller(r.controller).kt_formula(
             param_arrays(p if key != "proposed_passive_gains"
                          else p.with_overrides(PASSIVE_GAINS)), KE)
         summary[key] = {
@@ -154,10 +166,10 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
     from flexteleop.plotting.onedof_analysis import plot_eta
 
     p = TeleoperatorParams.paper()
-    res = [absolute_stability(p, controller=c) for c in CONTROLLERS]
+    res = [absolute_stability(LoopSpec.from_options(p, controller=c)) for c in CONTROLLERS]
     pp = p.with_overrides(PASSIVE_GAINS)
-    res.append(absolute_stability(pp, controller="proposed"))
-    res.append(absolute_stability(p, controller="proposed", rate_hz=20000.0))
+    res.append(absolute_stability(LoopSpec.from_options(pp, controller="proposed")))
+    res.append(absolute_stability(LoopSpec.from_options(p, controller="proposed", rate_hz=20000.0)))
     fig = plot_eta(res)[0].figure
     ax = fig.axes[0]
     lines = [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
@@ -246,12 +258,12 @@ def figure_gain_tradeoff(config: FigureConfig) -> FigureResult:
     for i in range(0, n, 500):
         sub = {k: v[i:i + 500] for k, v in g.items()}
         me[i:i + 500], ok[i:i + 500] = min_eta_batch(p, w, sub, controller="proposed")
-    kt = LINEAR_CONTROLLERS["proposed"].kt_formula(param_arrays(p, g), KE)
+    kt = get_linear_controller("proposed").kt_formula(param_arrays(p, g), KE)
     err = np.abs(kt / KE - 1.0)
     ref = min_eta_batch(p, w, {}, controller="proposed")
     pas = min_eta_batch(p, w, PASSIVE_GAINS, controller="proposed")
-    kt_p = float(LINEAR_CONTROLLERS["proposed"].kt_formula(param_arrays(p), KE))
-    kt_g = float(LINEAR_CONTROLLERS["proposed"].kt_formula(
+    kt_p = float(get_linear_controller("proposed").kt_formula(param_arrays(p), KE))
+    kt_g = float(get_linear_controller("proposed").kt_formula(
         param_arrays(p.with_overrides(PASSIVE_GAINS)), KE))
     marks = [(abs(kt_p / KE - 1), float(ref[0]), "paper gains"),
              (abs(kt_g / KE - 1), float(pas[0]), "chosen gains")]
@@ -294,11 +306,21 @@ def figure_stability_map(config: FigureConfig) -> FigureResult:
 
     p = TeleoperatorParams.paper()
     n = 60
-    m1 = stability_map(p, ("kc3", np.logspace(1, 5, n)), ("kc4", np.logspace(0, 5, n)), ke=KE,
-                       n_omega=150)
+    m1 = stability_map(
+        LoopSpec.from_options(p),
+        ("kc3", np.logspace(1, 5, n)),
+        ("kc4", np.logspace(0, 5, n)),
+        ke=KE,
+        n_omega=150,
+    )
     p2 = p.with_overrides({"kc3": PASSIVE_GAINS["kc3"], "kc4": PASSIVE_GAINS["kc4"]})
-    m2 = stability_map(p2, ("kc1", np.logspace(1, 5, n)), ("kc2", np.logspace(-2, 4, n)),
-                       ke=KE, n_omega=150)
+    m2 = stability_map(
+        LoopSpec.from_options(p2),
+        ("kc1", np.logspace(1, 5, n)),
+        ("kc2", np.logspace(-2, 4, n)),
+        ke=KE,
+        n_omega=150,
+    )
     fig = Figure(figsize=(11.0, 4.5), layout="constrained")
     a1, a2 = fig.subplots(1, 2)
     plot_stability_map(m1, a1, [(300.0, 300.0, "paper")])
@@ -426,7 +448,7 @@ def figure_palpation(config: FigureConfig) -> FigureResult:
             checks.append({"site_m": float(x), "ke_N_per_m": ke, "controller": c,
                            "kt_sim_N_per_m": kt,
                            "kt_formula_N_per_m": float(
-                               LINEAR_CONTROLLERS[c].kt_formula(param_arrays(p), ke)),
+                               get_linear_controller(c).kt_formula(param_arrays(p), ke)),
                            "backend": be})
     summary = {
         "tissue": {"background_N_per_m": r.tissue.background,
@@ -480,7 +502,7 @@ def figure_force_scale_free(config: FigureConfig) -> FigureResult:
     artists = []
     table: dict[str, Any] = {"ke_N_per_m": kes}
     for c in CONTROLLERS:
-        kt = LINEAR_CONTROLLERS[c].kt_formula(pa, kes)
+        kt = get_linear_controller(c).kt_formula(pa, kes)
         table[f"kt_{c}_N_per_m"] = kt
         artists.append(ax.loglog(kes, kt, label=f"{c}: kt")[0])
     ax.loglog(kes, kes, "k:", label="kt = ke")
@@ -490,13 +512,21 @@ def figure_force_scale_free(config: FigureConfig) -> FigureResult:
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     sims = {c: steady_stiffness(p, KE, controller=c) for c in ("proposed", "feedforward")}
-    ab = {c: absolute_stability(p, controller=c) for c in ("proposed", "feedforward")}
-    abg = absolute_stability(p.with_overrides(PASSIVE_GAINS), controller="feedforward")
-    tr = {c: transparency(p, ke=KE, controller=c) for c in ("proposed", "feedforward")}
+    ab = {
+        c: absolute_stability(LoopSpec.from_options(p, controller=c))
+        for c in ("proposed", "feedforward")
+    }
+    abg = absolute_stability(
+        LoopSpec.from_options(p.with_overrides(PASSIVE_GAINS), controller="feedforward")
+    )
+    tr = {
+        c: transparency(LoopSpec.from_options(p, controller=c), ke=KE)
+        for c in ("proposed", "feedforward")
+    }
     summary: dict[str, Any] = {
-        c: {"kt_formula_N_per_m": float(LINEAR_CONTROLLERS[c].kt_formula(pa, KE)),
+        c: {"kt_formula_N_per_m": float(get_linear_controller(c).kt_formula(pa, KE)),
             "kt_sim_N_per_m": sims[c][0],
-            "force_ratio_formula": float(LINEAR_CONTROLLERS[c].force_ratio_formula(pa)),
+            "force_ratio_formula": float(get_linear_controller(c).force_ratio_formula(pa)),
             "force_ratio_sim": sims[c][1], "backend": sims[c][2],
             "bandwidth_rad_s": tr[c].bandwidth_rad_s,
             "absolutely_stable": ab[c].absolutely_stable, "min_eta": ab[c].min_eta}
