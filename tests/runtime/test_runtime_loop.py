@@ -29,6 +29,7 @@ from flexteleop.onedof import (
     simulate_1dof,
 )
 from flexteleop.onedof.scenario import load_scenario
+from flexteleop.onedof.spec import LoopSpec
 from flexteleop.runtime import SimulatedClock, WallClock, run_loop
 from flexteleop.runtime import clock as clock_module
 from flexteleop.runtime.onedof import simulate_1dof_loop
@@ -169,10 +170,10 @@ def test_onedof_loop_agrees_with_fast_simulator(params, env, op, ctrl, rate, del
                                                  tol_f):
     p = (TeleoperatorParams.paper() if params == "paper"
          else load_scenario("teleop_1khz").params)
-    fast = simulate_1dof(p, env, op, controller=ctrl, duration_s=1.0, rate_hz=rate,
-                         delay_s=delay)
-    loop = simulate_1dof_loop(p, env, op, controller=ctrl, duration_s=1.0, rate_hz=rate,
-                              delay_s=delay)
+    spec = LoopSpec.from_options(p, controller=ctrl, rate_hz=rate, delay_s=delay,
+                                 environment=env)
+    fast = simulate_1dof(spec, op, duration_s=1.0)
+    loop = simulate_1dof_loop(spec, op, duration_s=1.0)
     a, b = fast.to_columns(), loop.to_columns()
     np.testing.assert_array_equal(a["t_s"], b["t_s"])
     np.testing.assert_array_equal(a["fh_N"], b["fh_N"])
@@ -189,8 +190,9 @@ def test_onedof_loop_contact_switching_agrees():
     # unilateral tissue: the switching periods go through the same event-located solver
     p = TeleoperatorParams.paper()
     env = KelvinVoigt(500.0, 5.0, surface=0.001, unilateral=True)
-    fast = simulate_1dof(p, env, Ramp(0.5, 2.0), duration_s=1.0, rate_hz=10000.0)
-    loop = simulate_1dof_loop(p, env, Ramp(0.5, 2.0), duration_s=1.0, rate_hz=10000.0)
+    spec = LoopSpec.from_options(p, rate_hz=10000.0, environment=env)
+    fast = simulate_1dof(spec, Ramp(0.5, 2.0), duration_s=1.0)
+    loop = simulate_1dof_loop(spec, Ramp(0.5, 2.0), duration_s=1.0)
     assert fast.n_switch_intervals == loop.n_switch_intervals >= 1
     for col in ("p_m", "q1_m", "q2_m", "fe_N"):
         assert _rel_err(getattr(fast, col), getattr(loop, col)) < 1e-6, col
@@ -235,11 +237,13 @@ def test_ctr_runs_through_the_protocol_seam():
 def test_teleop_1khz_scenario_is_stable_at_1khz_with_a_network_delay():
     # the numbers quoted in src/flexteleop/scenarios/teleop_1khz.toml
     sc = load_scenario("teleop_1khz")
-    rho = [simulate_1dof(sc.params, sc.environment, sc.operator, duration_s=0.01,
-                         rate_hz=1000.0, delay_s=d).spectral_radius for d in (0.0, 0.002)]
+    rho = [simulate_1dof(LoopSpec.from_options(sc.params, rate_hz=1000.0, delay_s=d,
+                                               environment=sc.environment),
+                         sc.operator, duration_s=0.01).spectral_radius for d in (0.0, 0.002)]
     assert rho[0] == pytest.approx(0.991, abs=5e-4) and rho[1] == pytest.approx(0.993, abs=5e-4)
-    paper = simulate_1dof(TeleoperatorParams.paper(), sc.environment, sc.operator,
-                          duration_s=0.01, rate_hz=5000.0)
+    paper = simulate_1dof(LoopSpec.from_options(TeleoperatorParams.paper(), rate_hz=5000.0,
+                                                environment=sc.environment),
+                          sc.operator, duration_s=0.01)
     assert paper.spectral_radius > 1.0  # the paper's gains: unstable below ~5.3 kHz
 
 

@@ -94,13 +94,15 @@ def test_two_processes_teleoperate_the_1dof_system(tmp_path):
     assert on.sum() > 500
     # In simulation the operator's constant 1 N settles the master and tip at the static
     # equilibrium; the networked run must reach the same (statics do not depend on timing).
-    sim = simulate_1dof(sc.params, sc.environment, sc.operator, controller=sc.controller,
-                        duration_s=5.0, rate_hz=1000.0)
-    last = np.nonzero(on)[0][-200:]
-    p, q2 = log["p_x_m"][last].mean(), log["q_x_m"][last].mean()
-    assert p == pytest.approx(sim.p_m[-1], rel=0.05)
-    assert q2 == pytest.approx(sim.q2_m[-1], rel=0.05)
-    assert log["fm_x_N"][last].mean() == pytest.approx(sim.fm_N[-1], rel=0.05)
+    sim = simulate_1dof(sc.spec, sc.operator, duration_s=5.0)
+    # Medians over the last 300 ticks: on a loaded machine a pose sometimes arrives a
+    # tick late, and the proposed law's differences turn that into a one-tick spike.
+    last = np.nonzero(on)[0][-300:]
+    p, q2, fm = (float(np.median(log[c][last])) for c in ("p_x_m", "q_x_m", "fm_x_N"))
+    info = (p, q2, fm, sim.p_m[-1], sim.q2_m[-1], summary)
+    assert p == pytest.approx(sim.p_m[-1], rel=0.05), info
+    assert q2 == pytest.approx(sim.q2_m[-1], rel=0.05), info
+    assert fm == pytest.approx(sim.fm_N[-1], rel=0.05), info
     # the files: a CSV with the same rows as the NPZ, unit-suffixed columns, events
     header = (out / "teleop_1khz_log.csv").read_text().splitlines()[0].split(",")
     assert header[:3] == ["t_s", "wall_s", "state_1"] and "q2_m" in header

@@ -35,11 +35,12 @@ from flexteleop._validation import check_positive
 from flexteleop.core.interfaces import Array, Clock, MasterReading
 from flexteleop.errors import ParameterError, SimulationDivergedError
 from flexteleop.onedof.closed_loop import discretize_foh
-from flexteleop.onedof.controllers.base import ControllerBase, Measurement, make_controller
+from flexteleop.onedof.controllers.base import ControllerBase, Measurement
 from flexteleop.onedof.environment import ContactLaw, Environment1DOF
 from flexteleop.onedof.operator import OperatorForce
 from flexteleop.onedof.params import TeleoperatorParams
-from flexteleop.onedof.plant import Plant1DOF
+from flexteleop.onedof.plant import DP, DQ1, DQ2, FE, FH, FM, FS, Q1, Q2, P, Plant1DOF
+from flexteleop.onedof.spec import Digital, LoopSpec
 from flexteleop.runtime.clock import SimulatedClock
 from flexteleop.runtime.loop import run_loop
 
@@ -55,6 +56,9 @@ __all__ = [
 ]
 
 _BOUND = 1e3  # m or m/s: as flexteleop.onedof.simulate.DIVERGENCE_BOUND
+#: The slave's and the master's components of the plant state (docs/conventions.md).
+_SLAVE = [Q1, Q2, DQ1, DQ2]
+_MASTER = [P, DP]
 
 
 @dataclass(frozen=True)
@@ -86,7 +90,7 @@ class OneDofCommand:
 
 
 class OneDofSlave:
-    """The flexible slave of eq. (1), ``[q1, q̇1, q2, q̇2]``, in its environment.
+    """The flexible slave of eq. (1), state ``[q1, q2, q̇1, q̇2]``, in its environment.
 
     Parameters
     ----------
@@ -95,7 +99,8 @@ class OneDofSlave:
     environment : Environment1DOF
         Its contact law ``fe(q2, q̇2)`` (linear, or unilateral piecewise linear).
     state : array_like, shape (4,), optional
-        Initial ``[q1, q̇1, q2, q̇2]``, m and m/s (default rest at 0).
+        Initial ``[q1, q2, q̇1, q̇2]``, m and m/s (default rest at 0); the slave's
+        components of the plant state, in its order.
     """
 
     def __init__(self, params: TeleoperatorParams, environment: Environment1DOF,
@@ -126,15 +131,15 @@ class OneDofSlave:
             maps = []
             for ke, be, surface in laws:
                 a, b, g = self._plant.with_environment(ke, be, surface)
-                a_s = a[2:, 2:]
-                bc = np.column_stack([b[2:, 1], g[2:]])
+                a_s = a[np.ix_(_SLAVE, _SLAVE)]
+                bc = np.column_stack([b[_SLAVE, FS], g[_SLAVE]])
                 phi, _, _, gc = discretize_foh(a_s, np.zeros(4), bc, dt)
                 maps.append((phi, gc[:, 0].copy(), gc[:, 1].copy()))
             self._maps[dt] = maps
         return maps
 
     def _regime(self, x: Array) -> int:
-        return 1 if self.law.in_linear_contact(float(x[2]), float(x[3])) else 0
+        return 1 if self.law.in_linear_contact(float(x[1]), float(x[3])) else 0
 
     def advance(self, command: float, dt: float) -> None:
         """Hold ``fs = command`` (N) for ``dt`` seconds; exact within a contact regime.
@@ -164,22 +169,27 @@ class OneDofSlave:
         a_p, b_p = self._plant.A, self._plant.B
         stats = _Stats()
 
-        def f(tt: float, zz: Array, fe: float) -> Array:
-            return a_p @ zz + b_p @ np.array([0.0, fs, 0.0, fe])
+        w = np.zeros(4)
+        w[FS] = fs
 
-        z0 = np.concatenate([np.zeros(2), self.x])
+        def f(tt: float, zz: Array, fe: float) -> Array:
+            w[FE] = fe
+            return a_p @ zz + b_p @ w
+
+        z0 = np.zeros(6)  # the master's part stays at rest (no fm, no fh)
+        z0[_SLAVE] = self.x
         z1 = _integrate_contact(f, 0.0, dt, z0, self.law, stats)
         self.n_switch_intervals += 1
         self.n_events += stats.n_events
-        return np.asarray(z1[2:], dtype=np.float64)
+        return np.asarray(z1[_SLAVE], dtype=np.float64)
 
     def tip_force(self) -> float:
         """Force the environment applies to the tip, ``fe``, N."""
-        return float(self.law.force(self.x[2], self.x[3])) + 0.0
+        return float(self.law.force(self.x[1], self.x[3])) + 0.0
 
     def positions(self) -> tuple[float, float]:
         """``(q1, q2)``, m."""
-        return float(self.x[0]), float(self.x[2])
+        return float(self.x[0]), float(self.x[1])
 
 
 class OneDofMaster:
@@ -221,8 +231,10 @@ class OneDofMaster:
         """Hold ``fm = force[0]`` (N) for ``dt`` s; ``fh`` linear between its tick values."""
         maps = self._maps.get(dt)
         if maps is None:
-            a, b = Plant1DOF(self.params).A, Plant1DOF(self.params).B
-            maps = discretize_foh(a[:2, :2], b[:2, 2], b[:2, :1], dt)
+            plant = Plant1DOF(self.params)
+            a, b = plant.A, plant.B
+            maps = discretize_foh(a[np.ix_(_MASTER, _MASTER)], b[_MASTER, FH],
+                                  b[_MASTER, FM][:, None], dt)
             self._maps[dt] = maps
         phi, g0, g1, gc = maps
         t0 = self.clock.now()
@@ -277,7 +289,8 @@ class OneDofController:
 class OneDofRecorder:
     """Ground truth of a 1-DOF run, preallocated (a loop Recorder).
 
-    ``x`` (n, 6) holds ``[p, ṗ, q1, q̇1, q2, q̇2]``; ``fh, fe, fm, fs`` (n,) in N.
+    ``x`` (n, 6) holds the plant state ``[p, q1, q2, ṗ, q̇1, q̇2]`` (the order of
+    :mod:`flexteleop.onedof.plant`); ``f`` (n, 4) holds ``fh, fe, fm, fs``, N.
     The master's velocity and ``fh`` are read from a :class:`OneDofMaster` when the
     master is one (zero otherwise).
     """
@@ -291,11 +304,11 @@ class OneDofRecorder:
                command: OneDofCommand, plant: OneDofSlave) -> None:
         """Row ``k``."""
         row = self.x[k]
-        row[0] = master.position[0]
-        row[2:] = plant.x
+        row[P] = master.position[0]
+        row[_SLAVE] = plant.x
         f = self.f[k]
         if isinstance(self.master, OneDofMaster):
-            row[1] = self.master.x[1]
+            row[DP] = self.master.x[1]
             f[0] = self.master.fh_now
         f[1] = plant.tip_force()
         f[2] = command.fm
@@ -303,69 +316,63 @@ class OneDofRecorder:
 
 
 def simulate_1dof_loop(
-    params: TeleoperatorParams,
-    environment: Environment1DOF,
+    spec: LoopSpec,
     operator: OperatorForce,
     *,
-    controller: str | ControllerBase = "proposed",
     duration_s: float,
-    rate_hz: float,
-    delay_s: float = 0.0,
 ) -> Any:
     """Simulate the digital 1-DOF teleoperator tick by tick through :func:`run_loop`.
 
-    Same model, inputs and output as :func:`~flexteleop.onedof.simulate_1dof` with
-    ``rate_hz`` given (its fast path runs the closed-loop matrices in a compiled kernel;
-    this one runs the controller's ``step`` in Python, as the real-time runtime does).
+    Same model, inputs and output as :func:`~flexteleop.onedof.simulate_1dof` for a
+    digital spec (its fast path runs the closed-loop matrices in a compiled kernel; this
+    one runs the controller's ``step`` in Python, as the real-time runtime does).
 
     Parameters
     ----------
-    params, environment, operator :
-        As :func:`~flexteleop.onedof.simulate_1dof`.
-    controller : str or ControllerBase
-        A registered name, or a digital controller instance (its rate must be ``rate_hz``).
+    spec : LoopSpec
+        Parameters, controller, digital timing (rate and delay) and environment.
+    operator : OperatorForce
+        ``fh(t)``, N.
     duration_s : float
         s; the run ends at the last tick <= duration_s.
-    rate_hz : float
-        Hz.
-    delay_s : float
-        A whole number of periods, s.
 
     Returns
     -------
     SimulationResult
         Time series at every tick (``t_s = k / rate_hz``).
+
+    Raises
+    ------
+    ParameterError
+        Not a digital spec, no environment, or a bad duration.
     """
-    from flexteleop.onedof.simulate import SimulationResult, delay_in_samples
+    from flexteleop.onedof.simulate import SimulationResult
 
     wall0 = time.perf_counter()
-    rate = check_positive("rate_hz", rate_hz)
+    spec = LoopSpec.check(spec)
+    if not isinstance(spec.timing, Digital):
+        raise ParameterError("spec", "the loop runs a digital controller (give rate_hz)")
+    if spec.environment is None:
+        raise ParameterError("environment", "the spec has no environment")
+    rate = spec.timing.rate_hz
     duration = check_positive("duration_s", duration_s)
-    n_delay = delay_in_samples(delay_s, rate)
-    if isinstance(controller, str):
-        ctrl = make_controller(controller, params, rate_hz=rate, delay_samples=n_delay)
-        name = controller
-    else:
-        ctrl = controller
-        name = getattr(controller, "name", type(controller).__name__)
-        if not ctrl.is_digital or abs(float(ctrl.rate_hz) - rate) > 1e-9 * rate:  # type: ignore[arg-type]
-            raise ParameterError("controller", f"must be digital at rate_hz = {rate:g}")
     n = int(math.floor(duration * rate + 1e-9))
     if n < 1:
         raise ParameterError("duration_s", f"shorter than one period ({1.0 / rate} s)")
+    ctrl = spec.make_controller()
     clock = SimulatedClock(1.0 / rate)
-    master = OneDofMaster(params, operator, clock)
-    slave = OneDofSlave(params, environment)
+    master = OneDofMaster(spec.params, operator, clock)
+    slave = OneDofSlave(spec.params, spec.environment)
     rec = OneDofRecorder(n + 1, master)
     run_loop(master=master, sensor=OneDofSensor(clock), plant=slave,
              controller=OneDofController(ctrl), clock=clock, n_ticks=n + 1, recorder=rec)
     x, f = rec.x, rec.f
     return SimulationResult(
         t_s=np.arange(n + 1, dtype=np.float64) * np.float64(1.0 / rate),
-        p_m=x[:, 0], v_m_s=x[:, 1], q1_m=x[:, 2], v1_m_s=x[:, 3], q2_m=x[:, 4],
-        v2_m_s=x[:, 5], fh_N=f[:, 0], fe_N=f[:, 1], fm_N=f[:, 2], fs_N=f[:, 3],
-        status=0, message="success (tick-by-tick loop)", controller=str(name),
-        rate_hz=rate, delay_s=float(delay_s), n_steps=n,
+        p_m=x[:, P], v_m_s=x[:, DP], q1_m=x[:, Q1], v1_m_s=x[:, DQ1], q2_m=x[:, Q2],
+        v2_m_s=x[:, DQ2], fh_N=f[:, 0], fe_N=f[:, 1], fm_N=f[:, 2], fs_N=f[:, 3],
+        status=0, message="success (tick-by-tick loop)", controller=spec.controller_name,
+        rate_hz=rate, delay_s=spec.delay_s, derivative=spec.derivative, n_steps=n,
         n_switch_intervals=slave.n_switch_intervals, n_events=slave.n_events,
         wall_time_s=time.perf_counter() - wall0,
     )

@@ -606,8 +606,7 @@ def build_system(scenario: Any, clock_factory: Callable[[float], Clock], *,
         return _System(setup.slave, setup.sensor, setup.controller,
                        CtrBinding(sc.gains, 1.0 / sc.rate_hz, config), float(sc.rate_hz),
                        tip0), clock
-    from flexteleop.onedof.controllers.base import make_controller
-    from flexteleop.onedof.simulate import delay_in_samples
+    from flexteleop.onedof.spec import LoopSpec
     from flexteleop.runtime.onedof import OneDofController, OneDofSensor, OneDofSlave
 
     rate = rate_hz if rate_hz is not None else scenario.rate_hz
@@ -615,10 +614,12 @@ def build_system(scenario: Any, clock_factory: Callable[[float], Clock], *,
         raise ParameterError("rate_hz", f"scenario {scenario.name!r} is continuous-time; "
                              "give a rate (--rate-hz)")
     rate = float(rate)
+    # the scenario's controller, digital at the served rate (its delay in whole periods)
+    spec = LoopSpec.from_options(scenario.params, controller=scenario.controller,
+                                 rate_hz=rate, delay_s=scenario.delay_s,
+                                 environment=scenario.environment)
     clock = clock_factory(1.0 / rate)
-    n_delay = delay_in_samples(scenario.delay_s, rate)
-    ctrl = make_controller(scenario.controller, scenario.params, rate_hz=rate,
-                           delay_samples=n_delay)
+    ctrl = spec.make_controller()
     return _System(OneDofSlave(scenario.params, scenario.environment), OneDofSensor(clock),
                    OneDofController(ctrl), OneDofBinding(scenario.params, 1.0 / rate, config),
                    rate, np.zeros(3)), clock
