@@ -28,11 +28,11 @@ from flexteleop.onedof import (
     TeleoperatorParams,
     simulate_1dof,
 )
-from flexteleop.onedof.scenario import load_scenario
 from flexteleop.onedof.spec import LoopSpec
 from flexteleop.runtime import SimulatedClock, WallClock, run_loop
 from flexteleop.runtime import clock as clock_module
 from flexteleop.runtime.onedof import simulate_1dof_loop
+from flexteleop.scenarios import load_scenario
 
 
 class _Cmd:

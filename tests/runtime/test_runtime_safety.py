@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from flexteleop.errors import SimulationDivergedError
-from flexteleop.onedof.scenario import load_scenario
 from flexteleop.runtime import SimulatedClock
 from flexteleop.runtime.devices.crtk import encode_master_message, encode_state_command
 from flexteleop.runtime.safety import OperatingState, OverrunMonitor, SafetyConfig, Supervisor
 from flexteleop.runtime.server import serve
+from flexteleop.scenarios import load_scenario
 
 H = 1e-3
 S = OperatingState

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from flexteleop.onedof import simulate_1dof
-from flexteleop.onedof.scenario import load_scenario
+from flexteleop.scenarios import load_scenario
 
 SRC = Path(__file__).parents[2] / "src"
 TIMEOUT_S = 90.0

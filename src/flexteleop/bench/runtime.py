@@ -81,10 +81,10 @@ def measure_runtime(label: str, scenario: str, rate_hz: float, duration_s: float
     ParameterError
         The device never enabled the server (nothing to measure).
     """
-    from flexteleop.onedof.scenario import load_scenario
     from flexteleop.runtime.devices.udp import UdpEndpoint
     from flexteleop.runtime.safety import SafetyConfig
     from flexteleop.runtime.server import serve
+    from flexteleop.scenarios import load_scenario
 
     sc = load_scenario(scenario)
     cfg = SafetyConfig(watchdog_s=0.5, overrun_streak=10**9)  # measure, do not stop

@@ -38,9 +38,9 @@ def sim(scenario: str, connect: str, allow_remote: bool, duration_s: float | Non
     """Play SCENARIO's master (and operator) against a server over UDP."""
     import warnings
 
-    from flexteleop.onedof.scenario import load_scenario
     from flexteleop.runtime.devices.sim_device import SimDevice
     from flexteleop.runtime.devices.udp import NonLoopbackWarning, UdpEndpoint, parse_address
+    from flexteleop.scenarios import load_scenario
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonLoopbackWarning)

@@ -46,10 +46,10 @@ def serve(scenario: str, listen: str, allow_remote: bool, duration_s: float | No
           max_force_n: float, overrun_streak: int, until_disabled: bool, cpu: int | None,
           rt_priority: int | None) -> None:
     """Serve SCENARIO (a shipped name or a TOML file) to a master device over UDP."""
-    from flexteleop.onedof.scenario import load_scenario
     from flexteleop.runtime.devices.udp import NonLoopbackWarning, UdpEndpoint, parse_address
     from flexteleop.runtime.safety import SafetyConfig
     from flexteleop.runtime.server import serve as run_server
+    from flexteleop.scenarios import load_scenario
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonLoopbackWarning)

@@ -37,10 +37,10 @@ from flexteleop.errors import ParameterError, SimulationDivergedError
 from flexteleop.onedof.closed_loop import discretize_foh
 from flexteleop.onedof.controllers.base import ControllerBase, Measurement
 from flexteleop.onedof.environment import ContactLaw, Environment1DOF
-from flexteleop.onedof.operator import OperatorForce
 from flexteleop.onedof.params import TeleoperatorParams
 from flexteleop.onedof.plant import DP, DQ1, DQ2, FE, FH, FM, FS, Q1, Q2, P, Plant1DOF
 from flexteleop.onedof.spec import Digital, LoopSpec
+from flexteleop.operators import OperatorForce
 from flexteleop.runtime.clock import SimulatedClock
 from flexteleop.runtime.loop import run_loop
 
