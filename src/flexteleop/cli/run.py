@@ -73,6 +73,7 @@ def _summary_ctr(sc: Any, res: Any, wall_time_s: float) -> dict[str, Any]:
         "master": sc.master.type,
         "duration_s": float(res.t[-1]),
         "n_ticks": int(res.t.size),
+        "status": res.status,
         "message": res.message,
         "wall_time_s": wall_time_s,
         "step_m": m.step_m,
@@ -101,7 +102,13 @@ def _png(fig: Any) -> bytes:
 
 
 def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
-    """Simulate and build (columns, summary, png bytes, one-line message); writes nothing."""
+    """Simulate and build (columns, summary, png bytes, one-line message); writes nothing.
+
+    The columns go to the CSV and the NPZ; a CTR run's backbone snapshots
+    (``snapshot_times_s``, ``snapshots_m``) only to the NPZ (see :func:`_npz_arrays`).
+    A CTR run whose health is not ``ok`` (divergence, limit cycle) raises
+    :class:`~flexteleop.errors.SimulationDivergedError` naming the tick and time.
+    """
     title = f"{sc.name}: {sc.description}" if sc.description else sc.name
     if isinstance(sc, Scenario):
         from flexteleop.plotting.onedof_teleop import plot_run
@@ -117,9 +124,25 @@ def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
     with callback_progress(f"simulating {sc.name}") as cb:
         res = sc.run(progress=cb)
     wall = time.perf_counter() - t0
+    if res.status != "ok":
+        from flexteleop.errors import SimulationDivergedError
+
+        raise SimulationDivergedError(f"{sc.name}: {res.health.describe()}", res.health.time_s)
     summary = _summary_ctr(sc, res, wall)
     msg = f"{res.message}; {wall:.3g} s"
-    return ctr_result_columns(res), summary, _png(plot_ctr_run(res, title=title)), msg
+    cols = _CtrColumns(ctr_result_columns(res))
+    cols.npz_extra = {"snapshot_times_s": res.snapshot_times, "snapshots_m": res.snapshots}
+    return cols, summary, _png(plot_ctr_run(res, title=title)), msg
+
+
+class _CtrColumns(dict[str, Any]):
+    """CSV columns plus the arrays only the NPZ holds (backbone snapshots)."""
+
+    npz_extra: dict[str, Any]
+
+
+def _npz_arrays(columns: Mapping[str, Any]) -> dict[str, Any]:
+    return {**columns, **getattr(columns, "npz_extra", {})}
 
 
 @click.command()
@@ -139,7 +162,7 @@ def run(scenario_file: str, out: Path, duration_s: float | None, as_json: bool) 
     columns, summary, png, msg = _compute(sc)
     stem = out / sc.name
     write_csv(stem.with_suffix(".csv"), columns)
-    write_npz(stem.with_suffix(".npz"), columns)
+    write_npz(stem.with_suffix(".npz"), _npz_arrays(columns))
     write_bytes_atomic(stem.with_suffix(".png"), png)
     write_json(stem.with_suffix(".json"), summary)
     if as_json:

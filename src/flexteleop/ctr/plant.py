@@ -179,6 +179,10 @@ class CtrSlave:
         self.counters = _Counters()
         self._expm_cache: dict[tuple[float, bytes], Array] = {}
         self._clamp_length()
+        if not self._theta[2] > 0.0:
+            raise ParameterError(
+                "joints", f"the translation l must be > 0 m (after the joint limits), got "
+                f"{self._theta[2]:.6g} m")
         self._solve_backbone()
 
     # -- Slave protocol ---------------------------------------------------------------
@@ -214,6 +218,12 @@ class CtrSlave:
         if not (np.all(np.isfinite(self._theta)) and np.all(np.isfinite(self._theta_dot))):
             raise SimulationDivergedError("slave joint state became non-finite", self._t)
         self._clamp_length()
+        if not self._theta[2] > 0.0:
+            raise SimulationDivergedError(
+                f"the controller drove the tube pair back to length {self._theta[2]:.3g} m "
+                f"(hard stop at length_min = {self.pair.limits.length_min:g} m, joint target "
+                f"l_d = {command.theta_d[2]:.3g} m): no backbone is left to solve",
+                self._t)
         self._solve_backbone()
 
     # -- extra accessors (simulation bookkeeping, not for controllers) ------------------

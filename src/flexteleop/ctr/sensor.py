@@ -4,7 +4,10 @@ The sensor samples the slave's backbone at ``n_stations`` stations spread unifor
 the current arc length, adds seeded Gaussian noise to positions (and small random
 rotations to frames), and passes the joint encoders through. :func:`validate_reading`
 is what every controller runs first: it raises :class:`~flexteleop.errors.SensorError`
-on NaN, wrong shapes or too few stations.
+on NaN, wrong shapes, too few stations, or station positions that no inextensible
+backbone can have (a chord between neighbouring stations that differs from their
+arc-length spacing by more than :data:`MAX_CHORD_DEVIATION`: e.g. position noise
+comparable to the station spacing).
 """
 
 from __future__ import annotations
@@ -24,6 +27,12 @@ __all__ = ["BackboneShapeSensor", "validate_reading"]
 
 #: Fewest stations a controller accepts (a curvature estimate needs a few points).
 MIN_STATIONS = 4
+#: Largest accepted relative difference ``|chord / Δs − 1|`` between the distance of two
+#: neighbouring stations and their arc-length spacing. An inextensible backbone has
+#: ``chord / Δs = sinc(κΔs/2) ∈ (0.5, 1]`` for any curvature ``κ < 3.79 / Δs`` (3.79 rad
+#: of bending between stations, far beyond a CTR), so a larger deviation is measurement
+#: error.
+MAX_CHORD_DEVIATION = 0.5
 
 
 class BackboneShapeSensor:
@@ -97,13 +106,19 @@ class BackboneShapeSensor:
 
 
 @njit(cache=True)
-def _finite_increasing(s, pos, rot, joints):  # pragma: no cover - compiled
-    """True if every value is finite and ``s`` strictly increases (shapes checked by the caller)."""
+def _finite_increasing(s, pos, rot, joints, tol):  # pragma: no cover - compiled
+    """True if every value is finite, ``s`` strictly increases and every chord is within
+    ``tol`` of its arc-length spacing (shapes checked by the caller)."""
     for i in range(s.shape[0]):
         if not (abs(s[i]) < math.inf) or (i > 0 and not (s[i] > s[i - 1])):
             return False
         for k in range(3):
             if not (abs(pos[i, k]) < math.inf):
+                return False
+        if i > 0:
+            c = math.sqrt((pos[i, 0] - pos[i - 1, 0]) ** 2 + (pos[i, 1] - pos[i - 1, 1]) ** 2
+                          + (pos[i, 2] - pos[i - 1, 2]) ** 2)
+            if not (abs(c / (s[i] - s[i - 1]) - 1.0) <= tol):
                 return False
     for i in range(rot.shape[0]):
         for r in range(3):
@@ -129,8 +144,10 @@ def validate_reading(reading: ShapeReading, *, min_stations: int = MIN_STATIONS)
     Raises
     ------
     SensorError
-        Wrong shapes, too few stations, non-increasing arc length, or non-finite values;
-        the message names the field and the time stamp.
+        Wrong shapes, too few stations, non-increasing arc length, non-finite values,
+        or neighbouring stations whose distance differs from their arc-length spacing by
+        more than :data:`MAX_CHORD_DEVIATION` (relative); the message names the field and
+        the time stamp.
     """
     pos, s, rot, joints = reading.positions, reading.s, reading.rotations, reading.joints
     nd = np.ndarray
@@ -141,7 +158,8 @@ def validate_reading(reading: ShapeReading, *, min_stations: int = MIN_STATIONS)
         and pos.shape[0] >= min_stations and joints.shape == (3,)
         and (rot is None or (type(rot) is nd and rot.dtype == _F64
                              and rot.shape == (pos.shape[0], 3, 3)))
-        and _finite_increasing(s, pos, _NO_ROTATIONS if rot is None else rot, joints)
+        and _finite_increasing(s, pos, _NO_ROTATIONS if rot is None else rot, joints,
+                               MAX_CHORD_DEVIATION)
     ):
         return
     _validate_reading_detailed(reading, min_stations)
@@ -165,6 +183,17 @@ def _validate_reading_detailed(reading: ShapeReading, min_stations: int) -> None
         raise SensorError(f"shape reading at t = {t:.6g} s contains NaN or inf positions")
     if np.any(np.diff(s) <= 0.0):
         raise SensorError(f"shape reading at t = {t:.6g} s: station arc lengths must increase")
+    ratio = np.linalg.norm(np.diff(pos, axis=0), axis=1) / np.diff(s)
+    dev = np.abs(ratio - 1.0)
+    if np.any(dev > MAX_CHORD_DEVIATION):
+        i = int(np.argmax(dev))
+        raise SensorError(
+            f"shape reading at t = {t:.6g} s: stations {i} and {i + 1} are "
+            f"{ratio[i] * (s[i + 1] - s[i]):.3g} m apart but {s[i + 1] - s[i]:.3g} m apart "
+            f"along the backbone (chord / arc = {ratio[i]:.3g}; an inextensible backbone "
+            f"gives {1 - MAX_CHORD_DEVIATION:g} to 1): the station positions are mostly "
+            "measurement error"
+        )
     if reading.rotations is not None:
         rot = np.asarray(reading.rotations)
         if rot.shape != (pos.shape[0], 3, 3) or not np.all(np.isfinite(rot)):

@@ -16,9 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from flexteleop._validation import check_positive
+from flexteleop.ctr.health import HealthLimits, HealthMonitor, RunHealth, sensor_failure
 from flexteleop.ctr.interfaces import Array, CtrController, Master, ShapeSensor
 from flexteleop.ctr.plant import CtrSlave
-from flexteleop.errors import SimulationDivergedError
+from flexteleop.errors import SensorError, SimulationDivergedError
 from flexteleop.files import write_csv, write_npz
 
 __all__ = ["CtrSimulationResult", "settling_time", "simulate_ctr_teleop"]
@@ -58,7 +59,10 @@ class CtrSimulationResult:
         Controller and plant event counts (ticks, saturated, model_force_clipped,
         rod_failures, contact_solves, hard_stops).
     message : str
-        Summary of the run.
+        Summary of the run (with the health verdict if it is not ``ok``).
+    health : RunHealth
+        Divergence / limit-cycle verdict of :mod:`flexteleop.ctr.health`; a run that is
+        not ``ok`` stops at the tick of detection (the series end there).
     """
 
     t: Array
@@ -75,6 +79,12 @@ class CtrSimulationResult:
     snapshots: Array
     counters: dict[str, int]
     message: str
+    health: RunHealth = RunHealth("ok")
+
+    @property
+    def status(self) -> str:
+        """``"ok"``, ``"diverging"`` or ``"oscillating"`` (:class:`RunHealth`)."""
+        return self.health.status
 
     @property
     def tip_error(self) -> Array:
@@ -142,6 +152,7 @@ def simulate_ctr_teleop(
     snapshot_times: Sequence[float] = (),
     divergence_bound: float = 1.0,
     progress: Callable[[int, int], None] | None = None,
+    health: HealthLimits | None = None,
 ) -> CtrSimulationResult:
     """Run the teleoperator for ``duration`` seconds at the controller's rate.
 
@@ -164,12 +175,20 @@ def simulate_ctr_teleop(
         (m) around the base, or the master force exceeds ``1e3 × divergence_bound`` N.
     progress : callable, optional
         ``progress(done, total)`` called every 50 ticks.
+    health : HealthLimits, optional
+        Thresholds of the divergence / limit-cycle monitor
+        (:class:`~flexteleop.ctr.health.HealthMonitor`). A run it flags stops at that
+        tick and returns with ``result.status`` and ``result.health`` saying what
+        happened, at which tick and time.
 
     Raises
     ------
     SimulationDivergedError
         Non-finite or unbounded state, with the time.
-    SensorError, ConvergenceError
+    SensorError
+        From the controller (see its documentation), re-raised with the tick, the time
+        and the sensor's noise settings.
+    ConvergenceError
         From the controller (see its documentation).
     """
     duration = check_positive("duration", duration)
@@ -180,14 +199,23 @@ def simulate_ctr_teleop(
     sat = np.zeros(n, dtype=bool)
     snaps_t: list[float] = []
     snaps: list[Array] = []
+    monitor = HealthMonitor(1.0 / h, n, health,
+                            position_noise=float(getattr(sensor, "position_noise", 0.0)))
+    verdict: RunHealth | None = None
     reading = sensor.read(slave)
-    controller.reset(reading, master.read())
+    try:
+        controller.reset(reading, master.read())
+    except SensorError as exc:
+        raise sensor_failure(exc, sensor, 0, 0.0) from exc
     t: Array = np.arange(n, dtype=np.float64) * h
     for k in range(n):
         if k > 0:
             reading = sensor.read(slave)
         mr = master.read()
-        cmd = controller.step(reading, mr)
+        try:
+            cmd = controller.step(reading, mr)
+        except SensorError as exc:
+            raise sensor_failure(exc, sensor, k, float(t[k])) from exc
         st = slave.state()
         rec["p"][k], rec["q"][k], rec["qm"][k] = mr.position, st.tip, reading.tip
         rec["th"][k], rec["thd"][k], rec["qd"][k] = st.joints, cmd.joints.theta_d, cmd.q_desired
@@ -207,6 +235,10 @@ def simulate_ctr_teleop(
                 f" |fs| = {np.linalg.norm(cmd.master_force):.3g} N)",
                 t[k],
             )
+        verdict = monitor.update(k, float(t[k]), mr.position, st.tip, st.joints)
+        if verdict is not None:
+            n = k + 1
+            break
         if k < n - 1:
             master.advance(cmd.master_force, h)
             slave.advance(cmd.joints, h)
@@ -217,12 +249,17 @@ def simulate_ctr_teleop(
     if ctr_counters is not None:
         counters.update({k: int(v) for k, v in vars(ctr_counters).items()})
     counters.update({k: int(v) for k, v in vars(slave.counters).items()})
+    rec = {key: v[:n] for key, v in rec.items()}
+    t, sat = t[:n], sat[:n]
     msg = (
-        f"{n} ticks at {1.0 / h:g} Hz; saturated {int(sat.sum())} ticks; "
+        f"{n} ticks at {1.0 / h:g} Hz; saturated {int(sat[:n].sum())} ticks; "
         f"final |p - q| = {np.linalg.norm(rec['p'][-1] - rec['q'][-1]):.3g} m"
     )
+    if verdict is not None:
+        msg = f"stopped, {verdict.describe()}; {msg}"
     return CtrSimulationResult(
         t, rec["p"], rec["q"], rec["qm"], rec["th"], rec["thd"], rec["qd"], rec["fs"],
         rec["fe"], sat, np.asarray(snaps_t, dtype=np.float64),
         np.asarray(snaps) if snaps else np.zeros((0, 0, 3)), counters, msg,
+        verdict if verdict is not None else RunHealth("ok"),
     )
