@@ -103,3 +103,56 @@ def test_duration_override_for_a_1dof_scenario(tmp_path):
     assert res.exit_code == 0, res.output
     summary = json.loads(res.output)
     assert summary["kind"] == "1dof" and summary["duration_s"] == pytest.approx(0.05)
+
+
+FIG11 = (Path(__file__).parents[2] / "src" / "flexteleop" / "scenarios" / "fig11.toml"
+         ).read_text()
+
+
+def _fail(tmp_path, text, capsys, *args):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as info:
+        main(["-q", "run", str(f), "--out", str(out), *args])
+    err = capsys.readouterr().err
+    assert info.value.code == 1 and err.startswith("error: ") and "Traceback" not in err
+    assert not out.exists() or not list(out.iterdir())
+    return err
+
+
+def test_a_limit_cycling_run_exits_1_naming_the_tick_and_time(tmp_path, capsys):
+    # issue 9 item 5: Kc1 = diag(100, 100, 80) N/m used to exit 0 with the tip 27 mm away
+    text = FIG11.replace("kc1 = [8.0, 8.0, 80.0]", "kc1 = [100.0, 100.0, 80.0]")
+    assert text != FIG11
+    err = _fail(tmp_path, text, capsys)
+    assert "fig11: diverging at tick 3 (t = 0.003 s)" in err and "θ2" in err
+
+
+def test_sensor_noise_of_a_millimetre_names_the_noise_and_the_tick(tmp_path, capsys):
+    text = FIG11.replace("position_noise = 0.0 ", "position_noise = 1e-3 ")
+    assert text != FIG11
+    err = _fail(tmp_path, text, capsys, "--duration-s", "0.05")
+    assert "position_noise = 0.001 m" in err and "tick 0 (t = 0 s)" in err
+    assert "length: must be > 0" not in err
+
+
+def test_the_npz_keeps_the_backbone_snapshots_asked_for(tmp_path):
+    from flexteleop.ctr import kinematic_tip
+    from flexteleop.mechanics.tubes.pair import PAPER_SEC4E_INITIAL_JOINTS, TubePair
+
+    res = CliRunner().invoke(cli, ["--quiet", "run", "fig11", "--duration-s", "0.02",
+                                   "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    with np.load(tmp_path / "fig11.npz") as data:
+        # fig11.toml asks for 0.0 and 0.02 s within 20 ms; 41 plant nodes
+        np.testing.assert_allclose(data["snapshot_times_s"], [0.0, 0.02])
+        snaps = data["snapshots_m"]
+        assert snaps.shape == (2, 41, 3)
+        # at t = 0 the backbone is the unloaded arc of eq. (13): its tip is the kinematic tip
+        tip0 = kinematic_tip(TubePair.paper_sec4e(), np.asarray(PAPER_SEC4E_INITIAL_JOINTS))
+        np.testing.assert_allclose(snaps[0, -1], tip0, atol=1e-9)
+        np.testing.assert_allclose(snaps[1, -1], [data["q_x_m"][-1], data["q_y_m"][-1],
+                                                  data["q_z_m"][-1]], atol=1e-12)
+    header = (tmp_path / "fig11.csv").read_text().splitlines()[0]
+    assert "snapshot" not in header

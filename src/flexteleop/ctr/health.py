@@ -15,7 +15,8 @@ reports, at the first tick where it happens:
       doubled: the tip is running away from a resting master.
 ``oscillating``
     Over the last window the master was at rest, the tip (or the rotation joints) kept
-    moving faster than the rest speed, and its path length was more than
+    moving faster than the rest speed (in the window's second half, with no more than a
+    halving of the path from the first half to the second), and its path length was more than
     ``wander_ratio`` times its net displacement: it goes back and forth (a limit cycle,
     or sensor noise amplified into jitter) instead of settling.
 
@@ -96,6 +97,10 @@ class HealthLimits:
     wander_ratio : float
         A window whose tip path is longer than this times its net displacement counts
         as an oscillation (dimensionless, > 1).
+    decay : float
+        Motion counts as sustained only if the path of the second half of the window is
+        at least this fraction of the first half's (dimensionless, in (0, 1]): a
+        transient that dies out faster is healthy.
     """
 
     window_s: float = 0.1
@@ -103,12 +108,15 @@ class HealthLimits:
     rest_joint_speed: float = 5.0
     max_angle_step: float = math.pi
     wander_ratio: float = 3.0
+    decay: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("window_s", "rest_tip_speed", "rest_joint_speed", "max_angle_step"):
             check_positive(name, getattr(self, name))
         if not (math.isfinite(self.wander_ratio) and self.wander_ratio > 1.0):
             raise ParameterError("wander_ratio", f"must be > 1, got {self.wander_ratio}")
+        if not 0.0 < self.decay <= 1.0:
+            raise ParameterError("decay", f"must be in (0, 1], got {self.decay}")
 
 
 class HealthMonitor:
@@ -185,8 +193,17 @@ class HealthMonitor:
         rest = lim.rest_tip_speed * span
         if master_path > rest:
             return None  # the master moves: the rest tests do not apply
-        tip_moving = tip_path > rest
-        joints_moving = joint_path > lim.rest_joint_speed * span
+        # "moving" = faster than the rest speed over the second half of the window, and
+        # not decaying (second half >= decay x first half): a dying transient is healthy.
+        mid = k - w // 2
+        half = (k - mid) * self.h
+
+        def sustained(c: Array, speed: float) -> bool:
+            late, early = c[k] - c[mid], c[mid] - c[j]
+            return bool(late > speed * half and late >= lim.decay * early)
+
+        tip_moving = sustained(self._cq, lim.rest_tip_speed)
+        joints_moving = sustained(self._cth, lim.rest_joint_speed)
         if not (tip_moving or joints_moving):
             return None
         net = float(np.linalg.norm(self._q[k] - self._q[j]))
