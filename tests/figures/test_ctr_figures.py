@@ -47,16 +47,47 @@ def test_fig12_shape_trajectory(fig11):
     np.testing.assert_allclose(tab["z_m"][starts], 0.0, atol=1e-12)
 
 
-def test_palpation_figure_structure_and_detection():
-    res = get_figure("ctr-palpation")(FigureConfig(progress=False))
-    (ax,) = res.figure.axes
+@pytest.fixture(scope="module")
+def palpation():
+    return get_figure("ctr-palpation")(FigureConfig(progress=False))
+
+
+def test_palpation_figure_structure(palpation, tmp_path):
+    (ax,) = palpation.figure.axes
     assert "[N/m]" in ax.get_ylabel() and "[mm]" in ax.get_xlabel()
-    assert len(ax.containers) == 3  # tissue + two controllers
-    s = res.summary
+    write_csv(tmp_path / "p.csv", palpation.table)  # units and finiteness enforced
+    for key, table in palpation.extra_tables.items():
+        assert key.startswith("sensitivity_")
+        write_csv(tmp_path / f"{key}.csv", table)
+    s = palpation.summary
     assert s["threshold_1"] == pytest.approx(0.23)
-    # the inclusion is 4x stiffer than the background: the proposed controller, which
-    # keeps the tip under the master, must show a contrast above the threshold
-    assert s["proposed"]["detectable_bool"]
-    for key, table in res.extra_tables.items():
-        assert key.startswith("stiffness_")
-        assert all(name.endswith("_N_per_m") for name in table)
+    assert "Richardson" in s["method"] and "both ends" in s["method"]
+    assert {e["varied"] for e in s["sensitivity"]} == {"radius", "depth"}
+    for name in ("proposed", "conventional"):
+        v = s[name]
+        assert {"contrast_1", "detectable_bool", "localisation_error_m", "bistable_offsets_m",
+                "max_uncertainty_N_per_m", "n_not_found"} <= set(v)
+    for word in ("method", "bistable", "Richardson", "Sensitivity", "not checked"):
+        assert word in palpation.report
+
+
+def test_palpation_claims_hold_against_independent_bounds(palpation):
+    t = palpation.table
+    # far from the inclusion (end sites) the conventional controller feels the series of
+    # Kc1 (80 N/m along z), the rod and the tissue: softer than the tissue alone
+    for i in (0, -1):
+        assert 0.0 < t["kfelt_conventional_N_per_m"][i] < t["ke_N_per_m"][i]
+    # the tissue map peaks at the centre and is symmetric about it
+    ke = t["ke_N_per_m"]
+    np.testing.assert_allclose(ke, ke[::-1], rtol=1e-12)
+    assert np.argmax(ke) == len(ke) // 2
+    # every bistable site is reported as such and is not used for a verdict
+    s = palpation.summary
+    for name in ("proposed", "conventional"):
+        bis = t[f"bistable_{name}_bool"] > 0
+        assert sorted(s[name]["bistable_offsets_m"]) == pytest.approx(
+            sorted(t["offset_m"][bis]))
+        assert s[name]["n_undefined"] >= int(bis.sum())
+        # the verdict's contrast is (extreme over the defined sites) / background - 1
+        assert abs(s[name]["contrast_1"]) <= max(
+            abs(k / s[name]["background_N_per_m"] - 1.0) for k in s[name]["felt_N_per_m"])

@@ -9,8 +9,9 @@ Parts, each replaceable through a Protocol (see ``docs/ctr-teleop.md``):
   :class:`UniformStiffness` or :class:`InclusionStiffness`;
 * controllers: :class:`PositionExchangeCtrController` (the paper's),
   :class:`ConventionalCtrController` (joint-space position exchange);
-* analysis: :func:`simulate_ctr_teleop`, :func:`steady_state`,
-  :func:`transmitted_stiffness`;
+* analysis: :func:`simulate_ctr_teleop` (with the run-health monitor
+  :class:`HealthMonitor`), :func:`steady_state`, :func:`transmitted_stiffness`,
+  :func:`felt_stiffness`, :func:`palpation_scan`;
 * scenario files (``kind = "ctr"``): :class:`CtrScenario`, :func:`parse_ctr_scenario`,
   :func:`ctr_result_columns`, :func:`ctr_run_metrics` (load them with
   :func:`flexteleop.onedof.load_scenario`; format in ``docs/scenarios.md``).
@@ -20,7 +21,11 @@ from __future__ import annotations
 
 from flexteleop.ctr.analysis.palpation import (
     JONES_HUNTER_THRESHOLD,
+    FeltStiffness,
+    PalpationScan,
     PalpationSurvey,
+    felt_stiffness,
+    palpation_scan,
     palpation_survey,
 )
 from flexteleop.ctr.analysis.steady_state import (
@@ -43,6 +48,7 @@ from flexteleop.ctr.environment import (
     StiffnessMap,
     UniformStiffness,
 )
+from flexteleop.ctr.health import HealthLimits, HealthMonitor, RunHealth
 from flexteleop.ctr.interfaces import (
     Contact,
     CtrCommand,
@@ -91,7 +97,10 @@ __all__ = [
     "CtrSlave",
     "DynamicMaster",
     "Environment",
+    "FeltStiffness",
     "FreeSpace",
+    "HealthLimits",
+    "HealthMonitor",
     "IKChoice",
     "InclusionStiffness",
     "JointCommand",
@@ -99,10 +108,12 @@ __all__ = [
     "MasslessJoints",
     "Master",
     "MasterReading",
+    "PalpationScan",
     "PalpationSurvey",
     "PlaneTissue",
     "PositionExchangeCtrController",
     "PositionSourceMaster",
+    "RunHealth",
     "ShapeReading",
     "ShapeSensor",
     "Slave",
@@ -116,7 +127,9 @@ __all__ = [
     "ctr_result_columns",
     "ctr_run_metrics",
     "euler_buckling_load",
+    "felt_stiffness",
     "kinematic_tip",
+    "palpation_scan",
     "palpation_survey",
     "parse_ctr_scenario",
     "settling_time",

@@ -1,8 +1,15 @@
 """Tissue environments for the CTR tip: free space, a plane and a sphere.
 
-Each is a unilateral, frictionless spring: it pushes the tip along the outward surface
-normal with ``f = k(x) · depth`` only while the tip penetrates. The stiffness ``k`` may
-vary across the surface (:class:`InclusionStiffness`: soft background, hard inclusion).
+Each is a unilateral, frictionless penalty contact derived from an energy,
+``U(x) = ½ k(x_s) d(x)²`` for a penetration depth ``d > 0`` (0 outside), with ``x_s``
+the surface point under the tip and ``k`` a smooth stiffness field on the surface
+(:class:`UniformStiffness`, or :class:`InclusionStiffness`: soft background, hard
+inclusion). The force on the tip is ``f = −∇U = k d n − ½ d² ∇_x k(x_s)``
+(:meth:`PlaneTissue.force`): the normal spring ``k d n`` plus, where ``k`` varies, a
+tangential part that pushes the tip towards softer tissue. Being a gradient, the force
+field is curl-free: the work around any closed path is zero (tested), so a steady
+"softer on the hard spot" cannot come from the tissue model creating energy. With a
+uniform ``k`` the tangential part vanishes and the contact is the plain normal spring.
 """
 
 from __future__ import annotations
@@ -27,9 +34,26 @@ __all__ = [
 ]
 
 class StiffnessMap(Protocol):
-    """Local tissue stiffness (N/m) at a surface point (m, shape (3,))."""
+    """Local tissue stiffness (N/m) at a surface point (m, shape (3,)).
+
+    A map may also define ``gradient(point) -> ndarray (3,)`` (N/m²); otherwise the
+    contact force differentiates it by central differences (step 1e-7 m).
+    """
 
     def __call__(self, point: Array) -> float: ...
+
+
+def _gradient(k: StiffnessMap, point: Array) -> Array:
+    grad = getattr(k, "gradient", None)
+    if grad is not None:
+        return np.asarray(grad(point), dtype=np.float64)
+    h = 1e-7
+    g = np.zeros(3)
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = h
+        g[i] = (k(point + e) - k(point - e)) / (2.0 * h)
+    return g
 
 
 @dataclass(frozen=True)
@@ -44,14 +68,21 @@ class UniformStiffness:
     def __call__(self, point: Array) -> float:
         return float(self.k)
 
+    def gradient(self, point: Array) -> Array:
+        """``∇k = 0``, shape (3,), N/m²."""
+        return np.zeros(3)
+
 
 @dataclass(frozen=True)
 class InclusionStiffness:
     """Soft background with a hard, roughly circular inclusion under the surface.
 
-    ``k(x) = k_soft + (k_hard − k_soft) · σ((radius − |x − center|) / edge)`` with σ the
-    logistic function, so ``k`` is smooth (root finders stay happy) and equals
-    ``k_hard`` well inside the inclusion and ``k_soft`` well outside.
+    ``k(x) = k_soft + (k_hard − k_soft) · σ((radius² − |x − center|²) / (2 radius edge))``
+    with σ the logistic function: near the rim the argument is ``(radius − |x − c|) /
+    edge`` to first order, and it is a smooth (C∞) function of ``x`` everywhere, also at
+    the centre (a function of ``|x − c|`` itself would have a cone point there), so the
+    contact force ``−∇U`` is continuous. ``k`` equals ``k_hard`` well inside the
+    inclusion and ``k_soft`` well outside.
 
     Parameters
     ----------
@@ -79,10 +110,18 @@ class InclusionStiffness:
         object.__setattr__(self, "center", as_vector("center", self.center, 3))
 
     def __call__(self, point: Array) -> float:
-        d = float(np.linalg.norm(np.asarray(point) - np.asarray(self.center, dtype=np.float64)))
-        x = (self.radius - d) / self.edge
-        w = 0.5 * (1.0 + np.tanh(0.5 * x))  # logistic, overflow-free
-        return float(self.k_soft + (self.k_hard - self.k_soft) * w)
+        return float(self.k_soft + (self.k_hard - self.k_soft) * self._weight(point))
+
+    def _weight(self, point: Array) -> float:
+        r = np.asarray(point, dtype=np.float64) - np.asarray(self.center, dtype=np.float64)
+        x = (self.radius**2 - float(np.dot(r, r))) / (2.0 * self.radius * self.edge)
+        return float(0.5 * (1.0 + np.tanh(0.5 * x)))  # logistic, overflow-free
+
+    def gradient(self, point: Array) -> Array:
+        """``∇k`` at ``point``, shape (3,), N/m² (analytic; 0 at the centre)."""
+        r = np.asarray(point, dtype=np.float64) - np.asarray(self.center, dtype=np.float64)
+        w = self._weight(point)
+        return -(self.k_hard - self.k_soft) * w * (1.0 - w) / (self.radius * self.edge) * r
 
 
 @dataclass(frozen=True)
@@ -91,6 +130,14 @@ class FreeSpace:
 
     def contact(self, position: Array) -> Contact:
         return Contact(0.0, np.array([0.0, 0.0, 1.0]), 0.0)
+
+    def force(self, position: Array) -> Array:
+        """No force, shape (3,), N."""
+        return np.zeros(3)
+
+    def potential(self, position: Array) -> float:
+        """0 J."""
+        return 0.0
 
 
 def _as_map(stiffness: StiffnessMap | float) -> StiffnessMap:
@@ -136,6 +183,21 @@ class PlaneTissue:
         foot = np.asarray(position) + max(depth, 0.0) * n
         return Contact(max(depth, 0.0), n, float(self._map(foot)))
 
+    def potential(self, position: Array) -> float:
+        """Penalty energy ``½ k(x_s) d²`` (0 outside), J."""
+        c = self.contact(position)
+        return 0.5 * c.stiffness * c.depth**2
+
+    def force(self, position: Array) -> Array:
+        """``f = −∇U = k d n − ½ d² (I − n nᵀ) ∇k(x_s)``, shape (3,), N (x_s = x + d n)."""
+        c = self.contact(position)
+        if c.depth <= 0.0:
+            return np.zeros(3)
+        n = c.normal
+        g = _gradient(self._map, np.asarray(position) + c.depth * n)
+        g_t = g - float(np.dot(g, n)) * n
+        return c.stiffness * c.depth * n - 0.5 * c.depth**2 * g_t
+
 
 @dataclass(frozen=True)
 class SphereTissue:
@@ -170,4 +232,22 @@ class SphereTissue:
         depth = self.radius - r
         foot = center + self.radius * n
         return Contact(max(depth, 0.0), n, float(self._map(foot)))
+
+    def potential(self, position: Array) -> float:
+        """Penalty energy ``½ k(x_s) d²`` (0 outside), J."""
+        c = self.contact(position)
+        return 0.5 * c.stiffness * c.depth**2
+
+    def force(self, position: Array) -> Array:
+        """``f = −∇U = k d n − ½ d² (R/r)(I − n nᵀ) ∇k(x_s)``, shape (3,), N, with
+        ``x_s = c + R n`` the radial projection."""
+        c = self.contact(position)
+        if c.depth <= 0.0:
+            return np.zeros(3)
+        n = c.normal
+        r = float(np.linalg.norm(np.asarray(position, dtype=np.float64)
+                                 - np.asarray(self.center, dtype=np.float64)))
+        g = _gradient(self._map, np.asarray(self.center, dtype=np.float64) + self.radius * n)
+        g_t = (g - float(np.dot(g, n)) * n) * (self.radius / r)
+        return c.stiffness * c.depth * n - 0.5 * c.depth**2 * g_t
 

@@ -371,10 +371,94 @@ class CtrSlave:
             normal = n_new
         else:
             raise SimulationDivergedError("contact normal iteration did not converge", self._t)
-        self._force = lam * normal
+        self._force = self._conservative_force(solver, lam * normal)
         bb = self._shape(solver, self._force)
         self._check_buckling(self._force, bb)
         self._backbone = bb
+
+    def _conservative_force(self, solver: RodSolver, f0: Array) -> Array:
+        """The full contact force of an energy-based environment (its
+        ``force(position)``: normal spring plus the tangential part where the stiffness
+        varies): the tip ``x`` with ``x = tip(F(x))``, by damped Newton in the tip
+        position from the normal solution ``tip(f0)`` (Jacobian ``I − (∂tip/∂f)(∂F/∂x)``
+        by central differences, steps limited to a quarter of the initial depth, so the
+        rod is only ever loaded with forces the tissue can produce). Returns ``f0`` for
+        an environment without ``force`` or where the tangential part vanishes.
+        Where the rest state is not unique this picks the one reached from the normal
+        solution.
+        """
+        force_fn = getattr(self.environment, "force", None)
+        if force_fn is None:
+            return f0
+
+        def forces(x: Array) -> Array:
+            return np.asarray(force_fn(x), dtype=np.float64)
+
+        x = self._tip(solver, f0)
+        f = forces(x)
+        if float(np.linalg.norm(f - f0)) <= 1e-12 + 1e-10 * float(np.linalg.norm(f0)):
+            return f0
+        depth0 = max(float(self.environment.contact(x).depth), 1e-6)
+        radius = 0.25 * depth0
+
+        def resid(x_: Array) -> tuple[Array, Array]:
+            f_ = forces(x_)
+            return x_ - self._tip(solver, f_), f_
+
+        h, f = resid(x)
+        tol = 1e-12  # m
+        comp: Array | None = None  # rod compliance ∂tip/∂f, refreshed when progress stalls
+        improved = False
+        for _ in range(300):
+            if comp is None or not improved:
+                hf = 1e-6 * max(float(np.linalg.norm(f)), 1e-3)
+                tip_f = x - h
+                comp = np.zeros((3, 3))
+                for i in range(3):
+                    e = np.zeros(3)
+                    e[i] = hf
+                    comp[:, i] = (self._tip(solver, f + e) - tip_f) / hf
+            hx = 1e-8
+            hess = np.zeros((3, 3))
+            for i in range(3):
+                e = np.zeros(3)
+                e[i] = hx
+                hess[:, i] = (forces(x + e) - forces(x - e)) / (2 * hx)
+            jac = np.eye(3) - comp @ hess
+            # jac = C (C^-1 + Hess U): similar to a symmetric matrix, real eigenvalues; all
+            # > 0 iff the rest state there is stable (rod + tissue energy at a minimum).
+            eig, vec = np.linalg.eig(jac)
+            eig, vec = eig.real, vec.real
+            stable = bool(eig.min() > 0.0)
+            if float(np.linalg.norm(h)) <= tol:
+                if stable:
+                    return f
+                # an unstable rest state (e.g. balanced on a hard spot): leave it along
+                # its unstable direction
+                v = vec[:, int(np.argmin(eig))]
+                x = x + 0.1 * radius * v / float(np.linalg.norm(v))
+                h, f = resid(x)
+                continue
+            # Saddle-free Newton: Newton where the rest state would be stable; along an
+            # unstable direction (e.g. the tip on top of a hard spot) the step is reversed,
+            # so it slides off towards lower total energy instead of climbing the saddle.
+            lam = np.maximum(np.abs(eig), 1e-3 * float(np.abs(eig).max()))
+            step = -vec @ (np.linalg.solve(vec, h) / lam)
+            norm = float(np.linalg.norm(step))
+            if norm > radius:
+                step *= radius / norm
+            h0 = float(np.linalg.norm(h))
+            t = 1.0
+            while True:
+                h_new, f_new = resid(x + t * step)
+                if float(np.linalg.norm(h_new)) < h0 or t < 1.0 / 64.0 or not stable:
+                    break
+                t *= 0.5
+            improved = float(np.linalg.norm(h_new)) < 0.5 * h0
+            x, h, f = x + t * step, h_new, f_new
+        raise SimulationDivergedError(
+            "tip contact with the tangential (energy-gradient) force not found "
+            f"(tip residual {float(np.linalg.norm(h)):.3g} m after 300 steps)", self._t)
 
     def _check_buckling(self, force: Array, bb: SlaveBackbone) -> None:
         tangent = bb.rotations[-1][:, 2]

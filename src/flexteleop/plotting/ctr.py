@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-__all__ = ["plot_palpation", "plot_shape_trajectory", "plot_tip_z"]
+__all__ = ["plot_palpation", "plot_palpation_scan", "plot_shape_trajectory", "plot_tip_z"]
 
 _MM = 1e3
 
@@ -124,3 +124,38 @@ def plot_palpation(survey: Any, ax: Axes | None = None) -> list[Any]:
     ax.legend(fontsize=8)
     ax.grid(True, axis="y", alpha=0.3)
     return bars
+
+
+def plot_palpation_scan(scans: Any, tissue: Any, ax: Axes | None = None) -> list[Any]:
+    """Felt normal stiffness (N/m) along a scan across the inclusion, per controller.
+
+    Parameters
+    ----------
+    scans : mapping of str to PalpationScan
+        One scan per controller (same sites).
+    tissue : ndarray, shape (k,)
+        Tissue stiffness under each site, N/m.
+    ax : Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    list of Line2D / ErrorbarContainer
+    """
+    ax = _axes(ax)
+    first = next(iter(scans.values()))
+    x = first.offsets * _MM
+    out: list[Any] = [ax.plot(x, tissue, color="0.6", lw=2, label="tissue k_e")[0]]
+    for name, sc in scans.items():
+        f = sc.found
+        c = sc.contrast()
+        out.append(ax.errorbar(x[f], sc.stiffness[f], yerr=sc.uncertainty[f], marker="o",
+                               capsize=2, label=f"felt, {name} (contrast {100 * c:+.0f} %)"))
+        if sc.bistable.any():
+            ax.plot(x[sc.bistable & f], sc.stiffness[sc.bistable & f], "kx", ms=9)
+    ax.set_xlabel("master site offset from the inclusion centre [mm]")
+    ax.set_ylabel("felt normal stiffness [N/m]")
+    ax.set_title("Stiffness felt across the inclusion (x: bistable; gaps: no steady state)")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    return out
