@@ -158,7 +158,9 @@ def test_waypoints_and_inclusion_environment():
     np.testing.assert_allclose(master.read().position, [0.0035, 0.0, 0.046], rtol=1e-12)
     stiff = sc.environment.stiffness
     assert isinstance(stiff, InclusionStiffness)
-    assert stiff.k_soft == 20.0 and stiff(np.array([0, 0, 0.0423])) == pytest.approx(80, 1e-2)
+    assert stiff.k_soft == 20.0 and stiff.k_hard == 80.0 and stiff.radius == 0.0015
+    # the (smooth) bump is within 2 % of k_hard at its centre for the default 0.3 mm edge
+    assert stiff(np.array([0, 0, 0.0423])) == pytest.approx(80, 2e-2)
 
 
 def test_with_duration_drops_later_snapshots():

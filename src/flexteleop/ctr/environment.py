@@ -14,6 +14,7 @@ uniform ``k`` the tangential part vanishes and the contact is the plain normal s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -77,12 +78,13 @@ class UniformStiffness:
 class InclusionStiffness:
     """Soft background with a hard, roughly circular inclusion under the surface.
 
-    ``k(x) = k_soft + (k_hard − k_soft) · σ((radius² − |x − center|²) / (2 radius edge))``
-    with σ the logistic function: near the rim the argument is ``(radius − |x − c|) /
-    edge`` to first order, and it is a smooth (C∞) function of ``x`` everywhere, also at
-    the centre (a function of ``|x − c|`` itself would have a cone point there), so the
-    contact force ``−∇U`` is continuous. ``k`` equals ``k_hard`` well inside the
-    inclusion and ``k_soft`` well outside.
+    ``k(x) = k_soft + (k_hard − k_soft) · σ((ρ_R − ρ(x)) / edge)`` with σ the logistic
+    function, ``ρ(x) = √(|x − center|² + edge²)`` a smoothed distance and
+    ``ρ_R = √(radius² + edge²)``, so ``k`` is halfway at ``|x − center| = radius``, a
+    smooth (C∞) function of ``x`` everywhere, also at the centre (a function of
+    ``|x − center|`` itself would have a cone point there, and the contact force
+    ``−∇U`` would jump), close to ``k_hard`` well inside the inclusion (the centre has
+    ``σ((ρ_R − edge)/edge)``) and to ``k_soft`` well outside.
 
     Parameters
     ----------
@@ -110,18 +112,21 @@ class InclusionStiffness:
         object.__setattr__(self, "center", as_vector("center", self.center, 3))
 
     def __call__(self, point: Array) -> float:
-        return float(self.k_soft + (self.k_hard - self.k_soft) * self._weight(point))
+        return float(self.k_soft + (self.k_hard - self.k_soft) * self._weight(point)[0])
 
-    def _weight(self, point: Array) -> float:
+    def _weight(self, point: Array) -> tuple[float, float]:
+        """Logistic weight and the smoothed distance ρ (m) at ``point``."""
         r = np.asarray(point, dtype=np.float64) - np.asarray(self.center, dtype=np.float64)
-        x = (self.radius**2 - float(np.dot(r, r))) / (2.0 * self.radius * self.edge)
-        return float(0.5 * (1.0 + np.tanh(0.5 * x)))  # logistic, overflow-free
+        e2 = self.edge**2
+        rho = math.sqrt(float(np.dot(r, r)) + e2)
+        x = (math.sqrt(self.radius**2 + e2) - rho) / self.edge
+        return float(0.5 * (1.0 + math.tanh(0.5 * x))), rho  # logistic, overflow-free
 
     def gradient(self, point: Array) -> Array:
         """``∇k`` at ``point``, shape (3,), N/m² (analytic; 0 at the centre)."""
         r = np.asarray(point, dtype=np.float64) - np.asarray(self.center, dtype=np.float64)
-        w = self._weight(point)
-        return -(self.k_hard - self.k_soft) * w * (1.0 - w) / (self.radius * self.edge) * r
+        w, rho = self._weight(point)
+        return -(self.k_hard - self.k_soft) * w * (1.0 - w) / (self.edge * rho) * r
 
 
 @dataclass(frozen=True)

@@ -75,6 +75,7 @@ def _verdict(sc: PalpationScan) -> dict[str, object]:
     return {
         "background_N_per_m": sc.background(),
         "contrast_1": sc.contrast(),
+        "felt_as": "harder" if sc.contrast() > 0 else "softer",
         "detectable_bool": bool(sc.detectable()),
         "located_at_m": sc.located_at(),
         "localisation_error_m": abs(sc.located_at()),
@@ -206,7 +207,9 @@ def ctr_palpation(config: FigureConfig) -> FigureResult:
         off = sc.tip_offset[sc.found]
         bis = ", ".join(f"{b * 1e3:+.1f}" for b in sc.offsets[sc.bistable]) or "no"
         return (f"**{n}**: contrast {100 * sc.contrast():+.0f} % "
-                f"({'detectable' if sc.detectable() else 'NOT detectable'} at 23 %), "
+                f"({'detectable' if sc.detectable() else 'NOT detectable'} at 23 %; the "
+                f"hard inclusion is felt as {'harder' if sc.contrast() > 0 else 'softer'} "
+                "than the background), "
                 f"felt extreme at {loc * 1e3:+.2f} mm from the centre "
                 f"(localisation error {abs(loc) * 1e3:.2f} mm, ±"
                 f"{HALF_SPAN / (N_SITES - 1) * 1e3:.1f} mm: half the site spacing), tip "

@@ -28,7 +28,12 @@ from flexteleop.ctr.sensor import BackboneShapeSensor
 from flexteleop.errors import ConvergenceError
 from flexteleop.mechanics.tubes.pair import TubePair
 
-__all__ = ["SteadyState", "StiffnessResult", "steady_state", "transmitted_stiffness"]
+__all__ = [
+    "ACCEPT_RESIDUAL", "SteadyState", "StiffnessResult", "steady_state", "transmitted_stiffness",
+]
+
+#: Largest residual (rad, mm units) accepted when hybr stalls at the rod solver's precision.
+ACCEPT_RESIDUAL = 1e-5
 
 
 class _StaticController(Protocol):
@@ -138,7 +143,7 @@ def steady_state(
                options={"xtol": xtol, "maxfev": 300})
     slave, cmd, r = evaluate(sol.x)
     res = float(np.linalg.norm(r))
-    if not sol.success and res > 1e-5:
+    if not sol.success and res > ACCEPT_RESIDUAL:
         raise ConvergenceError(
             f"steady state at master position {np.round(p, 6)} m not found: {sol.message} "
             f"(residual {res:.3g})"
