@@ -86,7 +86,7 @@ def test_constants_quoted_in_the_doc():
                              "window at no less than {n} times the first half and travelled "
                              "more than {n} times its net displacement")
     assert (ws, om, dec, wr) == (lim.window_s, lim.rest_joint_speed, lim.decay, lim.wander_ratio)
-    assert quoted("rest states (tip positions more than {n} µm apart)") == [
+    assert quoted("steady states (tip positions more than {n} µm apart") == [
         1e6 * inspect.signature(palpation_scan).parameters["bistable_tol"].default]
     assert "to 1e-11 m in `qd`" in TEXT
     assert "atol=1e-11" in (ROOT / "tests" / "ctr" / "test_ctr_teleop_fast_step.py").read_text()

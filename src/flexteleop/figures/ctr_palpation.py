@@ -84,6 +84,7 @@ def _verdict(sc: PalpationScan) -> dict[str, object]:
                                float(np.max(sc.tip_offset[found]))],
         "tip_closest_to_centre_m": float(np.min(np.abs(tip_x[found]))),
         "n_not_found": int(np.sum(~found)),
+        "n_saturated": int(np.sum(sc.saturated_sites)),
         "n_undefined": int(np.sum(~sc.reliable)),
         "bistable_offsets_m": [float(x) for x in sc.offsets[sc.bistable]],
         "felt_N_per_m": [float(x) for x in k],
@@ -151,6 +152,7 @@ def ctr_palpation(config: FigureConfig) -> FigureResult:
         table[f"kfelt_uncertainty_{name}_N_per_m"] = np.where(sc.found, sc.uncertainty, 0.0)
         table[f"found_{name}_bool"] = sc.found.astype(float)
         table[f"bistable_{name}_bool"] = sc.bistable.astype(float)
+        table[f"saturated_{name}_bool"] = sc.saturated_sites.astype(float)
         table[f"force_ratio_{name}_1"] = sc.force_ratio
         table[f"tip_x_{name}_m"] = sc.tip[:, 0]
         table[f"tip_offset_{name}_m"] = sc.tip_offset
@@ -196,7 +198,9 @@ def ctr_palpation(config: FigureConfig) -> FigureResult:
             (f"{scans[n].stiffness[i]:.2f} ± {scans[n].uncertainty[i]:.2g}"
              f"{' (bistable)' if scans[n].bistable[i] else ''}, tip "
              f"{(scans[n].tip[i, 0] - center[0]) * 1e3:+.2f} mm"
-             if scans[n].found[i] else "no steady state found")
+             if scans[n].found[i] else
+             ("controller saturated" if scans[n].saturated_sites[i]
+             else "no steady state found"))
             for n in CONTROLLERS) + " |"
         for i, (x, k) in enumerate(zip(any_scan.offsets, ke, strict=True)))
 
@@ -216,7 +220,9 @@ def ctr_palpation(config: FigureConfig) -> FigureResult:
                 f"{float(np.min(tip_x)) * 1e3:.2f} mm from the centre at best, "
                 f"tip-to-master offset {float(np.min(off)) * 1e3:.2f}–"
                 f"{float(np.max(off)) * 1e3:.2f} mm, "
-                f"{int(np.sum(~sc.found))} sites without a steady state, "
+                f"{int(np.sum(~sc.found))} sites without a felt stiffness (of them "
+                f"{int(np.sum(sc.saturated_sites))} where the "
+                "controller saturates), "
                 f"{int(np.sum(~sc.reliable))} with an undefined felt stiffness (unsolved, "
                 f"bistable or a Richardson error above 5 %), bistable at {bis} mm")
 
@@ -234,7 +240,8 @@ negative gradient (normal spring plus a tangential push towards softer tissue wh
 varies; curl-free, tested). The master presses {INDENTATION * 1e3:g} mm past the
 surface at {N_SITES} sites from −{HALF_SPAN * 1e3:g} to +{HALF_SPAN * 1e3:g} mm across the
 inclusion (along x). Steady states are continued from both ends of the line; a site
-where the two continuations end in different rest states is **bistable**. Felt
+where the two continuations end in different steady states is **bistable** (the
+steady state is not unique there; which of the states are stable is not checked). Felt
 stiffness: nᵀ ∂fh/∂p n by central differences at {DELTA * 1e3:g} and
 {DELTA * 1e3 / 2:g} mm with one Richardson step; the ± is |Richardson − {DELTA * 1e3 / 2:g} mm
 value| (large where fh is not smooth on the probe's scale). Detection: |felt extreme /
@@ -253,7 +260,7 @@ neighbours).
 
 **Sensitivity** (sites at −{HALF_SPAN * 1e3:g}, 0, +{HALF_SPAN * 1e3:g} mm only, so no
 localisation; contrast over the sites where the felt stiffness is defined (detected?),
-how many are, sites without a steady state, bistable sites):
+how many are, sites without a felt stiffness (unsolved or saturated), bistable sites):
 
 | radius [mm] | depth [mm] | {' | '.join(CONTROLLERS)} |
 |---|---|{'---|' * len(CONTROLLERS)}

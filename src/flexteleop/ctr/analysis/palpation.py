@@ -261,9 +261,14 @@ class PalpationScan:
         ``|fh| / |fe|``, 1.
     bistable : ndarray of bool, shape (k,)
         The steady states reached from the two sides of the scan (forward and backward
-        continuation) differ by more than ``bistable_tol``: two rest states exist.
+        continuation) differ by more than ``bistable_tol``: the steady state is not
+        unique (which of the states are stable is not checked).
     found : ndarray of bool, shape (k,)
-        A steady state was found (forward sweep).
+        A felt stiffness was obtained (a steady state was found, from the forward sweep
+        or else the backward one, and its differences solved without saturation).
+    saturated : ndarray of bool, shape (k,) or None
+        The controller saturated its target (the target left the workspace) at the
+        site or in one of its differences: no felt stiffness is claimed there.
     """
 
     sites: Array
@@ -274,11 +279,20 @@ class PalpationScan:
     force_ratio: Array
     bistable: NDArray[np.bool_]
     found: NDArray[np.bool_]
+    saturated: NDArray[np.bool_] | None = None
+
+    @property
+    def saturated_sites(self) -> NDArray[np.bool_]:
+        """:attr:`saturated` (all False when not recorded), shape (k,)."""
+        if self.saturated is None:
+            return np.zeros(len(self.felt), dtype=bool)
+        return np.asarray(self.saturated, dtype=bool)
 
     @property
     def reliable(self) -> NDArray[np.bool_]:
-        """Sites whose felt stiffness is defined: a steady state was found, it is not
-        bistable, and the Richardson error estimate is within 5 % (+ 0.1 N/m)."""
+        """Sites whose felt stiffness is defined: it was obtained (solved, no
+        saturation), the site is not bistable, and the Richardson error estimate is
+        within 5 % (+ 0.1 N/m)."""
         k = self.stiffness
         return self.found & ~self.bistable & (self.uncertainty <= 0.05 * np.abs(k) + 0.1)
 
@@ -344,14 +358,18 @@ def palpation_scan(
     indentation: float = 2e-3,
     delta: float = 2e-4,
     bistable_tol: float = 1e-5,
+    xtol: float = 1e-9,
 ) -> PalpationScan:
     """Press at each site of a line, from both ends, and measure the felt stiffness.
 
     The steady states are continued along the line in both directions (each start is
-    the previous site's joints); where the two sweeps disagree (tip positions more than
-    ``bistable_tol`` m apart) the site is flagged ``bistable``. The felt stiffness is
-    :func:`felt_stiffness` of the forward sweep's steady-state operator force, each
-    difference started from the base state's joints.
+    the previous site's joints, the inverse kinematics of the master position as the
+    fallback); where the two sweeps disagree (tip positions more than ``bistable_tol`` m
+    apart) the site is flagged ``bistable``. The felt stiffness is :func:`felt_stiffness`
+    of the steady-state operator force on the forward sweep's branch (the backward one
+    where the forward sweep found none), each difference started from the base state's
+    joints. Where the controller saturates (its target leaves the workspace) at the site
+    or in a difference, no felt stiffness is computed (``saturated``).
 
     Parameters
     ----------
@@ -371,6 +389,8 @@ def palpation_scan(
         Coarse probe step of :func:`felt_stiffness`, m.
     bistable_tol : float
         m.
+    xtol : float
+        Relative tolerance of each :func:`steady_state`.
     """
     pts = as_finite_array("sites", sites, (None, 3))
     n = as_vector("normal", normal, 3)
@@ -392,7 +412,7 @@ def palpation_scan(
             ik = solve_ik_nearest(pair, p, ref).joints
             for guess in ([start] if start is not None else []) + [ik]:
                 try:
-                    out[i] = steady_state(pair, ctrl, environment, p, guess)
+                    out[i] = steady_state(pair, ctrl, environment, p, guess, xtol=xtol)
                     break
                 except FlexTeleopError:
                     out[i] = None
@@ -406,26 +426,41 @@ def palpation_scan(
     offset = np.zeros(k)
     ratio = np.zeros(k)
     bistable = np.zeros(k, dtype=bool)
+    saturated = np.zeros(k, dtype=bool)
     for i in range(k):
         a, b = fwd[i], bwd[i]
         if a is not None and b is not None:
             bistable[i] = float(np.linalg.norm(a.tip - b.tip)) > bistable_tol
-        if a is None:
+        base = a if a is not None else b
+        if base is None:
             felt.append(None)
             continue
-        base = a
 
         def fh(p: Array, base: SteadyState = base) -> Array:
-            return steady_state(pair, ctrl, environment, p, base.joints).operator_force
+            ss = steady_state(pair, ctrl, environment, p, base.joints, xtol=xtol)
+            if ss.saturated:
+                raise _Saturated
+            return ss.operator_force
 
-        try:
-            felt.append(felt_stiffness(fh, base.master_position, n, delta))
-        except FlexTeleopError:
+        if base.saturated:
+            saturated[i] = True
             felt.append(None)
+        else:
+            try:
+                felt.append(felt_stiffness(fh, base.master_position, n, delta))
+            except _Saturated:
+                saturated[i] = True
+                felt.append(None)
+            except FlexTeleopError:
+                felt.append(None)
         tip[i] = base.tip
         rel = base.tip - base.master_position
         offset[i] = float(np.linalg.norm(rel - np.dot(rel, n) * n))
         ratio[i] = float(np.linalg.norm(base.operator_force)) / max(
             float(np.linalg.norm(base.tip_force)), 1e-300)
     found = np.array([f is not None for f in felt])
-    return PalpationScan(pts, offsets, felt, tip, offset, ratio, bistable, found)
+    return PalpationScan(pts, offsets, felt, tip, offset, ratio, bistable, found, saturated)
+
+
+class _Saturated(FlexTeleopError):
+    """A steady state of a felt-stiffness difference saturated the controller."""
