@@ -24,8 +24,9 @@ What is *not* checked: the window tests need the master at rest (it moved less t
 ``rest_tip_speed`` over the window), so an oscillation while the master is moving is
 only caught by the per-tick bound. A slow stable loop whose tip moves faster than the
 rest speed with a wandering path (tip path ≥ 3× its net displacement within 0.1 s)
-would be flagged; the Figs. 11-12 run (tip speed ≤ 2.6 m/s on the step tick, then
-≤ about 0.012 m/s, monotone) is not. Thresholds are parameters (:class:`HealthLimits`).
+would be flagged; the Figs. 11-12 run is not (its tip moves 4.7 m/s on the step tick,
+below 0.05 m/s from the third tick on and about 0.01 m/s in its slow phase, on a path
+that does not turn back; tested). Thresholds are parameters (:class:`HealthLimits`).
 """
 
 from __future__ import annotations
