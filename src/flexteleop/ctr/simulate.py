@@ -252,7 +252,7 @@ def simulate_ctr_teleop(
     rec = {key: v[:n] for key, v in rec.items()}
     t, sat = t[:n], sat[:n]
     msg = (
-        f"{n} ticks at {1.0 / h:g} Hz; saturated {int(sat[:n].sum())} ticks; "
+        f"{n} ticks at {1.0 / h:g} Hz; saturated {int(sat.sum())} ticks; "
         f"final |p - q| = {np.linalg.norm(rec['p'][-1] - rec['q'][-1]):.3g} m"
     )
     if verdict is not None:
