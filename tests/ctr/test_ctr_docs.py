@@ -35,7 +35,7 @@ from flexteleop.ctr.sensor import MAX_CHORD_DEVIATION, MIN_STATIONS, BackboneSha
 from flexteleop.figures import ctr_palpation as fig_palp
 from flexteleop.mechanics.rod import RodSolver
 from flexteleop.mechanics.tubes.pair import PAPER_SEC4E_INITIAL_JOINTS, TubePair
-from flexteleop.onedof.scenario import load_scenario
+from flexteleop.scenarios import load_scenario
 
 ROOT = Path(__file__).parents[2]
 DOC = (ROOT / "docs" / "ctr-teleop.md").read_text()

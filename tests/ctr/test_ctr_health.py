@@ -17,7 +17,7 @@ from flexteleop.ctr import (
 )
 from flexteleop.ctr.health import HealthLimits, HealthMonitor
 from flexteleop.errors import ParameterError, SensorError, SimulationDivergedError
-from flexteleop.onedof.scenario import load_scenario
+from flexteleop.scenarios import load_scenario
 
 H = 1e-3  # s (1 kHz)
 

@@ -5,7 +5,7 @@ Parts, each replaceable through a Protocol (see ``docs/ctr-teleop.md``):
 * plant: :class:`CtrSlave` (joint drives + Cosserat backbone + tissue contact);
 * sensor: :class:`BackboneShapeSensor` (backbone stations + joint encoders);
 * master: :class:`PositionSourceMaster`, :class:`DynamicMaster`;
-* environment: :class:`FreeSpace`, :class:`PlaneTissue`, :class:`SphereTissue` with
+* environment: :class:`CtrFreeSpace`, :class:`PlaneTissue`, :class:`SphereTissue` with
   :class:`UniformStiffness` or :class:`InclusionStiffness`;
 * controllers: :class:`PositionExchangeCtrController` (the paper's),
   :class:`ConventionalCtrController` (joint-space position exchange);
@@ -14,7 +14,7 @@ Parts, each replaceable through a Protocol (see ``docs/ctr-teleop.md``):
   :func:`felt_stiffness`, :func:`palpation_scan`;
 * scenario files (``kind = "ctr"``): :class:`CtrScenario`, :func:`parse_ctr_scenario`,
   :func:`ctr_result_columns`, :func:`ctr_run_metrics` (load them with
-  :func:`flexteleop.onedof.load_scenario`; format in ``docs/scenarios.md``).
+  :func:`flexteleop.scenarios.load_scenario`; format in ``docs/scenarios.md``).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from flexteleop.ctr.analysis.palpation import (
     palpation_survey,
 )
 from flexteleop.ctr.analysis.steady_state import (
-    SteadyState,
+    CtrSteadyState,
     StiffnessResult,
     steady_state,
     transmitted_stiffness,
@@ -41,7 +41,7 @@ from flexteleop.ctr.controllers.position_exchange import (
     PositionExchangeCtrController,
 )
 from flexteleop.ctr.environment import (
-    FreeSpace,
+    CtrFreeSpace,
     InclusionStiffness,
     PlaneTissue,
     SphereTissue,
@@ -62,7 +62,7 @@ from flexteleop.ctr.interfaces import (
     Slave,
     SlaveBackbone,
 )
-from flexteleop.ctr.kinematics import IKChoice, kinematic_tip, solve_ik_nearest, tip_jacobian
+from flexteleop.ctr.kinematics import IKChoice, kinematic_tip, solve_ik_nearest
 from flexteleop.ctr.master import DynamicMaster, PositionSourceMaster, step_trajectory
 from flexteleop.ctr.plant import (
     CtrSlave,
@@ -90,6 +90,7 @@ __all__ = [
     "ConventionalCtrController",
     "CtrCommand",
     "CtrController",
+    "CtrFreeSpace",
     "CtrGains",
     "CtrRunMetrics",
     "CtrScenario",
@@ -98,7 +99,6 @@ __all__ = [
     "DynamicMaster",
     "Environment",
     "FeltStiffness",
-    "FreeSpace",
     "HealthLimits",
     "HealthMonitor",
     "IKChoice",
@@ -120,7 +120,7 @@ __all__ = [
     "SlaveBackbone",
     "SlaveState",
     "SphereTissue",
-    "SteadyState",
+    "CtrSteadyState",
     "StiffnessMap",
     "StiffnessResult",
     "UniformStiffness",
@@ -137,7 +137,6 @@ __all__ = [
     "solve_ik_nearest",
     "steady_state",
     "step_trajectory",
-    "tip_jacobian",
     "transmitted_stiffness",
     "validate_reading",
     "waypoint_trajectory",

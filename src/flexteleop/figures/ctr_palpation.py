@@ -133,14 +133,14 @@ def ctr_palpation(config: FigureConfig) -> FigureResult:
     """Felt normal stiffness along a line across the inclusion, two controllers."""
     from matplotlib.figure import Figure
 
-    from flexteleop.plotting.ctr import plot_palpation_scan
+    from flexteleop.plotting.ctr import plot_ctr_palpation_scan
 
     scans = palpation_run()
     _, _, center, env = _setup(RADIUS)
     ke = np.array([env.contact(s - 1e-9 * np.array([0, 0, -1.0])).stiffness
                    for s in scans["proposed"].sites])
     fig = Figure(figsize=(7.2, 4.4), layout="constrained")
-    plot_palpation_scan(scans, ke, fig.add_subplot())
+    plot_ctr_palpation_scan(scans, ke, fig.add_subplot())
     any_scan = scans["proposed"]
     table: dict[str, np.ndarray] = {
         "offset_m": any_scan.offsets, "site_x_m": any_scan.sites[:, 0],

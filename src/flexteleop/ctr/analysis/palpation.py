@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_finite_array, as_vector, check_positive
 from flexteleop.ctr.analysis.steady_state import (
-    SteadyState,
+    CtrSteadyState,
     StiffnessResult,
     steady_state,
     transmitted_stiffness,
@@ -404,8 +404,8 @@ def palpation_scan(
     direction = direction / max(float(np.linalg.norm(direction)), 1e-300)
     offsets = (pts - c) @ direction
 
-    def sweep(order: Sequence[int]) -> list[SteadyState | None]:
-        out: list[SteadyState | None] = [None] * k
+    def sweep(order: Sequence[int]) -> list[CtrSteadyState | None]:
+        out: list[CtrSteadyState | None] = [None] * k
         start: Array | None = None
         for i in order:
             p = pts[i] - depth * n
@@ -436,7 +436,7 @@ def palpation_scan(
             felt.append(None)
             continue
 
-        def fh(p: Array, base: SteadyState = base) -> Array:
+        def fh(p: Array, base: CtrSteadyState = base) -> Array:
             ss = steady_state(pair, ctrl, environment, p, base.joints, xtol=xtol)
             if ss.saturated:
                 raise _Saturated

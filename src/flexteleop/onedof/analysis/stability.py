@@ -10,13 +10,14 @@ continuous and for the digital (ZOH + discrete controller) closed loop.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_finite_array, check_nonnegative, check_positive
+from flexteleop.core.progress import Progress
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.passivity import default_omega_range, frequency_grid, min_eta_batch
 from flexteleop.onedof.linear import (
@@ -29,6 +30,7 @@ from flexteleop.onedof.linear import (
     stability_margin,
 )
 from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 __all__ = [
     "PoleResult",
@@ -42,7 +44,6 @@ __all__ = [
     "stiffness_limit_vs_rate",
 ]
 
-Progress = Callable[[int, int], None]
 
 
 @dataclass(frozen=True)
@@ -104,25 +105,22 @@ def stable_batch(
 
 
 def closed_loop_poles(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
     ke: float = 500.0,
     be: float = 0.0,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
 ) -> PoleResult:
     """Poles of the teleoperator closed by ``fe = −ke q2 − be q̇2`` (operator force-free).
 
     Examples
     --------
-    >>> from flexteleop.onedof import TeleoperatorParams
-    >>> r = closed_loop_poles(TeleoperatorParams.paper(), rate_hz=1000.0)
+    >>> from flexteleop.onedof import LoopSpec
+    >>> r = closed_loop_poles(LoopSpec.from_options(rate_hz=1000.0))
     >>> r.discrete, r.stable
     (True, False)
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     ke = check_nonnegative("ke", ke)
     refuse_continuous_delay(rate_hz, delay_s)
     ev, discrete = closed_loop_eigenvalues(
@@ -191,17 +189,12 @@ def _axis(name: str, values: ArrayLike) -> NDArray[np.float64]:
 
 
 def stability_map(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     x: tuple[str, ArrayLike],
     y: tuple[str, ArrayLike],
     *,
     ke: float = 500.0,
     be: float = 0.0,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     absolute: bool = True,
     omega: ArrayLike | None = None,
     n_omega: int = 200,
@@ -211,7 +204,8 @@ def stability_map(
 
     Parameters
     ----------
-    params : TeleoperatorParams
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
     x, y : (str, array_like)
         Parameter name (paper symbol, or ``ke``) and its values (SI), e.g.
         ``("kc3", np.logspace(1, 4, 200))``.
@@ -225,7 +219,8 @@ def stability_map(
         Frequency grid for the criterion, rad/s (default: ``n_omega`` log points over
         :func:`~flexteleop.onedof.analysis.passivity.default_omega_range`).
     progress : callable, optional
-        ``progress(done, total)`` after each row of the map.
+        ``progress(fraction)`` after each row of the map
+        (:class:`~flexteleop.core.progress.Progress`).
 
     Returns
     -------
@@ -234,12 +229,14 @@ def stability_map(
     Examples
     --------
     >>> import numpy as np
-    >>> from flexteleop.onedof import TeleoperatorParams
-    >>> m = stability_map(TeleoperatorParams.paper(), ("kc3", [100.0, 1000.0]),
+    >>> from flexteleop.onedof import LoopSpec
+    >>> m = stability_map(LoopSpec(), ("kc3", [100.0, 1000.0]),
     ...                   ("kc4", [100.0, 300.0]), n_omega=50)
     >>> m.stable.shape
     (2, 2)
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     get_linear_controller(controller)
     xn, xv = x[0], _axis(x[0], x[1])
     yn, yv = y[0], _axis(y[0], y[1])
@@ -271,7 +268,7 @@ def stability_map(
                                    tau_d_s)
             min_eta[j], abs_ok[j] = np.broadcast_to(me, (nx,)), np.broadcast_to(ok & ops, (nx,))
         if progress is not None:
-            progress(j + 1, ny)
+            progress((j + 1) / ny)
     return StabilityMap(xn, xv, yn, yv, stable, margin, abs_ok, min_eta, w, controller,
                         rate_hz, float(delay_s), ke)
 
@@ -292,13 +289,8 @@ def _open_port_batch(
 
 
 def max_stable_stiffness(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     be: float = 0.0,
     ke_range: tuple[float, float] = (1.0, 1e8),
     n_scan: int = 81,
@@ -315,6 +307,8 @@ def max_stable_stiffness(
         N/m. ``0.0`` if already unstable at ``ke_lo``; ``inf`` if stable over the whole
         range.
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     lo, hi = (check_positive("ke_range", v) for v in ke_range)
     if not lo < hi:
         raise ParameterError("ke_range", f"must be increasing, got {ke_range}")
@@ -385,13 +379,15 @@ def stiffness_limit_vs_rate(
     for c in controllers:
         vals = np.empty(rates.size)
         for i, r in enumerate(rates):
-            vals[i] = max_stable_stiffness(params, controller=c, rate_hz=float(r),
-                                           delay_s=delay_s, ke_range=ke_range)
+            vals[i] = max_stable_stiffness(
+                LoopSpec.from_options(params, controller=c, rate_hz=float(r), delay_s=delay_s),
+                ke_range=ke_range,
+            )
             done += 1
             if progress is not None:
-                progress(done, total)
+                progress(done / total)
         out[c] = vals
-    cont = {c: max_stable_stiffness(params, controller=c, ke_range=ke_range)
+    cont = {c: max_stable_stiffness(LoopSpec.from_options(params, controller=c), ke_range=ke_range)
             for c in controllers}
     return StiffnessLimit(rates, out, float(delay_s), ke_range, cont)
 
