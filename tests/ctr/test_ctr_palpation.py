@@ -107,3 +107,27 @@ def test_a_scan_reports_bistability_found_from_two_starts(pair, joints0):
                         joints0)
     assert sc.bistable.any()
     assert not sc.reliable[sc.bistable].any()  # no felt stiffness is claimed there
+
+
+def test_felt_stiffness_on_the_inclusion_converges_as_the_probe_shrinks(pair, joints0):
+    # the proposed controller with its tip on the inclusion centre (figure set-up):
+    # the central differences approach a limit at O(δ²) and the Richardson value at the
+    # figure's δ = 0.2 mm lies within its stated uncertainty of the finest estimate
+    from flexteleop.ctr import PositionExchangeCtrController, solve_ik_nearest
+    from flexteleop.figures.ctr_palpation import DELTA, _setup
+
+    pair, j0, c, env = _setup(1.5e-3)
+    ctrl = PositionExchangeCtrController(pair)
+    p0 = c + [0.0, 0.0, 2e-3]
+    base = steady_state(pair, ctrl, env, p0,
+                        solve_ik_nearest(pair, p0 + [-1.5e-3, 0, 0], j0).joints)
+    assert abs(base.tip[0] - c[0]) < 1.5e-3  # resting on the inclusion
+
+    def fh(p):
+        return steady_state(pair, ctrl, env, p, base.joints).operator_force
+
+    coarse = felt_stiffness(fh, p0, [0, 0, 1.0], DELTA)
+    fine = felt_stiffness(fh, p0, [0, 0, 1.0], DELTA / 4)
+    steps = [coarse.fine - coarse.coarse, fine.coarse - coarse.fine, fine.fine - fine.coarse]
+    assert abs(steps[2]) < abs(steps[1]) < abs(steps[0])
+    assert abs(coarse.value - fine.value) <= coarse.uncertainty
