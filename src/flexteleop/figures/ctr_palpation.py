@@ -39,7 +39,10 @@ EDGE = 1e-3  # m, width of the smooth stiffness edge
 DELTA = 2e-4  # m, coarse probe step
 HALF_SPAN = 4e-3  # m
 N_SITES = 9
-N_SITES_SENSITIVITY = 3
+N_SITES_SENSITIVITY = 5
+#: Sensitivity lines: felt stiffness at the two ends and the centre only (the other two
+#: sites are continued through, so the continuation steps are 2 mm, not 4 mm).
+FELT_AT_SENSITIVITY = (0, 2, 4)
 SENSITIVITY = (("radius", 1.0e-3, INDENTATION), ("radius", 2.5e-3, INDENTATION),
                ("depth", RADIUS, 1e-3), ("depth", RADIUS, 3e-3))
 CONTROLLERS = ("proposed", "conventional")
@@ -56,15 +59,17 @@ def _setup(radius: float) -> tuple[TubePair, np.ndarray, np.ndarray, PlaneTissue
 
 
 def palpation_run(radius: float = RADIUS, indentation: float = INDENTATION,
-                  n_sites: int = N_SITES) -> dict[str, PalpationScan]:
-    """The scans behind the ``ctr-palpation`` figure, per controller."""
+                  n_sites: int = N_SITES, felt_at: tuple[int, ...] | None = None
+                  ) -> dict[str, PalpationScan]:
+    """The scans behind the ``ctr-palpation`` figure, per controller (``felt_at``: the
+    site indices where the felt stiffness is measured, default all)."""
     pair, j0, center, env = _setup(radius)
     xs = np.linspace(-HALF_SPAN, HALF_SPAN, n_sites)
     sites = center + np.c_[xs, np.zeros(n_sites), np.zeros(n_sites)]
     ctrls = {"proposed": PositionExchangeCtrController(pair),
              "conventional": ConventionalCtrController(pair)}
     return {name: palpation_scan(pair, c, env, sites, [0.0, 0.0, -1.0], center, j0,
-                                 indentation=indentation, delta=DELTA)
+                                 indentation=indentation, delta=DELTA, felt_at=felt_at)
             for name, c in ctrls.items()}
 
 
@@ -160,19 +165,26 @@ def ctr_palpation(config: FigureConfig) -> FigureResult:
     sens_summary = []
     rows_sens = []
     for kind, radius, depth in SENSITIVITY:
-        res = palpation_run(radius, depth, N_SITES_SENSITIVITY)
+        res = palpation_run(radius, depth, N_SITES_SENSITIVITY, FELT_AT_SENSITIVITY)
         entry: dict[str, object] = {"varied": kind, "radius_m": radius, "indentation_m": depth}
         for name, sc in res.items():
             v = _verdict(sc)
-            entry[name] = {k: v[k] for k in ("contrast_1", "detectable_bool",
-                                             "localisation_error_m", "n_not_found",
-                                             "bistable_offsets_m")}
+            probed = np.zeros(len(sc.felt), dtype=bool)
+            probed[list(FELT_AT_SENSITIVITY)] = True
+            entry[name] = {
+                "contrast_1": v["contrast_1"], "felt_as": v["felt_as"],
+                "detectable_bool": v["detectable_bool"],
+                "n_defined": int(np.sum(sc.reliable)),
+                "n_undefined_probed": int(np.sum(probed & ~sc.reliable)),
+                "bistable_offsets_m": v["bistable_offsets_m"],
+                "felt_N_per_m": [float(sc.stiffness[i]) for i in FELT_AT_SENSITIVITY],
+            }
         sens_summary.append(entry)
         rows_sens.append(
             f"| {radius * 1e3:g} | {depth * 1e3:g} | " + " | ".join(
                 f"{100 * res[n].contrast():+.0f} % ({'yes' if res[n].detectable() else 'no'}), "
-                f"{int(np.sum(res[n].reliable))} of {N_SITES_SENSITIVITY} sites defined, "
-                f"{int(np.sum(~res[n].found))} unsolved, {int(np.sum(res[n].bistable))} bistable"
+                f"{int(np.sum(res[n].reliable))} of {len(FELT_AT_SENSITIVITY)} defined, "
+                f"{int(np.sum(res[n].bistable))} bistable of {N_SITES_SENSITIVITY}"
                 for n in CONTROLLERS) + " |")
         sens[f"sensitivity_r{radius * 1e3:g}mm_d{depth * 1e3:g}mm"] = {
             "offset_m": res["proposed"].offsets,
@@ -258,9 +270,11 @@ neighbours).
 
 {line("conventional")}.
 
-**Sensitivity** (sites at −{HALF_SPAN * 1e3:g}, 0, +{HALF_SPAN * 1e3:g} mm only, so no
-localisation; contrast over the sites where the felt stiffness is defined (detected?),
-how many are, sites without a felt stiffness (unsolved or saturated), bistable sites):
+**Sensitivity** ({N_SITES_SENSITIVITY} sites from −{HALF_SPAN * 1e3:g} to
++{HALF_SPAN * 1e3:g} mm for the continuation, felt stiffness at −{HALF_SPAN * 1e3:g}, 0 and
++{HALF_SPAN * 1e3:g} mm only, so no localisation; contrast over the probed sites where the
+felt stiffness is defined (detected?), how many of the three are (the others: unsolved,
+saturated, bistable or a Richardson error above 5 %), bistable sites along the line):
 
 | radius [mm] | depth [mm] | {' | '.join(CONTROLLERS)} |
 |---|---|{'---|' * len(CONTROLLERS)}

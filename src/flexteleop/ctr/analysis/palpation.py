@@ -359,6 +359,7 @@ def palpation_scan(
     delta: float = 2e-4,
     bistable_tol: float = 1e-5,
     xtol: float = 1e-9,
+    felt_at: Sequence[int] | None = None,
 ) -> PalpationScan:
     """Press at each site of a line, from both ends, and measure the felt stiffness.
 
@@ -391,6 +392,9 @@ def palpation_scan(
         m.
     xtol : float
         Relative tolerance of each :func:`steady_state`.
+    felt_at : sequence of int, optional
+        Indices of the sites where the felt stiffness is measured (default: all); the
+        others are only continued through (``found`` False there).
     """
     pts = as_finite_array("sites", sites, (None, 3))
     n = as_vector("normal", normal, 3)
@@ -444,6 +448,8 @@ def palpation_scan(
 
         if base.saturated:
             saturated[i] = True
+            felt.append(None)
+        elif felt_at is not None and i not in felt_at:
             felt.append(None)
         else:
             try:
