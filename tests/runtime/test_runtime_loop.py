@@ -72,7 +72,7 @@ def test_loop_order_advances_and_timing_arrays():
     seen = []
     res = run_loop(master=fake, sensor=fake, plant=fake, controller=fake,
                    clock=SimulatedClock(0.01), n_ticks=4,
-                   progress=lambda d, n: seen.append((d, n)), progress_every=2)
+                   progress=seen.append, progress_every=2)
     tick = ["sensor", "master", "step", "master_advance", "plant_advance"]
     assert fake.log == ["sensor", "master", "reset", "step", "master_advance",
                         "plant_advance"] + tick * 2 + ["sensor", "master", "step"]
@@ -80,7 +80,7 @@ def test_loop_order_advances_and_timing_arrays():
     np.testing.assert_array_equal(res.t_s, [0.0, 0.01, 0.02, 0.03])
     assert res.timing.lateness_s.shape == (4,) and np.all(res.timing.lateness_s == 0.0)
     assert np.all(res.timing.compute_s >= 0.0) and res.timing.period_s[0] == 0.01
-    assert seen == [(1, 4), (3, 4), (4, 4)]
+    assert seen == [0.25, 0.75, 1.0]  # progress(fraction)
 
 
 def test_loop_stops_early_and_rejects_bad_tick_counts():

@@ -19,6 +19,7 @@ from typing import Any, ClassVar, NamedTuple, cast
 import numpy as np
 from numpy.typing import ArrayLike
 
+from flexteleop.core.progress import Progress
 from flexteleop.ctr.controllers.position_exchange import (
     ConventionalCtrController,
     CtrGains,
@@ -274,22 +275,15 @@ class CtrScenario:
         master = self.master.build(slave.state().tip)
         return CtrSetup(slave, self.sensor.build(), master, self.make_controller())
 
-    def run(self, progress: Callable[[float], object] | None = None) -> CtrSimulationResult:
+    def run(self, progress: Progress | None = None) -> CtrSimulationResult:
         """Simulate with :func:`~flexteleop.ctr.simulate_ctr_teleop`.
 
         ``progress(fraction)`` is called during the run.
         """
         setup = self.build()
-        cb = None
-        if progress is not None:
-            report = progress
-
-            def cb(done: int, total: int) -> None:
-                report(done / total)
-
         return simulate_ctr_teleop(setup.slave, setup.sensor, setup.master, setup.controller,
                                    self.duration_s, snapshot_times=self.snapshot_times_s,
-                                   progress=cb)
+                                   progress=progress)
 
 
 # -- results ------------------------------------------------------------------------------

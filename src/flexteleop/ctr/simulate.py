@@ -14,7 +14,7 @@ the slave has them).
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -23,6 +23,8 @@ import numpy as np
 
 from flexteleop._validation import check_positive
 from flexteleop.core.interfaces import MasterReading
+from flexteleop.core.progress import Progress
+from flexteleop.ctr.health import HealthLimits, HealthMonitor, RunHealth, sensor_failure
 from flexteleop.ctr.interfaces import (
     Array,
     CtrCommand,
@@ -32,7 +34,7 @@ from flexteleop.ctr.interfaces import (
     ShapeSensor,
     Slave,
 )
-from flexteleop.errors import SimulationDivergedError
+from flexteleop.errors import SensorError, SimulationDivergedError
 from flexteleop.files import write_csv, write_npz
 from flexteleop.runtime.clock import SimulatedClock
 from flexteleop.runtime.loop import run_loop
@@ -75,7 +77,10 @@ class CtrSimulationResult:
         Controller and plant event counts (ticks, saturated, model_force_clipped,
         rod_failures, contact_solves, hard_stops).
     message : str
-        Summary of the run.
+        Summary of the run (with the health verdict if it is not ``ok``).
+    health : RunHealth
+        Divergence / limit-cycle verdict of :mod:`flexteleop.ctr.health`; a run that is
+        not ``ok`` stops at the tick of detection (the series end there).
     """
 
     t: Array
@@ -92,6 +97,12 @@ class CtrSimulationResult:
     snapshots: Array
     counters: dict[str, int]
     message: str
+    health: RunHealth = RunHealth("ok")
+
+    @property
+    def status(self) -> str:
+        """``"ok"``, ``"diverging"`` or ``"oscillating"`` (:class:`RunHealth`)."""
+        return self.health.status
 
     @property
     def tip_error(self) -> Array:
@@ -162,13 +173,19 @@ class CtrGroundTruthRecorder:
         Raise :class:`SimulationDivergedError` if the true tip leaves a ball of this
         radius (m) around the base, or the master force exceeds ``1e3 × divergence_bound``
         N, or a recorded signal is not finite.
+    monitor : HealthMonitor, optional
+        Divergence / limit-cycle monitor; its first verdict is kept in ``verdict``
+        (the loop's ``should_stop`` then ends the run).
     """
 
     _KEYS = ("p", "q", "qm", "th", "thd", "qd", "fs", "fe")
 
     def __init__(self, n_ticks: int, snapshot_ticks: dict[int, float] | None = None,
-                 divergence_bound: float = 1.0) -> None:
+                 divergence_bound: float = 1.0, monitor: HealthMonitor | None = None) -> None:
         self.rec = {k: np.zeros((n_ticks, 3)) for k in self._KEYS}
+        self.monitor = monitor
+        self.verdict: RunHealth | None = None
+        self.ticks = 0
         self.saturated = np.zeros(n_ticks, dtype=bool)
         self.snapshot_ticks = dict(snapshot_ticks or {})
         self.snapshot_times: list[float] = []
@@ -202,6 +219,9 @@ class CtrGroundTruthRecorder:
                 f" |fs| = {f_norm:.3g} N)",
                 t,
             )
+        self.ticks = k + 1
+        if self.monitor is not None and self.verdict is None:
+            self.verdict = self.monitor.update(k, t, master.position, tip, rec["th"][k])
 
 
 class _Stamped:
@@ -231,7 +251,8 @@ def simulate_ctr_teleop(
     *,
     snapshot_times: Sequence[float] = (),
     divergence_bound: float = 1.0,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Progress | None = None,
+    health: HealthLimits | None = None,
 ) -> CtrSimulationResult:
     """Run the teleoperator for ``duration`` seconds at the controller's rate.
 
@@ -258,26 +279,44 @@ def simulate_ctr_teleop(
     divergence_bound : float
         Raise :class:`SimulationDivergedError` if the tip leaves a ball of this radius
         (m) around the base, or the master force exceeds ``1e3 × divergence_bound`` N.
-    progress : callable, optional
-        ``progress(done, total)`` called every 50 ticks.
+    progress : Progress, optional
+        ``progress(fraction)`` every 50 ticks (:class:`~flexteleop.core.progress.Progress`).
+    health : HealthLimits, optional
+        Thresholds of the divergence / limit-cycle monitor
+        (:class:`~flexteleop.ctr.health.HealthMonitor`). A run it flags stops at that
+        tick and returns with ``result.status`` and ``result.health`` saying what
+        happened, at which tick and time.
 
     Raises
     ------
     SimulationDivergedError
         Non-finite or unbounded state, with the time.
-    SensorError, ConvergenceError
+    SensorError
+        From the controller (see its documentation), re-raised with the tick, the time
+        and the sensor's noise settings.
+    ConvergenceError
         From the controller (see its documentation).
     """
     duration = check_positive("duration", duration)
     h = 1.0 / check_positive("rate_hz", controller.rate_hz)
     n = int(round(duration / h)) + 1
     snap_idx = {min(n - 1, max(0, int(round(ts / h)))): ts for ts in snapshot_times}
-    recorder = CtrGroundTruthRecorder(n, snap_idx, divergence_bound)
+    monitor = HealthMonitor(1.0 / h, n, health,
+                            position_noise=float(getattr(sensor, "position_noise", 0.0)))
+    recorder = CtrGroundTruthRecorder(n, snap_idx, divergence_bound, monitor)
     clock = SimulatedClock(h)
-    loop = run_loop(master=_Stamped(master, clock), sensor=_Stamped(sensor, clock),
-                    plant=slave, controller=controller, clock=clock, n_ticks=n,
-                    recorder=recorder, progress=progress)
-    rec, sat = recorder.rec, recorder.saturated
+    try:
+        loop = run_loop(master=_Stamped(master, clock), sensor=_Stamped(sensor, clock),
+                        plant=slave, controller=controller, clock=clock, n_ticks=n,
+                        recorder=recorder, should_stop=lambda: recorder.verdict is not None,
+                        progress=progress)
+    except SensorError as exc:
+        k = recorder.ticks  # the tick whose reading failed
+        raise sensor_failure(exc, sensor, k, k * h) from exc
+    n = loop.ticks
+    rec = {key: v[:n] for key, v in recorder.rec.items()}
+    sat = recorder.saturated[:n]
+    verdict = recorder.verdict
     counters: dict[str, int] = {}
     ctr_counters = getattr(controller, "counters", None)
     if ctr_counters is not None:
@@ -289,9 +328,12 @@ def simulate_ctr_teleop(
         f"{n} ticks at {1.0 / h:g} Hz; saturated {int(sat.sum())} ticks; "
         f"final |p - q| = {np.linalg.norm(rec['p'][-1] - rec['q'][-1]):.3g} m"
     )
+    if verdict is not None:
+        msg = f"stopped, {verdict.describe()}; {msg}"
     snaps = recorder.snapshots
     return CtrSimulationResult(
         loop.t_s, rec["p"], rec["q"], rec["qm"], rec["th"], rec["thd"], rec["qd"], rec["fs"],
         rec["fe"], sat, np.asarray(recorder.snapshot_times, dtype=np.float64),
         np.asarray(snaps) if snaps else np.zeros((0, 0, 3)), counters, msg,
+        verdict if verdict is not None else RunHealth("ok"),
     )

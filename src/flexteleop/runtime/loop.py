@@ -44,6 +44,7 @@ from flexteleop.core.interfaces import (
     TeleopController,
     TickMonitor,
 )
+from flexteleop.core.progress import Progress
 from flexteleop.errors import ParameterError
 
 __all__ = ["LoopResult", "TickTiming", "run_loop"]
@@ -101,7 +102,7 @@ def run_loop(
     recorder: Recorder | None = None,
     monitor: TickMonitor | None = None,
     should_stop: Callable[[], bool] | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Progress | None = None,
     progress_every: int = 50,
     reset: bool = True,
 ) -> LoopResult:
@@ -122,7 +123,8 @@ def run_loop(
     should_stop : callable, optional
         Checked after every tick; ``True`` ends the run (a signal handler sets it).
     progress : callable, optional
-        ``progress(done, total)`` every ``progress_every`` ticks and after the last.
+        ``progress(fraction)`` every ``progress_every`` ticks and after the last
+        (:class:`~flexteleop.core.progress.Progress`).
     reset : bool
         Call ``controller.reset`` before the first tick.
 
@@ -178,7 +180,7 @@ def run_loop(
             if monitor is not None:
                 monitor.after_tick(k, t, late[k], compute[k])
             if progress is not None and (k % progress_every == 0 or k == n - 1):
-                progress(k + 1, n)
+                progress((k + 1) / n)
             if should_stop is not None and k < n - 1 and should_stop():
                 stopped = True
                 break
