@@ -1,0 +1,779 @@
+"""Compiled kernels of the N-tube torsional Cosserat model (see ``docs/tubes.md``).
+
+Everything here works on bare float64 arrays so that the 1 kHz loop pays no Python
+overhead. The model is integrated from the tip of the innermost tube to the base
+(s = 0) in the backbone's *Bishop* frame (zero twist about the tangent), with classical
+fourth-order Runge-Kutta on a grid whose nodes include every discontinuity (tube ends,
+precurved-section boundaries), so the scheme keeps order 4.
+
+Packed layouts (named offsets below):
+
+* state ``y`` (length ``17 + 2N``): ``G`` (relative frame ``R_Lᵀ R(s)``, row-major 3x3),
+  ``P`` (``R_Lᵀ (p(s) - p(L))``), ``n_b`` (body-frame internal force), ``m_b,xy``
+  (body-frame bending moment), ``θ_i`` (tube angles w.r.t. the Bishop frame), ``τ_i``
+  (tube torsions ``u_iz = θ_i'``). The body-frame torsional moment is not a state: it is
+  ``Σ_present GJ_i τ_i`` (its balance law is implied by the torsion equations).
+* unknowns ``x`` (length ``N + 3``): rotation vector ω of the tip backbone frame
+  (``R_L = R_L0 exp([ω]×)``) and the angles ``θ_i`` at each tube's distal end.
+* residual ``r`` (length ``N + 3``): ``log(R_L G(0))`` (the backbone frame at the base
+  must be the identity) and the transmission conditions
+  ``θ_i(0) + β_i τ_i(0) - α_i`` (tube i is straight and twists freely on [β_i, 0]).
+* node record (width ``NODE_WIDTH_BASE + 2N``): ``s``, ``G``, ``P``, ``n_b``, ``m_b``
+  (3, with the z part), ``u_x``, ``u_y``, then ``θ_i`` and ``τ_i``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+INTEGRATOR_ORDER = 4
+
+# ---- state layout -------------------------------------------------------------------
+Y_G = 0  # 9 entries, row-major
+Y_P = 9  # 3
+Y_N = 12  # 3
+Y_M = 15  # 2 (x, y)
+Y_TH = 17  # N angles, then N torsions
+Y_BASE = 17
+
+# ---- node record layout ---------------------------------------------------------------
+NODE_S = 0
+NODE_G = 1  # 9
+NODE_P = 10  # 3
+NODE_N = 13  # 3
+NODE_M = 16  # 3
+NODE_U = 19  # 2 (u_x, u_y); u_z = 0 in the Bishop frame
+NODE_TH = 21  # N angles, then N torsions
+NODE_WIDTH_BASE = 21
+
+# ---- tip output layout (from one pass) -----------------------------------------------
+TIP_P = 0  # 3: tip position, base frame
+TIP_R = 3  # 9: tip rotation (innermost tube's material frame), row-major
+TIP_WIDTH = 12
+
+# ---- status codes -------------------------------------------------------------------
+STATUS_CONVERGED = 0
+STATUS_MAX_ITER = 1
+STATUS_NONFINITE = 2
+STATUS_SINGULAR = 4
+STATUS_UNDER_RESOLVED = 3
+
+#: Largest frame rotation accepted across one step, rad (resolution diagnostic).
+MAX_ROTATION_PER_STEP = 0.5
+
+
+@njit(cache=True)
+def rodrigues(w0, w1, w2, out):  # type: ignore[no-untyped-def]
+    """out = exp([w]×) (3x3)."""
+    t2 = w0 * w0 + w1 * w1 + w2 * w2
+    if t2 < 1e-8:
+        a = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
+        b = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
+    else:
+        t = math.sqrt(t2)
+        a = math.sin(t) / t
+        b = (1.0 - math.cos(t)) / t2
+    out[0, 0] = 1.0 - b * (w1 * w1 + w2 * w2)
+    out[1, 1] = 1.0 - b * (w0 * w0 + w2 * w2)
+    out[2, 2] = 1.0 - b * (w0 * w0 + w1 * w1)
+    out[0, 1] = -a * w2 + b * w0 * w1
+    out[1, 0] = a * w2 + b * w0 * w1
+    out[0, 2] = a * w1 + b * w0 * w2
+    out[2, 0] = -a * w1 + b * w0 * w2
+    out[1, 2] = -a * w0 + b * w1 * w2
+    out[2, 1] = a * w0 + b * w1 * w2
+
+
+@njit(cache=True)
+def log_so3(R, out):  # type: ignore[no-untyped-def]
+    """out = vee(log R), rad (rotation vector); accurate near the identity."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    c = 0.5 * (tr - 1.0)
+    if c > 1.0:
+        c = 1.0
+    if c < -1.0:
+        c = -1.0
+    vx = 0.5 * (R[2, 1] - R[1, 2])
+    vy = 0.5 * (R[0, 2] - R[2, 0])
+    vz = 0.5 * (R[1, 0] - R[0, 1])
+    s = math.sqrt(vx * vx + vy * vy + vz * vz)
+    t = math.atan2(s, c)
+    if t < 1e-6:
+        f = 1.0 + t * t / 6.0
+    elif t < math.pi - 1e-6:
+        f = t / s
+    else:
+        # Near pi the skew part vanishes; take the axis from the symmetric part.
+        ax = math.sqrt(max(0.0, 0.5 * (R[0, 0] + 1.0)))
+        ay = math.sqrt(max(0.0, 0.5 * (R[1, 1] + 1.0)))
+        az = math.sqrt(max(0.0, 0.5 * (R[2, 2] + 1.0)))
+        if R[0, 1] < 0.0:
+            ay = -ay
+        if R[0, 2] < 0.0:
+            az = -az
+        out[0] = t * ax
+        out[1] = t * ay
+        out[2] = t * az
+        return
+    out[0] = f * vx
+    out[1] = f * vy
+    out[2] = f * vz
+
+
+@njit(cache=True)
+def build_segments(beta, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist, gravity,
+                   h_max, seg_s, seg_n, seg_pres, seg_u, seg_f):  # type: ignore[no-untyped-def]
+    """Split [0, tip] at every discontinuity; return the number of segments.
+
+    ``sec_a/sec_b`` (N, S) are the tube-local arc lengths (from the actuator) where each
+    precurved section starts/ends, ``sec_u`` (N, S, 2) its precurvature (tube frame).
+    A segment gets ``ceil(len / h_max)`` equal RK4 steps (at least 1).
+    """
+    N = beta.shape[0]
+    tip = beta[0] + length[0]
+    nb = 0
+    cap = seg_s.shape[0]
+    pts = np.empty(cap)
+    pts[0] = 0.0
+    pts[1] = tip
+    nb = 2
+    for i in range(1, N):
+        e = beta[i] + length[i]
+        if 0.0 < e < tip and nb < cap:
+            pts[nb] = e
+            nb += 1
+    for i in range(N):
+        for k in range(nsec[i]):
+            for v in (sec_a[i, k], sec_b[i, k]):
+                s = beta[i] + v
+                if 0.0 < s < tip and nb < cap:
+                    pts[nb] = s
+                    nb += 1
+    # insertion sort (few points)
+    for a in range(1, nb):
+        v = pts[a]
+        b = a - 1
+        while b >= 0 and pts[b] > v:
+            pts[b + 1] = pts[b]
+            b -= 1
+        pts[b + 1] = v
+    ns = 0
+    seg_s[0] = 0.0
+    for a in range(1, nb):
+        if pts[a] - seg_s[ns] > 1e-13 * (1.0 + tip):
+            ns += 1
+            seg_s[ns] = pts[a]
+    seg_s[ns] = tip  # the last break is the tip exactly
+    for k in range(ns):
+        sa = seg_s[k]
+        sb = seg_s[k + 1]
+        ln = sb - sa
+        n = int(math.ceil(ln / h_max - 1e-9))
+        seg_n[k] = n if n >= 1 else 1
+        mid = 0.5 * (sa + sb)
+        dens = 0.0
+        for i in range(N):
+            e = beta[i] + length[i]
+            if i == 0 or e >= sb - 1e-13 * (1.0 + tip):
+                seg_pres[k, i] = 1
+                dens += lin_density[i]
+            else:
+                seg_pres[k, i] = 0
+            seg_u[k, i, 0] = 0.0
+            seg_u[k, i, 1] = 0.0
+            sig = mid - beta[i]
+            for j in range(nsec[i]):
+                if sec_a[i, j] <= sig < sec_b[i, j]:
+                    seg_u[k, i, 0] = sec_u[i, j, 0]
+                    seg_u[k, i, 1] = sec_u[i, j, 1]
+        for c in range(3):
+            seg_f[k, c] = f_dist[c] + dens * gravity[c]
+    return ns
+
+
+@njit(cache=True)
+def _rhs(y, dy, N, pres, useg, fL, kb, kt, w):  # type: ignore[no-untyped-def]
+    """d/ds of the state (Rucker et al. 2010, eqs. 6-12, in the Bishop frame)."""
+    mz = 0.0
+    Kb = 0.0
+    wxs = 0.0
+    wys = 0.0
+    for i in range(N):
+        if pres[i]:
+            th = y[Y_TH + i]
+            c = math.cos(th)
+            s = math.sin(th)
+            ux0 = useg[i, 0]
+            uy0 = useg[i, 1]
+            wx = c * ux0 - s * uy0
+            wy = s * ux0 + c * uy0
+            w[i, 0] = wx
+            w[i, 1] = wy
+            wxs += kb[i] * wx
+            wys += kb[i] * wy
+            Kb += kb[i]
+            mz += kt[i] * y[Y_TH + N + i]
+    # Bending: m_b,xy = Σ EI_i (u - R(θ_i) û_i)  (Rucker 2010 eq. 10, Dupont 2010 eq. 7)
+    ux = (y[Y_M] + wxs) / Kb
+    uy = (y[Y_M + 1] + wys) / Kb
+    for r in range(3):
+        g0 = y[3 * r]
+        g1 = y[3 * r + 1]
+        g2 = y[3 * r + 2]
+        dy[3 * r] = -g2 * uy
+        dy[3 * r + 1] = g2 * ux
+        dy[3 * r + 2] = g0 * uy - g1 * ux
+    dy[Y_P] = y[2]
+    dy[Y_P + 1] = y[5]
+    dy[Y_P + 2] = y[8]
+    # distributed dead load in the body frame: f_b = Gᵀ (R_Lᵀ f)
+    fbx = y[0] * fL[0] + y[3] * fL[1] + y[6] * fL[2]
+    fby = y[1] * fL[0] + y[4] * fL[1] + y[7] * fL[2]
+    fbz = y[2] * fL[0] + y[5] * fL[1] + y[8] * fL[2]
+    nx = y[Y_N]
+    ny = y[Y_N + 1]
+    nz = y[Y_N + 2]
+    # n_b' = -u × n_b - f_b ;  m_b' = -u × m_b - e3 × n_b   (u_z = 0)
+    dy[Y_N] = -uy * nz - fbx
+    dy[Y_N + 1] = ux * nz - fby
+    dy[Y_N + 2] = -(ux * ny - uy * nx) - fbz
+    dy[Y_M] = -uy * mz + ny
+    dy[Y_M + 1] = ux * mz - nx
+    # Torsion: GJ_i u_iz' = EI_i (u_i × û_i)_z  (Rucker 2010 eq. 12; Dupont 2010 eq. 11)
+    for i in range(N):
+        if pres[i]:
+            dy[Y_TH + i] = y[Y_TH + N + i]
+            dy[Y_TH + N + i] = kb[i] / kt[i] * (ux * w[i, 1] - uy * w[i, 0])
+        else:
+            dy[Y_TH + i] = 0.0
+            dy[Y_TH + N + i] = 0.0
+    return ux, uy
+
+
+@njit(cache=True)
+def _store(node, k, s, y, N, ux, uy, kt, pres):  # type: ignore[no-untyped-def]
+    node[k, NODE_S] = s
+    for j in range(15):
+        node[k, NODE_G + j] = y[j]
+    node[k, NODE_M] = y[Y_M]
+    node[k, NODE_M + 1] = y[Y_M + 1]
+    mz = 0.0
+    for i in range(N):
+        if pres[i]:
+            mz += kt[i] * y[Y_TH + N + i]
+    node[k, NODE_M + 2] = mz
+    node[k, NODE_U] = ux
+    node[k, NODE_U + 1] = uy
+    for j in range(2 * N):
+        node[k, NODE_TH + j] = y[Y_TH + j]
+
+
+@njit(cache=True)
+def run_pass(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, seg_f, nseg,
+             res, tip, store, node):  # type: ignore[no-untyped-def]
+    """One tip-to-base integration for unknowns ``x``; fills ``res`` and ``tip``.
+
+    Returns ``(n_nodes, max_rotation_per_step, status)``; with ``store`` the node records
+    (tip first, base last) are written into ``node``.
+    """
+    N = kb.shape[0]
+    ny = Y_BASE + 2 * N
+    y = np.empty(ny)
+    y1 = np.empty(ny)
+    k1 = np.empty(ny)
+    k2 = np.empty(ny)
+    k3 = np.empty(ny)
+    k4 = np.empty(ny)
+    w = np.empty((N, 2))
+    E = np.empty((3, 3))
+    RL = np.empty((3, 3))
+    rodrigues(x[0], x[1], x[2], E)
+    for a in range(3):
+        for b in range(3):
+            RL[a, b] = RL0[a, 0] * E[0, b] + RL0[a, 1] * E[1, b] + RL0[a, 2] * E[2, b]
+    # tip state: loads given in the base frame -> body frame of the tip backbone frame
+    for j in range(ny):
+        y[j] = 0.0
+    y[0] = 1.0
+    y[4] = 1.0
+    y[8] = 1.0
+    mb = np.empty(3)
+    fL = np.empty(3)
+    for a in range(3):
+        y[Y_N + a] = RL[0, a] * F[0] + RL[1, a] * F[1] + RL[2, a] * F[2]
+        mb[a] = RL[0, a] * M[0] + RL[1, a] * M[1] + RL[2, a] * M[2]
+    y[Y_M] = mb[0]
+    y[Y_M + 1] = mb[1]
+    for i in range(N):
+        y[Y_TH + i] = x[3 + i]
+        y[Y_TH + N + i] = 0.0
+    # The torsional part of the tip moment loads the innermost tube only.
+    y[Y_TH + N] = mb[2] / kt[0]
+    k = 0
+    maxrot = 0.0
+    for sg in range(nseg - 1, -1, -1):
+        pres = seg_pres[sg]
+        useg = seg_u[sg]
+        for a in range(3):
+            fL[a] = RL[0, a] * seg_f[sg, 0] + RL[1, a] * seg_f[sg, 1] + RL[2, a] * seg_f[sg, 2]
+        n = seg_n[sg]
+        sa = seg_s[sg]
+        sb = seg_s[sg + 1]
+        h = -(sb - sa) / n
+        s = sb
+        for st in range(n):
+            ux, uy = _rhs(y, k1, N, pres, useg, fL, kb, kt, w)
+            if store:
+                _store(node, k, s, y, N, ux, uy, kt, pres)
+            k += 1
+            rot = abs(h) * math.sqrt(ux * ux + uy * uy)
+            if rot > maxrot:
+                maxrot = rot
+            for j in range(ny):
+                y1[j] = y[j] + 0.5 * h * k1[j]
+            _rhs(y1, k2, N, pres, useg, fL, kb, kt, w)
+            for j in range(ny):
+                y1[j] = y[j] + 0.5 * h * k2[j]
+            _rhs(y1, k3, N, pres, useg, fL, kb, kt, w)
+            for j in range(ny):
+                y1[j] = y[j] + h * k3[j]
+            _rhs(y1, k4, N, pres, useg, fL, kb, kt, w)
+            for j in range(ny):
+                y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            s = sb + (st + 1) * h
+    # base node (s = 0) with the first segment's presence
+    ux, uy = _rhs(y, k1, N, seg_pres[0], seg_u[0], fL, kb, kt, w)
+    if store:
+        _store(node, k, 0.0, y, N, ux, uy, kt, seg_pres[0])
+    k += 1
+    # residuals: R(0) = R_L G(0) must be I; transmission θ_i(0) + β_i τ_i(0) = α_i
+    R0 = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            R0[a, b] = RL[a, 0] * y[b] + RL[a, 1] * y[3 + b] + RL[a, 2] * y[6 + b]
+    v = np.empty(3)
+    log_so3(R0, v)
+    res[0] = v[0]
+    res[1] = v[1]
+    res[2] = v[2]
+    for i in range(N):
+        res[3 + i] = y[Y_TH + i] + beta[i] * y[Y_TH + N + i] - alpha[i]
+    # tip outputs: p(L) = -R_L P(0); tip frame = R_L R_z(θ_1(L))
+    for a in range(3):
+        tip[TIP_P + a] = -(RL[a, 0] * y[Y_P] + RL[a, 1] * y[Y_P + 1] + RL[a, 2] * y[Y_P + 2])
+    c = math.cos(x[3])
+    sn = math.sin(x[3])
+    for a in range(3):
+        tip[TIP_R + 3 * a] = RL[a, 0] * c + RL[a, 1] * sn
+        tip[TIP_R + 3 * a + 1] = -RL[a, 0] * sn + RL[a, 1] * c
+        tip[TIP_R + 3 * a + 2] = RL[a, 2]
+    status = STATUS_CONVERGED
+    for j in range(ny):
+        if not math.isfinite(y[j]):
+            status = STATUS_NONFINITE
+    if maxrot > MAX_ROTATION_PER_STEP:
+        status = STATUS_UNDER_RESOLVED
+    return k, maxrot, status
+
+
+@njit(cache=True)
+def lu_solve(A, b, out):  # type: ignore[no-untyped-def]
+    """Solve A out = b by Gaussian elimination with partial pivoting; False if singular."""
+    n = b.shape[0]
+    W = A.copy()
+    v = b.copy()
+    for c in range(n):
+        p = c
+        mx = abs(W[c, c])
+        for r in range(c + 1, n):
+            if abs(W[r, c]) > mx:
+                mx = abs(W[r, c])
+                p = r
+        if mx < 1e-300:
+            return False
+        if p != c:
+            for j in range(n):
+                t = W[c, j]
+                W[c, j] = W[p, j]
+                W[p, j] = t
+            t = v[c]
+            v[c] = v[p]
+            v[p] = t
+        for r in range(c + 1, n):
+            f = W[r, c] / W[c, c]
+            for j in range(c, n):
+                W[r, j] -= f * W[c, j]
+            v[r] -= f * v[c]
+    for r in range(n - 1, -1, -1):
+        t = v[r]
+        for j in range(r + 1, n):
+            t -= W[r, j] * out[j]
+        out[r] = t / W[r, r]
+    return True
+
+
+@njit(cache=True)
+def det(A):  # type: ignore[no-untyped-def]
+    """Determinant by elimination with partial pivoting."""
+    n = A.shape[0]
+    W = A.copy()
+    d = 1.0
+    for c in range(n):
+        p = c
+        mx = abs(W[c, c])
+        for r in range(c + 1, n):
+            if abs(W[r, c]) > mx:
+                mx = abs(W[r, c])
+                p = r
+        if mx == 0.0:
+            return 0.0
+        if p != c:
+            for j in range(n):
+                t = W[c, j]
+                W[c, j] = W[p, j]
+                W[p, j] = t
+            d = -d
+        d *= W[c, c]
+        for r in range(c + 1, n):
+            f = W[r, c] / W[c, c]
+            for j in range(c, n):
+                W[r, j] -= f * W[c, j]
+    return d
+
+
+@njit(cache=True)
+def _norm(v):  # type: ignore[no-untyped-def]
+    t = 0.0
+    for j in range(v.shape[0]):
+        t += v[j] * v[j]
+    return math.sqrt(t)
+
+
+@njit(cache=True)
+def fd_jacobian(x, r, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, seg_f,
+                nseg, J, eps):  # type: ignore[no-untyped-def]
+    """Forward-difference ∂r/∂x into J (n+3 passes' worth: one per unknown)."""
+    n = x.shape[0]
+    xp = x.copy()
+    rp = np.empty(n)
+    tip = np.empty(TIP_WIDTH)
+    dummy = np.empty((1, 1))
+    for c in range(n):
+        xp[c] = x[c] + eps
+        run_pass(xp, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, seg_f,
+                 nseg, rp, tip, False, dummy)
+        for a in range(n):
+            J[a, c] = (rp[a] - r[a]) / eps
+        xp[c] = x[c]
+    return n
+
+
+@njit(cache=True)
+def newton(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, seg_f, nseg,
+           J, have_J, tol, max_iter, res, tip):  # type: ignore[no-untyped-def]
+    """Solve r(x) = 0 by Newton/Broyden with backtracking; x, J, res, tip updated in place.
+
+    Returns ``(status, iterations, passes, residual_norm)``. The Jacobian is a forward
+    difference one when ``have_J`` is False or Broyden stalls, else the one passed in
+    (warm start) updated by Broyden's rule after every step.
+    """
+    n = x.shape[0]
+    dummy = np.empty((1, 1))
+    passes = 1
+    _, _, st = run_pass(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u,
+                        seg_f, nseg, res, tip, False, dummy)
+    if st == STATUS_NONFINITE:
+        return STATUS_NONFINITE, 0, passes, np.inf
+    rn = _norm(res)
+    fresh = False
+    if not have_J:
+        passes += fd_jacobian(x, res, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres,
+                              seg_u, seg_f, nseg, J, 1e-7)
+        fresh = True
+    dx = np.empty(n)
+    xn = np.empty(n)
+    rnew = np.empty(n)
+    tipn = np.empty(TIP_WIDTH)
+    mrhs = np.empty(n)
+    it = 0
+    while rn > tol and it < max_iter:
+        it += 1
+        for a in range(n):
+            mrhs[a] = -res[a]
+        if not lu_solve(J, mrhs, dx):
+            if fresh:
+                return STATUS_SINGULAR, it, passes, rn
+            passes += fd_jacobian(x, res, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n,
+                                  seg_pres, seg_u, seg_f, nseg, J, 1e-7)
+            fresh = True
+            continue
+        # at most 1 rad per step on any unknown (keeps the tip-frame update sensible)
+        big = 0.0
+        for a in range(n):
+            if abs(dx[a]) > big:
+                big = abs(dx[a])
+        if big > 1.0:
+            for a in range(n):
+                dx[a] /= big
+        t = 1.0
+        ok = False
+        for _ls in range(6):
+            for a in range(n):
+                xn[a] = x[a] + t * dx[a]
+            _, _, st = run_pass(xn, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres,
+                                seg_u, seg_f, nseg, rnew, tipn, False, dummy)
+            passes += 1
+            rnn = _norm(rnew)
+            if st != STATUS_NONFINITE and rnn < (1.0 - 1e-4 * t) * rn:
+                ok = True
+                break
+            t *= 0.5
+        if not ok:
+            if fresh:
+                return STATUS_MAX_ITER, it, passes, rn
+            passes += fd_jacobian(x, res, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n,
+                                  seg_pres, seg_u, seg_f, nseg, J, 1e-7)
+            fresh = True
+            continue
+        # Broyden's rank-one update with the step actually taken
+        ss = 0.0
+        for a in range(n):
+            dx[a] = xn[a] - x[a]
+            ss += dx[a] * dx[a]
+        if ss > 0.0:
+            for a in range(n):
+                jd = 0.0
+                for b in range(n):
+                    jd += J[a, b] * dx[b]
+                cf = (rnew[a] - res[a] - jd) / ss
+                for b in range(n):
+                    J[a, b] += cf * dx[b]
+        fresh = False
+        for a in range(n):
+            x[a] = xn[a]
+            res[a] = rnew[a]
+        for a in range(TIP_WIDTH):
+            tip[a] = tipn[a]
+        rn = rnn
+    if rn <= tol:
+        return STATUS_CONVERGED, it, passes, rn
+    return STATUS_MAX_ITER, it, passes, rn
+
+
+@njit(cache=True)
+def rebase(x, RL0):  # type: ignore[no-untyped-def]
+    """Fold ω into R_L0 (R_L0 <- R_L0 exp([ω]×), ω <- 0): keeps ω small for warm starts."""
+    E = np.empty((3, 3))
+    rodrigues(x[0], x[1], x[2], E)
+    T = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            T[a, b] = RL0[a, 0] * E[0, b] + RL0[a, 1] * E[1, b] + RL0[a, 2] * E[2, b]
+    for a in range(3):
+        for b in range(3):
+            RL0[a, b] = T[a, b]
+    x[0] = 0.0
+    x[1] = 0.0
+    x[2] = 0.0
+
+
+@njit(cache=True)
+def tip_rotvec_delta(Rp, R, eps, out):  # type: ignore[no-untyped-def]
+    """out = vee(log(Rp Rᵀ)) / eps: base-frame rotation from R to Rp (per unit eps)."""
+    A = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            A[a, b] = Rp[a, 0] * R[b, 0] + Rp[a, 1] * R[b, 1] + Rp[a, 2] * R[b, 2]
+    v = np.empty(3)
+    log_so3(A, v)
+    out[0] = v[0] / eps
+    out[1] = v[1] / eps
+    out[2] = v[2] / eps
+
+
+@njit(cache=True)
+def _frame_at(node, k, RL, out):  # type: ignore[no-untyped-def]
+    """R(s_k) = R_L G(s_k) from a node record."""
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = (RL[a, 0] * node[k, NODE_G + b] + RL[a, 1] * node[k, NODE_G + 3 + b]
+                         + RL[a, 2] * node[k, NODE_G + 6 + b])
+
+
+@njit(cache=True)
+def _rl(x, RL0, out):  # type: ignore[no-untyped-def]
+    E = np.empty((3, 3))
+    rodrigues(x[0], x[1], x[2], E)
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = RL0[a, 0] * E[0, b] + RL0[a, 1] * E[1, b] + RL0[a, 2] * E[2, b]
+
+
+@njit(cache=True)
+def stability_dets(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, seg_f,
+                   nseg, eps, n_trans, dets, s_out):  # type: ignore[no-untyped-def]
+    """Conjugate-point determinant along s (Jacobi fields from the tip; docs/tubes.md).
+
+    Column c of the matrix at station s is the derivative of the state
+    ``(rotation of R(s) in the base frame, θ_1(s) .. θ_N(s))`` with respect to the free
+    tip data ``x_c`` (dead loads held fixed, so the natural boundary conditions stay
+    satisfied). At the tip the matrix is the identity; the equilibrium is stable when
+    its determinant stays positive down to every tube's actuator (Jacobi's condition).
+    On [β_i, 0] the row of tube i continues as ``θ_i(0) + s τ_i(0)`` (straight tube,
+    constant torque) and freezes below β_i. Returns the number of stations written.
+    """
+    n = x.shape[0]
+    N = n - 3
+    cap = dets.shape[0]
+    nn = 0
+    for sg in range(nseg):
+        nn += seg_n[sg]
+    nn += 1
+    width = NODE_WIDTH_BASE + 2 * N
+    base = np.empty((nn, width))
+    pert = np.empty((n, nn, width))
+    res = np.empty(n)
+    tip = np.empty(TIP_WIDTH)
+    run_pass(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, seg_f, nseg,
+             res, tip, True, base)
+    xp = x.copy()
+    RLs = np.empty((n + 1, 3, 3))
+    _rl(x, RL0, RLs[n])
+    for c in range(n):
+        xp[c] = x[c] + eps
+        run_pass(xp, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, seg_f,
+                 nseg, res, tip, True, pert[c])
+        _rl(xp, RL0, RLs[c])
+        xp[c] = x[c]
+    Mx = np.empty((n, n))
+    R = np.empty((3, 3))
+    Rp = np.empty((3, 3))
+    v = np.empty(3)
+    m = 0
+    for k in range(nn):
+        if m >= cap:
+            break
+        _frame_at(base, k, RLs[n], R)
+        for c in range(n):
+            _frame_at(pert[c], k, RLs[c], Rp)
+            tip_rotvec_delta(Rp, R, eps, v)
+            Mx[0, c] = v[0]
+            Mx[1, c] = v[1]
+            Mx[2, c] = v[2]
+            for i in range(N):
+                Mx[3 + i, c] = (pert[c, k, NODE_TH + i] - base[k, NODE_TH + i]) / eps
+        dets[m] = det(Mx)
+        s_out[m] = base[k, NODE_S]
+        m += 1
+    # transmission region: rows of tube i move as θ_i(0) + s τ_i(0) down to s = β_i
+    bmin = 0.0
+    for i in range(N):
+        if beta[i] < bmin:
+            bmin = beta[i]
+    if bmin < 0.0:
+        k = nn - 1
+        M0 = Mx.copy()  # the matrix at s = 0
+        for j in range(1, n_trans + 1):
+            if m >= cap:
+                break
+            s0 = bmin * j / n_trans
+            for i in range(N):
+                sc = s0 if s0 > beta[i] else beta[i]
+                for c in range(n):
+                    dth = (pert[c, k, NODE_TH + i] - base[k, NODE_TH + i]) / eps
+                    dta = (pert[c, k, NODE_TH + N + i] - base[k, NODE_TH + N + i]) / eps
+                    M0[3 + i, c] = dth + sc * dta
+            dets[m] = det(M0)
+            s_out[m] = s0
+            m += 1
+    return m
+
+
+@njit(cache=True)
+def sensitivities(x, RL0, alpha, beta, F, M, kb, kt, length, sec_a, sec_b, sec_u, nsec,
+                  lin_density, f_dist, gravity, h_max, eps, Jx, Yx, Rq, Yq):  # type: ignore[no-untyped-def]
+    """Forward-difference partials at a converged state for the implicit-function theorem.
+
+    ``Jx = ∂r/∂x`` (n, n), ``Yx = ∂y/∂x`` (6, n), ``Rq = ∂r/∂q`` and ``Yq = ∂y/∂q``
+    (n, N + 6) / (6, N + 6), with ``y = (tip position, tip rotation vector in the base
+    frame)`` and ``q = (β_1..β_N, F, M)``. (α enters r only, as ``-θ`` rows: no pass.)
+    """
+    n = x.shape[0]
+    N = n - 3
+    cap = seg_s.shape[0]
+    seg_s2 = np.empty(cap)
+    seg_n2 = np.empty(cap - 1, dtype=np.int64)
+    seg_p2 = np.empty((cap - 1, N), dtype=np.uint8)
+    seg_u2 = np.empty((cap - 1, N, 2))
+    seg_f2 = np.empty((cap - 1, 3))
+    ns = build_segments(beta, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist, gravity,
+                        h_max, seg_s2, seg_n2, seg_p2, seg_u2, seg_f2)
+    r0 = np.empty(n)
+    t0 = np.empty(TIP_WIDTH)
+    dummy = np.empty((1, 1))
+    run_pass(x, RL0, alpha, beta, F, M, kb, kt, seg_s2, seg_n2, seg_p2, seg_u2, seg_f2, ns,
+             r0, t0, False, dummy)
+    R0t = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            R0t[a, b] = t0[TIP_R + 3 * a + b]
+    rp = np.empty(n)
+    tp = np.empty(TIP_WIDTH)
+    Rp = np.empty((3, 3))
+    v = np.empty(3)
+    xp = x.copy()
+    for c in range(n):
+        xp[c] = x[c] + eps
+        run_pass(xp, RL0, alpha, beta, F, M, kb, kt, seg_s2, seg_n2, seg_p2, seg_u2, seg_f2,
+                 ns, rp, tp, False, dummy)
+        xp[c] = x[c]
+        for a in range(n):
+            Jx[a, c] = (rp[a] - r0[a]) / eps
+        for a in range(3):
+            Yx[a, c] = (tp[TIP_P + a] - t0[TIP_P + a]) / eps
+        for a in range(3):
+            for b in range(3):
+                Rp[a, b] = tp[TIP_R + 3 * a + b]
+        tip_rotvec_delta(Rp, R0t, eps, v)
+        for a in range(3):
+            Yx[3 + a, c] = v[a]
+    bp = beta.copy()
+    Fp = F.copy()
+    Mp = M.copy()
+    for c in range(N + 6):
+        if c < N:
+            # the tip of the model moves with β_1; a longer tube needs no extra care
+            bp[c] = beta[c] + eps
+            ns2 = build_segments(bp, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist,
+                                 gravity, h_max, seg_s2, seg_n2, seg_p2, seg_u2, seg_f2)
+            run_pass(x, RL0, alpha, bp, Fp, Mp, kb, kt, seg_s2, seg_n2, seg_p2, seg_u2,
+                     seg_f2, ns2, rp, tp, False, dummy)
+            bp[c] = beta[c]
+            de = eps
+        else:
+            j = c - N
+            # loads are scaled to their natural size: N and N·m perturbations of 1e-7
+            de = eps
+            if j < 3:
+                Fp[j] = F[j] + de
+            else:
+                Mp[j - 3] = M[j - 3] + de
+            run_pass(x, RL0, alpha, beta, Fp, Mp, kb, kt, seg_s2, seg_n2, seg_p2, seg_u2,
+                     seg_f2, ns, rp, tp, False, dummy)
+            if j < 3:
+                Fp[j] = F[j]
+            else:
+                Mp[j - 3] = M[j - 3]
+        for a in range(n):
+            Rq[a, c] = (rp[a] - r0[a]) / de
+        for a in range(3):
+            Yq[a, c] = (tp[TIP_P + a] - t0[TIP_P + a]) / de
+        for a in range(3):
+            for b in range(3):
+                Rp[a, b] = tp[TIP_R + 3 * a + b]
+        tip_rotvec_delta(Rp, R0t, de, v)
+        for a in range(3):
+            Yq[3 + a, c] = v[a]

@@ -1,0 +1,503 @@
+"""Solving the N-tube torsional model: one-off solves, the loop solver, sensitivities.
+
+See ``docs/tubes.md``. Equations: Rucker, Jones & Webster, IEEE T-RO 26(5) 2010,
+eqs. (6)–(12) and Dupont, Lock, Itkowitz & Butler, IEEE T-RO 26(2) 2010, eqs. (3)–(11),
+written in the backbone's Bishop frame and integrated from the tip to the base.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ...._validation import as_vector, check_positive
+from ....errors import ConvergenceError, ParameterError
+from . import _kernels as K
+
+if TYPE_CHECKING:
+    from .robot import TubeRobot
+
+__all__ = ["TubeLoopSolver", "TubeSolution", "solve_tubes"]
+
+_STATUS_TEXT = {
+    K.STATUS_CONVERGED: "converged",
+    K.STATUS_MAX_ITER: "Newton iteration did not converge",
+    K.STATUS_NONFINITE: "the state became non-finite (load far too large?)",
+    K.STATUS_UNDER_RESOLVED: "under-resolved: a step rotates the frame by more than "
+    f"{K.MAX_ROTATION_PER_STEP} rad; decrease max_step_m",
+    K.STATUS_SINGULAR: "singular Jacobian in the Newton iteration",
+}
+
+#: Stations sampled on the transmission segment [β_min, 0] by the stability test.
+N_TRANSMISSION_SAMPLES = 64
+_FD_EPS = 1e-7
+
+
+class _Problem:
+    """Packed arrays of one (robot, joints, loads) problem; reusable buffers."""
+
+    def __init__(self, robot: TubeRobot) -> None:
+        a = robot._arrays
+        self.robot = robot
+        self.n = robot.n_tubes
+        self.kb = a["kb"]
+        self.kt = a["kt"]
+        self.length = a["length"]
+        self.sec_a = a["sec_a"]
+        self.sec_b = a["sec_b"]
+        self.sec_u = a["sec_u"]
+        self.nsec = a["nsec"]
+        self.lin_density = a["lin_density"]
+        self.h = float(robot.max_step_m)
+        cap = int(a["max_breaks"])
+        self.seg_s = np.zeros(cap)
+        self.seg_n = np.zeros(cap - 1, dtype=np.int64)
+        self.seg_p = np.zeros((cap - 1, self.n), dtype=np.uint8)
+        self.seg_u = np.zeros((cap - 1, self.n, 2))
+        self.seg_f = np.zeros((cap - 1, 3))
+        self.nseg = 0
+        self.alpha = np.zeros(self.n)
+        self.beta = np.zeros(self.n)
+        self.F = np.zeros(3)
+        self.M = np.zeros(3)
+        self.f_dist = np.zeros(3)
+        self.gravity = np.zeros(3)
+
+    def set(self, alpha: NDArray[np.float64], beta: NDArray[np.float64], F: NDArray[np.float64],
+            M: NDArray[np.float64]) -> None:
+        self.alpha[:] = alpha
+        self.beta[:] = beta
+        self.F[:] = F
+        self.M[:] = M
+        self.nseg = K.build_segments(self.beta, self.length, self.sec_a, self.sec_b,
+                                     self.sec_u, self.nsec, self.lin_density, self.f_dist,
+                                     self.gravity, self.h, self.seg_s, self.seg_n, self.seg_p,
+                                     self.seg_u, self.seg_f)
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.seg_n[: self.nseg].sum()) + 1
+
+    def args(self) -> tuple[Any, ...]:
+        return (self.alpha, self.beta, self.F, self.M, self.kb, self.kt, self.seg_s,
+                self.seg_n, self.seg_p, self.seg_u, self.seg_f, self.nseg)
+
+    def run(self, x: NDArray[np.float64], RL0: NDArray[np.float64], store: bool = False
+            ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int, int]:
+        res = np.empty(self.n + 3)
+        tip = np.empty(K.TIP_WIDTH)
+        node = np.empty((self.n_nodes if store else 1, K.NODE_WIDTH_BASE + 2 * self.n))
+        nn, _, st = K.run_pass(x, RL0, *self.args(), res, tip, store, node)
+        return res, tip, node, nn, st
+
+    def newton(self, x: NDArray[np.float64], RL0: NDArray[np.float64], J: NDArray[np.float64],
+               have_J: bool, tol: float, max_iter: int) -> tuple[int, int, int, float]:
+        res = np.empty(self.n + 3)
+        tip = np.empty(K.TIP_WIDTH)
+        st, it, passes, rn = K.newton(x, RL0, *self.args(), J, have_J, tol, max_iter, res, tip)
+        return int(st), int(it), int(passes), float(rn)
+
+
+def _cold_guess(pb: _Problem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Tube angles = actuator angles; tip frame from two fixed-point passes on R(0) = I."""
+    x = np.zeros(pb.n + 3)
+    x[3:] = pb.alpha
+    RL0 = np.eye(3)
+    E = np.empty((3, 3))
+    for _ in range(2):
+        res, _, _, _, st = pb.run(x, RL0)
+        if st == K.STATUS_NONFINITE:
+            break
+        # R(0) = R_L G(0) = exp(v): the consistent tip frame would be exp(-v) R_L
+        K.rodrigues(-res[0], -res[1], -res[2], E)
+        RL0 = E @ RL0
+    return x, RL0
+
+
+def _solve_cold(pb: _Problem, tol: float, max_iter: int
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64], int, int, int, float]:
+    """Newton from rest; if that fails, ramp the loads from zero (continuation)."""
+    F = pb.F.copy()
+    M = pb.M.copy()
+    x, RL0 = _cold_guess(pb)
+    J = np.zeros((pb.n + 3, pb.n + 3))
+    st, it, passes, rn = pb.newton(x, RL0, J, False, tol, max_iter)
+    if st == K.STATUS_CONVERGED:
+        return x, RL0, st, it, passes, rn
+    total_it, total_p = it, passes
+    for steps in (8, 64):
+        pb.F[:] = 0.0
+        pb.M[:] = 0.0
+        x, RL0 = _cold_guess(pb)
+        have = False
+        ok = True
+        for k in range(1, steps + 1):
+            pb.F[:] = F * (k / steps)
+            pb.M[:] = M * (k / steps)
+            st, it, passes, rn = pb.newton(x, RL0, J, have, tol if k == steps else 1e-9,
+                                           max_iter)
+            total_it += it
+            total_p += passes
+            if st != K.STATUS_CONVERGED:
+                ok = False
+                break
+            K.rebase(x, RL0)
+            have = True
+        if ok:
+            pb.F[:] = F
+            pb.M[:] = M
+            return x, RL0, st, total_it, total_p, rn
+    pb.F[:] = F
+    pb.M[:] = M
+    return x, RL0, st, total_it, total_p, rn
+
+
+def _stability(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64]
+               ) -> tuple[bool, float, NDArray[np.float64], NDArray[np.float64]]:
+    cap = pb.n_nodes + N_TRANSMISSION_SAMPLES + 1
+    dets = np.empty(cap)
+    s = np.empty(cap)
+    m = K.stability_dets(x, RL0, *pb.args(), 1e-6, N_TRANSMISSION_SAMPLES, dets, s)
+    d = dets[:m].copy()
+    return bool(np.all(d > 0.0)), float(d.min()), s[:m].copy(), d
+
+
+@dataclass(frozen=True, eq=False)
+class TubeSolution:
+    """Static equilibrium of a concentric tube robot (frozen; arrays read-only).
+
+    Node 0 is the base (s = 0), the last node the innermost tube's tip. The backbone
+    frame is the Bishop (twist-free) frame with ``R(0) = I``; tube i's material frame is
+    ``R(s) R_z(θ_i(s))``.
+
+    Attributes
+    ----------
+    s : ndarray, shape (n,), m
+        Arc length of the nodes (breaks at every tube end and precurvature boundary).
+    positions : ndarray, shape (n, 3), m
+        Backbone positions r(s), base frame.
+    rotations : ndarray, shape (n, 3, 3)
+        Backbone (Bishop) frames; columns = body axes in the base frame.
+    tube_angles : ndarray, shape (n, N), rad
+        θ_i(s), angle of tube i's material frame about the backbone tangent; after a
+        tube's distal end the value is frozen (and ``tube_present`` is False).
+    tube_torsions : ndarray, shape (n, N), 1/m
+        u_iz(s) = θ_i'(s).
+    tube_present : ndarray, shape (n, N), bool
+    curvature : ndarray, shape (n, 3), 1/m
+        Backbone curvature in the backbone frame (u_z = 0 in the Bishop frame).
+    internal_force, internal_moment : ndarray, shape (n, 3), N and N·m
+        Force/moment the distal part exerts on the proximal part, base frame.
+    tip_position_m : ndarray, shape (3,), m
+    tip_rotation : ndarray, shape (3, 3)
+        Innermost tube's material frame at its tip (columns = body axes, base frame).
+    converged : bool
+    stable : bool
+        Jacobi (conjugate-point) test passed: the equilibrium is a strict local energy
+        minimum (for dead loads; docs/tubes.md). False: it could snap.
+    stability_margin : float
+        Smallest conjugate-point determinant along s (it is 1 at the tip; <= 0 means a
+        conjugate point was crossed).
+    iterations : int
+    residual : float
+        Norm of the boundary residual (rad) at the returned state.
+    n_integrations : int
+        Tip-to-base passes used (work counter).
+    message : str
+
+    Notes
+    -----
+    ``jacobian`` (6, 2N), ``joint_jacobian`` (6, J) and ``compliance`` (6, 6) are computed
+    on first access (about 2N + 10 extra passes) and cached.
+    """
+
+    s: NDArray[np.float64]
+    positions: NDArray[np.float64]
+    rotations: NDArray[np.float64]
+    tube_angles: NDArray[np.float64]
+    tube_torsions: NDArray[np.float64]
+    tube_present: NDArray[np.bool_]
+    curvature: NDArray[np.float64]
+    internal_force: NDArray[np.float64]
+    internal_moment: NDArray[np.float64]
+    tip_position_m: NDArray[np.float64]
+    tip_rotation: NDArray[np.float64]
+    converged: bool
+    stable: bool
+    stability_margin: float
+    iterations: int
+    residual: float
+    n_integrations: int
+    message: str
+    stability_s: NDArray[np.float64] = field(repr=False, default_factory=lambda: np.zeros(0))
+    stability_det: NDArray[np.float64] = field(repr=False, default_factory=lambda: np.zeros(0))
+    _ctx: Any = field(repr=False, default=None)
+
+    @property
+    def backbone_m(self) -> NDArray[np.float64]:
+        """Alias of :attr:`positions`, shape (n, 3), m."""
+        return self.positions
+
+    @cached_property
+    def _sens(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        return _sensitivity(*self._ctx)
+
+    @property
+    def jacobian(self) -> NDArray[np.float64]:
+        """∂(tip position, tip rotation)/∂(α_1..α_N, β_1..β_N), shape (6, 2N).
+
+        Rows: position (m per rad or m per m), then the base-frame rotation vector of the
+        tip frame (rad per ...), ``δR_tip = [δφ]× R_tip``. Loads are held fixed (dead).
+        At an active joint limit a β column is the one-sided derivative for increasing β.
+        """
+        return self._sens[0]
+
+    @property
+    def joint_jacobian(self) -> NDArray[np.float64]:
+        """The Jacobian in the robot's J joints (grouped translations), shape (6, J)."""
+        return self.jacobian @ self._ctx[0].robot.joint_jacobian_matrix()
+
+    @property
+    def compliance(self) -> NDArray[np.float64]:
+        """∂(tip position, tip rotation vector)/∂(tip force, tip moment), shape (6, 6).
+
+        Units m/N, m/(N·m), rad/N, rad/(N·m); loads and rotations in the base frame.
+        """
+        return self._sens[1]
+
+
+def _sensitivity(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    n = pb.n + 3
+    N = pb.n
+    Jx = np.empty((n, n))
+    Yx = np.empty((6, n))
+    Rq = np.empty((n, N + 6))
+    Yq = np.empty((6, N + 6))
+    K.sensitivities(x, RL0, pb.alpha, pb.beta, pb.F, pb.M, pb.kb, pb.kt, pb.length, pb.sec_a,
+                    pb.sec_b, pb.sec_u, pb.nsec, pb.lin_density, pb.f_dist, pb.gravity, pb.h,
+                    _FD_EPS, Jx, Yx, Rq, Yq)
+    # implicit-function theorem: dy/dq = Y_q − Y_x J_x⁻¹ R_q ; r depends on α as −I rows
+    Ra = np.zeros((n, N))
+    Ra[3:, :] = -np.eye(N)
+    R_all = np.hstack([Ra, Rq])
+    Y_all = np.hstack([np.zeros((6, N)), Yq])
+    D = Y_all - Yx @ np.linalg.solve(Jx, R_all)
+    jac = D[:, : 2 * N].copy()
+    comp = D[:, 2 * N:].copy()
+    jac.setflags(write=False)
+    comp.setflags(write=False)
+    return jac, comp
+
+
+def _loads(name: str, v: ArrayLike | None) -> NDArray[np.float64]:
+    return np.zeros(3) if v is None else np.ascontiguousarray(as_vector(name, v, 3))
+
+
+def _ro(a: NDArray[Any]) -> NDArray[Any]:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+def _make_solution(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64], st: int,
+                   it: int, passes: int, rn: float) -> TubeSolution:
+    res, tip, node, nn, st_pass = pb.run(x, RL0, store=True)
+    node = node[:nn][::-1]  # base first
+    N = pb.n
+    RL = np.empty((3, 3))
+    K._rl(x, RL0, RL)
+    G = node[:, K.NODE_G:K.NODE_G + 9].reshape(-1, 3, 3)
+    R = np.einsum("ab,nbc->nac", RL, G)
+    P = node[:, K.NODE_P:K.NODE_P + 3]
+    pos = (P - P[0]) @ RL.T
+    nb = node[:, K.NODE_N:K.NODE_N + 3]
+    mb = node[:, K.NODE_M:K.NODE_M + 3]
+    s = node[:, K.NODE_S]
+    present = np.zeros((nn, N), dtype=bool)
+    for i in range(N):
+        present[:, i] = s <= pb.beta[i] + pb.length[i] + 1e-13
+    curv = np.zeros((nn, 3))
+    curv[:, :2] = node[:, K.NODE_U:K.NODE_U + 2]
+    stable, margin, ss, dd = _stability(pb, x, RL0)
+    converged = st == K.STATUS_CONVERGED and st_pass == K.STATUS_CONVERGED
+    msg = _STATUS_TEXT[st if st != K.STATUS_CONVERGED else st_pass]
+    if converged and not stable:
+        msg = "converged to an unstable equilibrium (conjugate point: the robot could snap)"
+    arrays = [s, pos, R, node[:, K.NODE_TH:K.NODE_TH + N], node[:, K.NODE_TH + N:K.NODE_TH + 2 * N],
+              present, curv, np.einsum("nab,nb->na", R, nb), np.einsum("nab,nb->na", R, mb),
+              tip[K.TIP_P:K.TIP_P + 3].copy(), tip[K.TIP_R:].reshape(3, 3).copy()]
+    arrays = [_ro(np.array(a)) for a in arrays]
+    for a in arrays:
+        if a.dtype != bool and not np.all(np.isfinite(a)):
+            raise ConvergenceError("tube solve produced non-finite values: " + msg)
+    return TubeSolution(*arrays, converged=converged, stable=stable, stability_margin=margin,
+                        iterations=it, residual=float(np.linalg.norm(res)),
+                        n_integrations=passes, message=msg, stability_s=_ro(ss),
+                        stability_det=_ro(dd), _ctx=(pb, x.copy(), RL0.copy()))
+
+
+def solve_tubes(robot: TubeRobot, rotations_rad: ArrayLike, translations_m: ArrayLike,
+                tip_force_N: ArrayLike | None = None, tip_moment_Nm: ArrayLike | None = None,
+                *, distributed_force_N_per_m: ArrayLike | None = None,
+                gravity_m_s2: ArrayLike | None = None, tol: float = 1e-12, max_iter: int = 50,
+                raise_on_failure: bool = True) -> TubeSolution:
+    """Static equilibrium of the tubes under tip and distributed dead loads.
+
+    Parameters
+    ----------
+    robot : TubeRobot
+    rotations_rad : array_like, shape (N,), rad
+        Actuator rotations α_i (innermost first), about the base z axis.
+    translations_m : array_like, shape (N,), m
+        Actuator positions β_i <= 0; tube i occupies s ∈ [β_i, β_i + L_i].
+    tip_force_N, tip_moment_Nm : array_like, shape (3,), optional
+        Force (N) and moment (N·m) applied to the innermost tube's tip, **base frame**.
+    distributed_force_N_per_m : array_like, shape (3,), optional
+        Uniform dead load along the exposed backbone, N/m, base frame.
+    gravity_m_s2 : array_like, shape (3,), optional
+        Gravity, m/s², base frame (weight ρ A g of every tube present).
+    tol : float
+        Residual tolerance (rad) of the boundary conditions.
+    max_iter : int
+        Newton iterations.
+    raise_on_failure : bool
+        Raise :class:`~flexteleop.errors.ConvergenceError` when Newton fails (default);
+        else return ``converged=False`` (finite arrays).
+
+    Returns
+    -------
+    TubeSolution
+
+    Raises
+    ------
+    ParameterError
+        Bad shapes, non-finite values or joints outside the limits.
+    ConvergenceError
+        No converged equilibrium (``raise_on_failure``).
+
+    References
+    ----------
+    Rucker, Jones & Webster, IEEE T-RO 26(5):769–780, 2010; Dupont, Lock, Itkowitz &
+    Butler, IEEE T-RO 26(2):209–225, 2010.
+    """
+    alpha, beta = robot.check_joints(rotations_rad, translations_m)
+    F = _loads("tip_force_N", tip_force_N)
+    M = _loads("tip_moment_Nm", tip_moment_Nm)
+    tol = check_positive("tol", tol)
+    pb = _Problem(robot)
+    pb.f_dist[:] = _loads("distributed_force_N_per_m", distributed_force_N_per_m)
+    pb.gravity[:] = _loads("gravity_m_s2", gravity_m_s2)
+    pb.set(alpha, beta, F, M)
+    x, RL0, st, it, passes, rn = _solve_cold(pb, tol, int(max_iter))
+    if st != K.STATUS_CONVERGED and raise_on_failure:
+        raise ConvergenceError(f"tube solve failed: {_STATUS_TEXT[st]} "
+                               f"(residual {rn:.3g} rad after {it} iterations)")
+    return _make_solution(pb, x, RL0, st, it, passes, rn)
+
+
+class TubeLoopSolver:
+    """Preallocated solver for a control loop; warm-starts from its previous call.
+
+    Parameters
+    ----------
+    robot : TubeRobot
+    tol : float
+        Residual tolerance, rad.
+    max_iter : int
+        Newton iterations per call.
+
+    Notes
+    -----
+    Each call reuses the previous tip frame, tube angles and (Broyden-updated)
+    Jacobian. If the warm start fails, the call falls back to a solve from rest. The
+    stability test is not run per call (see :meth:`check_stability`).
+    """
+
+    def __init__(self, robot: TubeRobot, *, tol: float = 1e-12, max_iter: int = 30) -> None:
+        self.robot = robot
+        self.tol = check_positive("tol", tol)
+        self.max_iter = int(max_iter)
+        self._pb = _Problem(robot)
+        n = robot.n_tubes + 3
+        self._x = np.zeros(n)
+        self._RL0 = np.eye(3)
+        self._J = np.zeros((n, n))
+        self._have = False
+        self._res = np.empty(n)
+        self._tip = np.empty(K.TIP_WIDTH)
+        self._zero = np.zeros(3)
+        self.last_status = -1
+        self.last_iterations = 0
+        self.last_passes = 0
+
+    def reset(self) -> None:
+        """Forget the warm-start state (the next call solves from rest)."""
+        self._have = False
+
+    def solve(self, rotations_rad: ArrayLike, translations_m: ArrayLike,
+              tip_force_N: ArrayLike | None = None) -> NDArray[np.float64]:
+        """Solve at the given joints and tip force; return the tip position (3,), m.
+
+        Parameters
+        ----------
+        rotations_rad : array_like, shape (N,), rad
+        translations_m : array_like, shape (N,), m
+        tip_force_N : array_like, shape (3,), N, optional (base frame)
+
+        Returns
+        -------
+        ndarray, shape (3,), m
+            Tip position (a fresh array).
+
+        Raises
+        ------
+        ParameterError
+            Joints outside the limits.
+        ConvergenceError
+            No equilibrium found even from rest.
+        """
+        alpha, beta = self.robot.check_joints(rotations_rad, translations_m)
+        F = self._zero if tip_force_N is None else as_vector("tip_force_N", tip_force_N, 3)
+        pb = self._pb
+        pb.set(alpha, beta, F, self._zero)
+        st = -1
+        if self._have:
+            st, it, passes, _ = pb.newton(self._x, self._RL0, self._J, True, self.tol,
+                                          self.max_iter)
+        if st != K.STATUS_CONVERGED:
+            x, RL0, st, it, passes, rn = _solve_cold(pb, self.tol, self.max_iter)
+            if st != K.STATUS_CONVERGED:
+                self._have = False
+                raise ConvergenceError(f"tube solve failed: {_STATUS_TEXT[st]} "
+                                       f"(residual {rn:.3g} rad)")
+            self._x[:] = x
+            self._RL0[:] = RL0
+            # the Jacobian of the cold solve is not returned; rebuild it on the next call
+            self._J[:] = 0.0
+            K.fd_jacobian(self._x, pb.run(self._x, self._RL0)[0], self._RL0, *pb.args(),
+                          self._J, 1e-7)
+        K.rebase(self._x, self._RL0)
+        self._have = True
+        self.last_status = st
+        self.last_iterations = it
+        self.last_passes = passes
+        _, tip, _, _, _ = pb.run(self._x, self._RL0)
+        return tip[K.TIP_P:K.TIP_P + 3].copy()
+
+    def check_stability(self) -> bool:
+        """Jacobi test at the last solution (True = stable); costs N + 4 passes."""
+        if not self._have:
+            raise ParameterError("check_stability", "call solve() first")
+        return _stability(self._pb, self._x, self._RL0)[0]
+
+    def solution(self) -> TubeSolution:
+        """Full :class:`TubeSolution` (backbone, stability) at the last solution."""
+        if not self._have:
+            raise ParameterError("solution", "call solve() first")
+        return _make_solution(self._pb, self._x.copy(), self._RL0.copy(), 0,
+                              self.last_iterations, self.last_passes, 0.0)
