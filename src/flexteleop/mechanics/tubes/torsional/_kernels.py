@@ -125,12 +125,15 @@ def log_so3(R, out):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def build_segments(beta, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist, gravity,
-                   h_max, seg_s, seg_n, seg_pres, seg_u, seg_f):  # type: ignore[no-untyped-def]
+                   h_max, seg_s, seg_n, seg_pres, seg_u, seg_f, ref_n, n_ref):  # type: ignore[no-untyped-def]
     """Split [0, tip] at every discontinuity; return the number of segments.
 
     ``sec_a/sec_b`` (N, S) are the tube-local arc lengths (from the actuator) where each
     precurved section starts/ends, ``sec_u`` (N, S, 2) its precurvature (tube frame).
-    A segment gets ``ceil(len / h_max)`` equal RK4 steps (at least 1).
+    A segment gets ``ceil(len / h_max)`` equal RK4 steps (at least 1). With ``n_ref > 0``
+    the step counts are taken in order from ``ref_n`` instead (segments shorter than
+    ``1e-4 h_max`` get one step): finite differences in β then see a smooth map, not a
+    step count that jumps when a segment length crosses a multiple of ``h_max``.
     """
     N = beta.shape[0]
     tip = beta[0] + length[0]
@@ -167,12 +170,19 @@ def build_segments(beta, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist,
             ns += 1
             seg_s[ns] = pts[a]
     seg_s[ns] = tip  # the last break is the tip exactly
+    used = 0
     for k in range(ns):
         sa = seg_s[k]
         sb = seg_s[k + 1]
         ln = sb - sa
         n = int(math.ceil(ln / h_max - 1e-9))
         seg_n[k] = n if n >= 1 else 1
+        if n_ref > 0:
+            if ln < 1e-4 * h_max:
+                seg_n[k] = 1
+            elif used < n_ref:
+                seg_n[k] = ref_n[used]
+                used += 1
         mid = 0.5 * (sa + sb)
         dens = 0.0
         for i in range(N):
@@ -703,14 +713,16 @@ def sensitivities(x, RL0, alpha, beta, F, M, kb, kt, length, sec_a, sec_b, sec_u
     """
     n = x.shape[0]
     N = n - 3
-    cap = seg_s.shape[0]
+    cap = 4 + N + 2 * int(nsec.sum())
     seg_s2 = np.empty(cap)
     seg_n2 = np.empty(cap - 1, dtype=np.int64)
     seg_p2 = np.empty((cap - 1, N), dtype=np.uint8)
     seg_u2 = np.empty((cap - 1, N, 2))
     seg_f2 = np.empty((cap - 1, 3))
+    no_ref = np.zeros(1, dtype=np.int64)
     ns = build_segments(beta, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist, gravity,
-                        h_max, seg_s2, seg_n2, seg_p2, seg_u2, seg_f2)
+                        h_max, seg_s2, seg_n2, seg_p2, seg_u2, seg_f2, no_ref, 0)
+    ref_counts = seg_n2[:ns].copy()
     r0 = np.empty(n)
     t0 = np.empty(TIP_WIDTH)
     dummy = np.empty((1, 1))
@@ -748,14 +760,18 @@ def sensitivities(x, RL0, alpha, beta, F, M, kb, kt, length, sec_a, sec_b, sec_u
             # the tip of the model moves with β_1; a longer tube needs no extra care
             bp[c] = beta[c] + eps
             ns2 = build_segments(bp, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist,
-                                 gravity, h_max, seg_s2, seg_n2, seg_p2, seg_u2, seg_f2)
+                                 gravity, h_max, seg_s2, seg_n2, seg_p2, seg_u2, seg_f2,
+                                 ref_counts, ns)
             run_pass(x, RL0, alpha, bp, Fp, Mp, kb, kt, seg_s2, seg_n2, seg_p2, seg_u2,
                      seg_f2, ns2, rp, tp, False, dummy)
             bp[c] = beta[c]
             de = eps
         else:
             j = c - N
-            # loads are scaled to their natural size: N and N·m perturbations of 1e-7
+            if j == 0:  # back to the nominal grid after the β columns
+                ns = build_segments(beta, length, sec_a, sec_b, sec_u, nsec, lin_density,
+                                    f_dist, gravity, h_max, seg_s2, seg_n2, seg_p2, seg_u2,
+                                    seg_f2, ref_counts, ns)
             de = eps
             if j < 3:
                 Fp[j] = F[j] + de

@@ -60,6 +60,7 @@ class _Problem:
         self.seg_u = np.zeros((cap - 1, self.n, 2))
         self.seg_f = np.zeros((cap - 1, 3))
         self.nseg = 0
+        self._no_ref = np.zeros(1, dtype=np.int64)
         self.alpha = np.zeros(self.n)
         self.beta = np.zeros(self.n)
         self.F = np.zeros(3)
@@ -76,7 +77,7 @@ class _Problem:
         self.nseg = K.build_segments(self.beta, self.length, self.sec_a, self.sec_b,
                                      self.sec_u, self.nsec, self.lin_density, self.f_dist,
                                      self.gravity, self.h, self.seg_s, self.seg_n, self.seg_p,
-                                     self.seg_u, self.seg_f)
+                                     self.seg_u, self.seg_f, self._no_ref, 0)
 
     @property
     def n_nodes(self) -> int:
