@@ -121,39 +121,54 @@ def _cold_guess(pb: _Problem) -> tuple[NDArray[np.float64], NDArray[np.float64]]
 
 def _solve_cold(pb: _Problem, tol: float, max_iter: int
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], int, int, int, float]:
-    """Newton from rest; if that fails, ramp the loads from zero (continuation)."""
+    """Newton from rest; if that fails, continuation from the aligned, unloaded robot.
+
+    The continuation starts with every actuator at α_1 and no load, then moves the
+    actuator angles linearly to their targets while ramping the loads (8, then 64 steps),
+    warm-starting each step. It follows the equilibrium branch connected to the aligned
+    robot, the physically reached one when the tubes are rotated from alignment; a step
+    that fails (a fold: the branch ends and the robot snaps) is re-solved from rest.
+    """
     F = pb.F.copy()
     M = pb.M.copy()
+    alpha = pb.alpha.copy()
     x, RL0 = _cold_guess(pb)
     J = np.zeros((pb.n + 3, pb.n + 3))
     st, it, passes, rn = pb.newton(x, RL0, J, False, tol, max_iter)
     if st == K.STATUS_CONVERGED:
         return x, RL0, st, it, passes, rn
     total_it, total_p = it, passes
+    a0 = np.full(pb.n, alpha[0])
     for steps in (8, 64):
-        pb.F[:] = 0.0
-        pb.M[:] = 0.0
-        x, RL0 = _cold_guess(pb)
-        have = False
         ok = True
-        for k in range(1, steps + 1):
-            pb.F[:] = F * (k / steps)
-            pb.M[:] = M * (k / steps)
-            st, it, passes, rn = pb.newton(x, RL0, J, have, tol if k == steps else 1e-9,
-                                           max_iter)
+        for k in range(0, steps + 1):
+            f = k / steps
+            pb.alpha[:] = a0 + (alpha - a0) * f
+            pb.F[:] = F * f
+            pb.M[:] = M * f
+            last = k == steps
+            if k == 0:
+                x, RL0 = _cold_guess(pb)
+                st, it, passes, rn = pb.newton(x, RL0, J, False, tol, max_iter)
+            else:
+                st, it, passes, rn = pb.newton(x, RL0, J, True, tol if last else 1e-9,
+                                               max_iter)
+                if st != K.STATUS_CONVERGED:
+                    x, RL0 = _cold_guess(pb)
+                    st, it2, p2, rn = pb.newton(x, RL0, J, False, tol, max_iter)
+                    it += it2
+                    passes += p2
             total_it += it
             total_p += passes
             if st != K.STATUS_CONVERGED:
                 ok = False
                 break
             K.rebase(x, RL0)
-            have = True
         if ok:
-            pb.F[:] = F
-            pb.M[:] = M
-            return x, RL0, st, total_it, total_p, rn
+            break
     pb.F[:] = F
     pb.M[:] = M
+    pb.alpha[:] = alpha
     return x, RL0, st, total_it, total_p, rn
 
 
