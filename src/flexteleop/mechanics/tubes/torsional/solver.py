@@ -139,11 +139,15 @@ def _solve_cold(pb: _Problem, tol: float, max_iter: int
         return x, RL0, st, it, passes, rn
     total_it, total_p = it, passes
     a0 = np.full(pb.n, alpha[0])
-    for steps in (8, 64):
+    # Shortest relative rotations first (α_i − α_1 wrapped into [−π, π)): 2π turns of an
+    # actuator give the same robot, and this path reaches the stable branch on the
+    # near side of a snap; then the literal path.
+    wrapped = alpha[0] + np.mod(alpha - alpha[0] + np.pi, 2.0 * np.pi) - np.pi
+    for target, steps in ((wrapped, 8), (wrapped, 64), (alpha, 8), (alpha, 64)):
         ok = True
         for k in range(0, steps + 1):
             f = k / steps
-            pb.alpha[:] = a0 + (alpha - a0) * f
+            pb.alpha[:] = a0 + (target - a0) * f
             pb.F[:] = F * f
             pb.M[:] = M * f
             last = k == steps
@@ -165,6 +169,9 @@ def _solve_cold(pb: _Problem, tol: float, max_iter: int
                 break
             K.rebase(x, RL0)
         if ok:
+            # θ enters the equations through sin/cos only, except in the transmission
+            # residual: shift by the 2π turns removed from the target
+            x[3:] += alpha - target
             break
     pb.F[:] = F
     pb.M[:] = M
