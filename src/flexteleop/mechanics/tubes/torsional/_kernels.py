@@ -623,17 +623,45 @@ def _rl(x, RL0, out):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def stability_dets(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, seg_f,
-                   nseg, eps, n_trans, dets, s_out):  # type: ignore[no-untyped-def]
-    """Conjugate-point determinant along s (Jacobi fields from the tip; docs/tubes.md).
+def _angle_sum(U, V, lam, Z1, Z2):  # type: ignore[no-untyped-def]
+    """Σ arg of the eigenvalues of W = (U − iλV)⁻¹ (U + iλV) (each in (−π, π])."""
+    n = U.shape[0]
+    for a in range(n):
+        for b in range(n):
+            Z1[a, b] = complex(U[a, b], -lam * V[a, b])
+            Z2[a, b] = complex(U[a, b], lam * V[a, b])
+    W = np.linalg.solve(Z1, Z2)
+    ev = np.linalg.eigvals(W)
+    t = 0.0
+    for j in range(n):
+        t += math.atan2(ev[j].imag, ev[j].real)
+    return t
 
-    Column c of the matrix at station s is the derivative of the state
-    ``(rotation of R(s) in the base frame, θ_1(s) .. θ_N(s))`` with respect to the free
-    tip data ``x_c`` (dead loads held fixed, so the natural boundary conditions stay
-    satisfied). At the tip the matrix is the identity; the equilibrium is stable when
-    its determinant stays positive down to every tube's actuator (Jacobi's condition).
+
+@njit(cache=True)
+def _wrap(a):  # type: ignore[no-untyped-def]
+    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
+
+
+@njit(cache=True)
+def stability_dets(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, seg_f,
+                   nseg, eps, n_trans, dets, s_out, lam):  # type: ignore[no-untyped-def]
+    """Conjugate points along s from the Jacobi fields of the tip (docs/tubes.md).
+
+    Column c of ``U(s)`` is the derivative of the state ``(rotation of R(s) in the base
+    frame, θ_1(s) .. θ_N(s))`` with respect to the free tip data ``x_c`` (dead loads held
+    fixed, so the natural boundary conditions at the tips stay satisfied); ``V(s)`` holds
+    the conjugate variables ``(δm + ½ m × δφ, GJ_i δu_iz)`` (base frame), for which
+    ``UᵀV`` is symmetric (a Lagrangian plane). A conjugate point is an s where ``U`` is
+    singular; the equilibrium is stable iff there is none down to every actuator
+    (Jacobi's condition; Gilbert, Hendrick & Webster 2016 for CTRs). Conjugate points are
+    counted with their multiplicity as eigenvalues of the unitary
+    ``W = (U − iλV)⁻¹(U + iλV)`` passing through −1 (the Maslov index), which also
+    catches the double crossings of symmetric problems that a sign change of det U misses.
     On [β_i, 0] the row of tube i continues as ``θ_i(0) + s τ_i(0)`` (straight tube,
-    constant torque) and freezes below β_i. Returns the number of stations written.
+    constant torque) and freezes below β_i.
+
+    Returns ``(stations written, number of conjugate points)``; ``dets`` gets det U(s).
     """
     n = x.shape[0]
     N = n - 3
@@ -658,26 +686,48 @@ def stability_dets(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, se
                  nseg, res, tip, True, pert[c])
         _rl(xp, RL0, RLs[c])
         xp[c] = x[c]
-    Mx = np.empty((n, n))
+    Ux = np.empty((n, n))
+    Vx = np.empty((n, n))
+    Z1 = np.empty((n, n), dtype=np.complex128)
+    Z2 = np.empty((n, n), dtype=np.complex128)
     R = np.empty((3, 3))
     Rp = np.empty((3, 3))
     v = np.empty(3)
+    m0 = np.empty(3)
+    m1 = np.empty(3)
     m = 0
+    crossings = 0
+    prev = 0.0
     for k in range(nn):
-        if m >= cap:
-            break
         _frame_at(base, k, RLs[n], R)
+        for a in range(3):
+            m0[a] = (R[a, 0] * base[k, NODE_M] + R[a, 1] * base[k, NODE_M + 1]
+                     + R[a, 2] * base[k, NODE_M + 2])
         for c in range(n):
             _frame_at(pert[c], k, RLs[c], Rp)
             tip_rotvec_delta(Rp, R, eps, v)
-            Mx[0, c] = v[0]
-            Mx[1, c] = v[1]
-            Mx[2, c] = v[2]
+            for a in range(3):
+                m1[a] = (Rp[a, 0] * pert[c, k, NODE_M] + Rp[a, 1] * pert[c, k, NODE_M + 1]
+                         + Rp[a, 2] * pert[c, k, NODE_M + 2])
+            Ux[0, c] = v[0]
+            Ux[1, c] = v[1]
+            Ux[2, c] = v[2]
+            # δm + ½ m × δφ
+            Vx[0, c] = (m1[0] - m0[0]) / eps + 0.5 * (m0[1] * v[2] - m0[2] * v[1])
+            Vx[1, c] = (m1[1] - m0[1]) / eps + 0.5 * (m0[2] * v[0] - m0[0] * v[2])
+            Vx[2, c] = (m1[2] - m0[2]) / eps + 0.5 * (m0[0] * v[1] - m0[1] * v[0])
             for i in range(N):
-                Mx[3 + i, c] = (pert[c, k, NODE_TH + i] - base[k, NODE_TH + i]) / eps
-        dets[m] = det(Mx)
-        s_out[m] = base[k, NODE_S]
-        m += 1
+                Ux[3 + i, c] = (pert[c, k, NODE_TH + i] - base[k, NODE_TH + i]) / eps
+                Vx[3 + i, c] = kt[i] * (pert[c, k, NODE_TH + N + i]
+                                        - base[k, NODE_TH + N + i]) / eps
+        tsum = _angle_sum(Ux, Vx, lam, Z1, Z2)
+        if k > 0:
+            crossings += int(round((prev + _wrap(tsum - prev) - tsum) / (2.0 * math.pi)))
+        prev = tsum
+        if m < cap:
+            dets[m] = det(Ux)
+            s_out[m] = base[k, NODE_S]
+            m += 1
     # transmission region: rows of tube i move as θ_i(0) + s τ_i(0) down to s = β_i
     bmin = 0.0
     for i in range(N):
@@ -685,21 +735,23 @@ def stability_dets(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, se
             bmin = beta[i]
     if bmin < 0.0:
         k = nn - 1
-        M0 = Mx.copy()  # the matrix at s = 0
+        U0 = Ux.copy()  # the matrices at s = 0
         for j in range(1, n_trans + 1):
-            if m >= cap:
-                break
             s0 = bmin * j / n_trans
             for i in range(N):
                 sc = s0 if s0 > beta[i] else beta[i]
                 for c in range(n):
                     dth = (pert[c, k, NODE_TH + i] - base[k, NODE_TH + i]) / eps
                     dta = (pert[c, k, NODE_TH + N + i] - base[k, NODE_TH + N + i]) / eps
-                    M0[3 + i, c] = dth + sc * dta
-            dets[m] = det(M0)
-            s_out[m] = s0
-            m += 1
-    return m
+                    U0[3 + i, c] = dth + sc * dta
+            tsum = _angle_sum(U0, Vx, lam, Z1, Z2)
+            crossings += int(round((prev + _wrap(tsum - prev) - tsum) / (2.0 * math.pi)))
+            prev = tsum
+            if m < cap:
+                dets[m] = det(U0)
+                s_out[m] = s0
+                m += 1
+    return m, crossings
 
 
 @njit(cache=True)

@@ -184,9 +184,12 @@ def _stability(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64]
     cap = pb.n_nodes + N_TRANSMISSION_SAMPLES + 1
     dets = np.empty(cap)
     s = np.empty(cap)
-    m = K.stability_dets(x, RL0, *pb.args(), 1e-6, N_TRANSMISSION_SAMPLES, dets, s)
+    # one scale for all conjugate variables keeps UᵀV symmetric: L / ΣEI (rad per N·m)
+    lam = float(pb.seg_s[pb.nseg] / pb.kb.sum())
+    m, crossings = K.stability_dets(x, RL0, *pb.args(), 1e-6, N_TRANSMISSION_SAMPLES, dets, s,
+                                    lam)
     d = dets[:m].copy()
-    return bool(np.all(d > 0.0)), float(d.min()), s[:m].copy(), d
+    return int(crossings) == 0, float(d.min()), s[:m].copy(), d
 
 
 @dataclass(frozen=True, eq=False)
