@@ -76,7 +76,17 @@ def solve_reference(tubes, alpha, beta, F, M, f_dist=(0, 0, 0), gravity=(0, 0, 0
                 s = beta[i] + v
                 if 0 < s < L:
                     brk.add(float(s))
-    brk = sorted(brk)
+    raw = sorted(brk)
+    brk = [raw[0]]
+    for v in raw[1:]:
+        if v - brk[-1] > 1e-12:
+            brk.append(v)
+    brk[-1] = L
+    ends = np.where(np.abs(ends - L) < 1e-12, L, ends)
+    for i in range(N):  # snap ends onto the merged breakpoints
+        j = int(np.argmin(np.abs(np.array(brk) - ends[i])))
+        if abs(brk[j] - ends[i]) < 1e-12:
+            ends[i] = brk[j]
 
     def rhs(s, y, present, uh):  # type: ignore[no-untyped-def]
         R = y[3:12].reshape(3, 3)
@@ -117,17 +127,14 @@ def solve_reference(tubes, alpha, beta, F, M, f_dist=(0, 0, 0), gravity=(0, 0, 0
         resid_end = []
         for a, b in zip(brk[:-1], brk[1:], strict=True):
             mid = 0.5 * (a + b)
-            present = np.array([ends[i] >= b - 1e-13 or i == 0 for i in range(N)])
+            present = np.array([ends[i] >= b or i == 0 for i in range(N)])
             uh = [tubes[i].uhat(mid - beta[i]) for i in range(N)]
             sol = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=rtol, atol=1e-15,
                             args=(present, uh))
             y = sol.y[:, -1]
             for i in range(1, N):
-                if abs(ends[i] - b) < 1e-13 and b < L:
+                if ends[i] == b:
                     resid_end.append(y[18 + N + i])
-        for i in range(1, N):
-            if abs(ends[i] - L) < 1e-13:
-                resid_end.append(y[18 + N + i])
         r = np.concatenate([(y[12:15] - F), (y[15:18] - M), np.array(resid_end)])
         return r, y
 
