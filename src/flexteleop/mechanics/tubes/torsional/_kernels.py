@@ -628,6 +628,8 @@ def _angle_sum(U, V, lam, Z1, Z2):  # type: ignore[no-untyped-def]
     n = U.shape[0]
     for a in range(n):
         for b in range(n):
+            if not (math.isfinite(U[a, b]) and math.isfinite(V[a, b])):
+                return math.nan
             Z1[a, b] = complex(U[a, b], -lam * V[a, b])
             Z2[a, b] = complex(U[a, b], lam * V[a, b])
     W = np.linalg.solve(Z1, Z2)
@@ -661,7 +663,8 @@ def stability_dets(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, se
     On [β_i, 0] the row of tube i continues as ``θ_i(0) + s τ_i(0)`` (straight tube,
     constant torque) and freezes below β_i.
 
-    Returns ``(stations written, number of conjugate points)``; ``dets`` gets det U(s).
+    Returns ``(stations written, number of conjugate points)`` (−1: non-finite Jacobi
+    fields, no verdict); ``dets`` gets det U(s).
     """
     n = x.shape[0]
     N = n - 3
@@ -721,6 +724,8 @@ def stability_dets(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, se
                 Vx[3 + i, c] = kt[i] * (pert[c, k, NODE_TH + N + i]
                                         - base[k, NODE_TH + N + i]) / eps
         tsum = _angle_sum(Ux, Vx, lam, Z1, Z2)
+        if not math.isfinite(tsum):
+            return m, -1
         if k > 0:
             crossings += int(round((prev + _wrap(tsum - prev) - tsum) / (2.0 * math.pi)))
         prev = tsum
@@ -745,6 +750,8 @@ def stability_dets(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, se
                     dta = (pert[c, k, NODE_TH + N + i] - base[k, NODE_TH + N + i]) / eps
                     U0[3 + i, c] = dth + sc * dta
             tsum = _angle_sum(U0, Vx, lam, Z1, Z2)
+            if not math.isfinite(tsum):
+                return m, -1
             crossings += int(round((prev + _wrap(tsum - prev) - tsum) / (2.0 * math.pi)))
             prev = tsum
             if m < cap:

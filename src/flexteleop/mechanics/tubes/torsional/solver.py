@@ -189,6 +189,8 @@ def _stability(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64]
     m, crossings = K.stability_dets(x, RL0, *pb.args(), 1e-6, N_TRANSMISSION_SAMPLES, dets, s,
                                     lam)
     d = dets[:m].copy()
+    if crossings < 0 or m == 0:
+        return False, float("nan") if m == 0 else float(d.min()), s[:m].copy(), d
     return int(crossings) == 0, float(d.min()), s[:m].copy(), d
 
 
@@ -349,11 +351,15 @@ def _make_solution(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64
         present[:, i] = s <= pb.beta[i] + pb.length[i] + 1e-13
     curv = np.zeros((nn, 3))
     curv[:, :2] = node[:, K.NODE_U:K.NODE_U + 2]
-    stable, margin, ss, dd = _stability(pb, x, RL0)
     converged = st == K.STATUS_CONVERGED and st_pass == K.STATUS_CONVERGED
     msg = _STATUS_TEXT[st if st != K.STATUS_CONVERGED else st_pass]
-    if converged and not stable:
-        msg = "converged to an unstable equilibrium (conjugate point: the robot could snap)"
+    if converged:
+        stable, margin, ss, dd = _stability(pb, x, RL0)
+        if not stable:
+            msg = ("converged to an unstable equilibrium (conjugate point: the robot could "
+                   "snap)") if np.isfinite(margin) else "converged; stability test failed"
+    else:
+        stable, margin, ss, dd = False, -1.0, np.zeros(0), np.zeros(0)
     arrays = [s, pos, R, node[:, K.NODE_TH:K.NODE_TH + N], node[:, K.NODE_TH + N:K.NODE_TH + 2 * N],
               present, curv, np.einsum("nab,nb->na", R, nb), np.einsum("nab,nb->na", R, mb),
               tip[K.TIP_P:K.TIP_P + 3].copy(), tip[K.TIP_R:].reshape(3, 3).copy()]
@@ -361,6 +367,8 @@ def _make_solution(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64
     for a in arrays:
         if a.dtype != bool and not np.all(np.isfinite(a)):
             raise ConvergenceError("tube solve produced non-finite values: " + msg)
+    if not np.isfinite(margin):
+        margin = -1.0
     return TubeSolution(*arrays, converged=converged, stable=stable, stability_margin=margin,
                         iterations=it, residual=float(np.linalg.norm(res)),
                         n_integrations=passes, message=msg, stability_s=_ro(ss),
@@ -423,7 +431,10 @@ def solve_tubes(robot: TubeRobot, rotations_rad: ArrayLike, translations_m: Arra
     if st != K.STATUS_CONVERGED and raise_on_failure:
         raise ConvergenceError(f"tube solve failed: {_STATUS_TEXT[st]} "
                                f"(residual {rn:.3g} rad after {it} iterations)")
-    return _make_solution(pb, x, RL0, st, it, passes, rn)
+    sol = _make_solution(pb, x, RL0, st, it, passes, rn)
+    if not sol.converged and raise_on_failure:
+        raise ConvergenceError(f"tube solve failed: {sol.message}")
+    return sol
 
 
 class TubeLoopSolver:
