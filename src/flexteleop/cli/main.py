@@ -23,6 +23,7 @@ _COMMANDS: dict[str, tuple[str, str, str]] = {
     "analyze": ("flexteleop.cli.analyze", "analyze", "Frequency-domain and stability analysis."),
     "rod": ("flexteleop.cli.rod", "rod", "Static Cosserat rod under a tip load."),
     "ctr": ("flexteleop.cli.ctr", "ctr", "Concentric tube robot kinematics."),
+    "tubes": ("flexteleop.cli.tubes", "tubes", "N-tube concentric tube robot with torsion."),
     "bench": ("flexteleop.cli.bench", "bench", "Benchmarks against reference solvers."),
 }
 
