@@ -8,10 +8,11 @@ precurved-section boundaries), so the scheme keeps order 4.
 
 Packed layouts (named offsets below):
 
-* state ``y`` (length ``17 + 2N``): ``G`` (relative frame ``R_Lᵀ R(s)``, row-major 3x3),
+* state ``y`` (length ``17 + 4N``): ``G`` (relative frame ``R_Lᵀ R(s)``, row-major 3x3),
   ``P`` (``R_Lᵀ (p(s) - p(L))``), ``n_b`` (body-frame internal force), ``m_b,xy``
   (body-frame bending moment), ``θ_i`` (tube angles w.r.t. the Bishop frame), ``τ_i``
-  (tube torsions ``u_iz = θ_i'``). The body-frame torsional moment is not a state: it is
+  (tube torsions ``u_iz = θ_i'``), ``cos θ_i``, ``sin θ_i`` (integrated too, so the
+  inner loop needs no trigonometry; consistent to the scheme's order). The body-frame torsional moment is not a state: it is
   ``Σ_present GJ_i τ_i`` (its balance law is implied by the torsion equations).
 * unknowns ``x`` (length ``N + 3``): rotation vector ω of the tip backbone frame
   (``R_L = R_L0 exp([ω]×)``) and the angles ``θ_i`` at each tube's distal end.
@@ -204,7 +205,7 @@ def build_segments(beta, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist,
     return ns
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rhs(y, dy, N, pres, useg, fL, kb, kt, w):  # type: ignore[no-untyped-def]
     """d/ds of the state (Rucker et al. 2010, eqs. 6-12, in the Bishop frame)."""
     mz = 0.0
@@ -213,9 +214,9 @@ def _rhs(y, dy, N, pres, useg, fL, kb, kt, w):  # type: ignore[no-untyped-def]
     wys = 0.0
     for i in range(N):
         if pres[i]:
-            th = y[Y_TH + i]
-            c = math.cos(th)
-            s = math.sin(th)
+            # cos θ_i, sin θ_i are carried as states (no trigonometry in the loop)
+            c = y[Y_TH + 2 * N + i]
+            s = y[Y_TH + 3 * N + i]
             ux0 = useg[i, 0]
             uy0 = useg[i, 1]
             wx = c * ux0 - s * uy0
@@ -255,11 +256,16 @@ def _rhs(y, dy, N, pres, useg, fL, kb, kt, w):  # type: ignore[no-untyped-def]
     # Torsion: GJ_i u_iz' = EI_i (u_i × û_i)_z  (Rucker 2010 eq. 12; Dupont 2010 eq. 11)
     for i in range(N):
         if pres[i]:
-            dy[Y_TH + i] = y[Y_TH + N + i]
+            tau = y[Y_TH + N + i]
+            dy[Y_TH + i] = tau
             dy[Y_TH + N + i] = kb[i] / kt[i] * (ux * w[i, 1] - uy * w[i, 0])
+            dy[Y_TH + 2 * N + i] = -y[Y_TH + 3 * N + i] * tau
+            dy[Y_TH + 3 * N + i] = y[Y_TH + 2 * N + i] * tau
         else:
             dy[Y_TH + i] = 0.0
             dy[Y_TH + N + i] = 0.0
+            dy[Y_TH + 2 * N + i] = 0.0
+            dy[Y_TH + 3 * N + i] = 0.0
     return ux, uy
 
 
@@ -290,7 +296,7 @@ def run_pass(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, s
     (tip first, base last) are written into ``node``.
     """
     N = kb.shape[0]
-    ny = Y_BASE + 2 * N
+    ny = Y_BASE + 4 * N
     y = np.empty(ny)
     y1 = np.empty(ny)
     k1 = np.empty(ny)
@@ -320,6 +326,8 @@ def run_pass(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, s
     for i in range(N):
         y[Y_TH + i] = x[3 + i]
         y[Y_TH + N + i] = 0.0
+        y[Y_TH + 2 * N + i] = math.cos(x[3 + i])
+        y[Y_TH + 3 * N + i] = math.sin(x[3 + i])
     # The torsional part of the tip moment loads the innermost tube only.
     y[Y_TH + N] = mb[2] / kt[0]
     k = 0
