@@ -860,3 +860,43 @@ def sensitivities(x, RL0, alpha, beta, F, M, kb, kt, length, sec_a, sec_b, sec_u
         tip_rotvec_delta(Rp, R0t, de, v)
         for a in range(3):
             Yq[3 + a, c] = v[a]
+
+
+@njit(cache=True)
+def joints_ok(beta, length, group, tol):  # type: ignore[no-untyped-def]
+    """True when β satisfies the joint limits (see ``TubeRobot.check_joints``)."""
+    N = beta.shape[0]
+    for i in range(N):
+        if not math.isfinite(beta[i]) or beta[i] > tol or beta[i] + length[i] < -tol:
+            return False
+    if beta[0] + length[0] <= tol:
+        return False
+    for i in range(1, N):
+        if beta[i - 1] > beta[i] + tol:
+            return False
+        if beta[i - 1] + length[i - 1] < beta[i] + length[i] - tol:
+            return False
+    for i in range(N):
+        for j in range(i + 1, N):
+            if group[i] == group[j] and abs(beta[i] - beta[j]) > tol:
+                return False
+    return True
+
+
+@njit(cache=True)
+def loop_step(x, RL0, J, have_J, alpha, beta, F, M, kb, kt, length, sec_a, sec_b, sec_u, nsec,
+              lin_density, f_dist, gravity, h_max, seg_s, seg_n, seg_pres, seg_u, seg_f,
+              no_ref, tol, max_iter, res, tip):  # type: ignore[no-untyped-def]
+    """One warm-started control-loop solve in a single compiled call.
+
+    Builds the grid, runs :func:`newton` from ``(x, R_L0, J)`` and, on success, folds ω
+    into ``R_L0``. Returns ``(status, iterations, passes, n_segments)``; ``tip`` holds the
+    tip position/frame of the solution.
+    """
+    ns = build_segments(beta, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist, gravity,
+                        h_max, seg_s, seg_n, seg_pres, seg_u, seg_f, no_ref, 0)
+    st, it, passes, rn = newton(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres,
+                                seg_u, seg_f, ns, J, have_J, tol, max_iter, res, tip)
+    if st == STATUS_CONVERGED:
+        rebase(x, RL0)
+    return st, it, passes, ns

@@ -119,7 +119,7 @@ def _cold_guess(pb: _Problem) -> tuple[NDArray[np.float64], NDArray[np.float64]]
     return x, RL0
 
 
-def _solve_cold(pb: _Problem, tol: float, max_iter: int
+def _solve_cold(pb: _Problem, tol: float, max_iter: int, J_out: NDArray[np.float64] | None = None
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], int, int, int, float]:
     """Newton from rest; if that fails, continuation from the aligned, unloaded robot.
 
@@ -135,6 +135,8 @@ def _solve_cold(pb: _Problem, tol: float, max_iter: int
     x, RL0 = _cold_guess(pb)
     J = np.zeros((pb.n + 3, pb.n + 3))
     st, it, passes, rn = pb.newton(x, RL0, J, False, tol, max_iter)
+    if J_out is not None:  # the (Broyden-updated) Jacobian, for warm starts
+        J_out[:] = J
     if st == K.STATUS_CONVERGED:
         return x, RL0, st, it, passes, rn
     total_it, total_p = it, passes
@@ -176,6 +178,8 @@ def _solve_cold(pb: _Problem, tol: float, max_iter: int
     pb.F[:] = F
     pb.M[:] = M
     pb.alpha[:] = alpha
+    if J_out is not None:
+        J_out[:] = J
     return x, RL0, st, total_it, total_p, rn
 
 
@@ -468,6 +472,9 @@ class TubeLoopSolver:
         self._res = np.empty(n)
         self._tip = np.empty(K.TIP_WIDTH)
         self._zero = np.zeros(3)
+        self._group = np.zeros(robot.n_tubes, dtype=np.int64)
+        for k, grp in enumerate(robot.translation_groups):
+            self._group[list(grp)] = k
         self.last_status = -1
         self.last_iterations = 0
         self.last_passes = 0
@@ -494,37 +501,47 @@ class TubeLoopSolver:
         Raises
         ------
         ParameterError
-            Joints outside the limits.
+            Bad shapes, non-finite values or joints outside the limits.
         ConvergenceError
             No equilibrium found even from rest.
         """
-        alpha, beta = self.robot.check_joints(rotations_rad, translations_m)
-        F = self._zero if tip_force_N is None else as_vector("tip_force_N", tip_force_N, 3)
         pb = self._pb
-        pb.set(alpha, beta, F, self._zero)
+        a = np.asarray(rotations_rad, dtype=np.float64)
+        b = np.asarray(translations_m, dtype=np.float64)
+        F = self._zero if tip_force_N is None else np.asarray(tip_force_N, dtype=np.float64)
+        # lean checks on the hot path; the full ones (with messages) only on failure
+        if (a.shape != (pb.n,) or b.shape != (pb.n,) or F.shape != (3,)
+                or not (np.isfinite(a).all() and np.isfinite(F).all())
+                or not K.joints_ok(b, pb.length, self._group, 1e-12)):
+            self.robot.check_joints(a, b)
+            as_vector("tip_force_N", F, 3)
+        pb.alpha[:] = a
+        pb.beta[:] = b
+        pb.F[:] = F
         st = -1
         if self._have:
-            st, it, passes, _ = pb.newton(self._x, self._RL0, self._J, True, self.tol,
-                                          self.max_iter)
+            st, it, passes, pb.nseg = K.loop_step(
+                self._x, self._RL0, self._J, True, pb.alpha, pb.beta, pb.F, pb.M, pb.kb,
+                pb.kt, pb.length, pb.sec_a, pb.sec_b, pb.sec_u, pb.nsec, pb.lin_density,
+                pb.f_dist, pb.gravity, pb.h, pb.seg_s, pb.seg_n, pb.seg_p, pb.seg_u, pb.seg_f,
+                pb._no_ref, self.tol, self.max_iter, self._res, self._tip)
         if st != K.STATUS_CONVERGED:
-            x, RL0, st, it, passes, rn = _solve_cold(pb, self.tol, self.max_iter)
+            pb.set(a, b, F, self._zero)
+            x, RL0, st, it, passes, rn = _solve_cold(pb, self.tol, self.max_iter, self._J)
             if st != K.STATUS_CONVERGED:
                 self._have = False
                 raise ConvergenceError(f"tube solve failed: {_STATUS_TEXT[st]} "
                                        f"(residual {rn:.3g} rad)")
             self._x[:] = x
             self._RL0[:] = RL0
-            # the Jacobian of the cold solve is not returned; rebuild it on the next call
-            self._J[:] = 0.0
-            K.fd_jacobian(self._x, pb.run(self._x, self._RL0)[0], self._RL0, *pb.args(),
-                          self._J, 1e-7)
-        K.rebase(self._x, self._RL0)
+            K.rebase(self._x, self._RL0)
+            _, tip, _, _, _ = pb.run(self._x, self._RL0)
+            self._tip[:] = tip
         self._have = True
         self.last_status = st
         self.last_iterations = it
         self.last_passes = passes
-        _, tip, _, _, _ = pb.run(self._x, self._RL0)
-        return tip[K.TIP_P:K.TIP_P + 3].copy()
+        return self._tip[K.TIP_P:K.TIP_P + 3].copy()
 
     def check_stability(self) -> bool:
         """Jacobi test at the last solution (True = stable); costs N + 4 passes."""
