@@ -21,6 +21,7 @@ __all__ = ["BENCHMARKS", "BenchRow", "bench_names", "run_benchmarks", "time_call
 _BENCH_MODULES: tuple[str, ...] = (
     "flexteleop.bench.teleop_1dof",
     "flexteleop.bench.rod_ctr",
+    "flexteleop.bench.tubes",
 )
 
 
