@@ -62,6 +62,10 @@ STATUS_NONFINITE = 2
 STATUS_SINGULAR = 4
 STATUS_UNDER_RESOLVED = 3
 
+#: fastmath flags of the integration loop: reassociation and contraction (FMA) only;
+#: no "nnan"/"ninf", so the non-finite checks stay valid.
+_FM = {"reassoc", "contract", "arcp", "nsz"}
+
 #: Largest frame rotation accepted across one step, rad (resolution diagnostic).
 MAX_ROTATION_PER_STEP = 0.5
 
@@ -205,7 +209,7 @@ def build_segments(beta, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist,
     return ns
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=_FM)
 def _rhs(y, dy, N, pres, useg, fL, kb, kt, w):  # type: ignore[no-untyped-def]
     """d/ds of the state (Rucker et al. 2010, eqs. 6-12, in the Bishop frame)."""
     mz = 0.0
@@ -228,8 +232,9 @@ def _rhs(y, dy, N, pres, useg, fL, kb, kt, w):  # type: ignore[no-untyped-def]
             Kb += kb[i]
             mz += kt[i] * y[Y_TH + N + i]
     # Bending: m_b,xy = Σ EI_i (u - R(θ_i) û_i)  (Rucker 2010 eq. 10, Dupont 2010 eq. 7)
-    ux = (y[Y_M] + wxs) / Kb
-    uy = (y[Y_M + 1] + wys) / Kb
+    iK = 1.0 / Kb
+    ux = (y[Y_M] + wxs) * iK
+    uy = (y[Y_M + 1] + wys) * iK
     for r in range(3):
         g0 = y[3 * r]
         g1 = y[3 * r + 1]
@@ -287,7 +292,7 @@ def _store(node, k, s, y, N, ux, uy, kt, pres):  # type: ignore[no-untyped-def]
         node[k, NODE_TH + j] = y[Y_TH + j]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FM)
 def run_pass(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, seg_f, nseg,
              res, tip, store, node):  # type: ignore[no-untyped-def]
     """One tip-to-base integration for unknowns ``x``; fills ``res`` and ``tip``.

@@ -35,6 +35,11 @@ _STATUS_TEXT = {
 #: Stations sampled on the transmission segment [β_min, 0] by the stability test.
 N_TRANSMISSION_SAMPLES = 64
 _FD_EPS = 1e-7
+#: Jacobian and compliance are differentiated on a grid this many times coarser than the
+#: solve's: derivatives need far less accuracy than positions (relative error ~ (2h)^4,
+#: about 1e-6 at the bench grid; tested against differences of full solves) and this
+#: halves their cost.
+SENSITIVITY_COARSENING = 2.0
 
 
 class _Problem:
@@ -60,6 +65,7 @@ class _Problem:
         self.seg_u = np.zeros((cap - 1, self.n, 2))
         self.seg_f = np.zeros((cap - 1, 3))
         self.nseg = 0
+        self._coarse: _Problem | None = None
         self._no_ref = np.zeros(1, dtype=np.int64)
         self.alpha = np.zeros(self.n)
         self.beta = np.zeros(self.n)
@@ -78,6 +84,17 @@ class _Problem:
                                      self.sec_u, self.nsec, self.lin_density, self.f_dist,
                                      self.gravity, self.h, self.seg_s, self.seg_n, self.seg_p,
                                      self.seg_u, self.seg_f, self._no_ref, 0)
+
+    def coarse(self) -> _Problem | None:
+        """The same problem on a COARSE_FACTOR times coarser grid (cached), or None."""
+        if self._coarse is None:
+            import dataclasses
+
+            c = _Problem(dataclasses.replace(self.robot,
+                                             max_step_m=self.h * COARSE_FACTOR))
+            c._coarse = c  # no coarser level
+            self._coarse = c
+        return None if self._coarse is self else self._coarse
 
     @property
     def n_nodes(self) -> int:
@@ -119,8 +136,35 @@ def _cold_guess(pb: _Problem) -> tuple[NDArray[np.float64], NDArray[np.float64]]
     return x, RL0
 
 
-def _solve_cold(pb: _Problem, tol: float, max_iter: int, J_out: NDArray[np.float64] | None = None
+#: A cold solve first converges on a grid this many times coarser (passes ~4x cheaper),
+#: then polishes on the real grid from the coarse solution and Jacobian (1-2 iterations).
+COARSE_FACTOR = 4.0
+
+
+def _solve_cold(pb: _Problem, tol: float, max_iter: int,
+                J_out: NDArray[np.float64] | None = None
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], int, int, int, float]:
+    """Solve from rest: coarse grid first, then the real grid (see _solve_cold_grid)."""
+    coarse = pb.coarse()
+    J = np.zeros((pb.n + 3, pb.n + 3))
+    if coarse is not None:
+        coarse.f_dist[:] = pb.f_dist
+        coarse.gravity[:] = pb.gravity
+        coarse.set(pb.alpha, pb.beta, pb.F, pb.M)
+        x, RL0, st, it, passes, _ = _solve_cold_grid(coarse, 1e-9, max_iter, J)
+        if st == K.STATUS_CONVERGED:
+            st2, it2, p2, rn = pb.newton(x, RL0, J, True, tol, max_iter)
+            if st2 == K.STATUS_CONVERGED:
+                if J_out is not None:
+                    J_out[:] = J
+                # passes on the coarse grid are reported as their fine-grid equivalents
+                return x, RL0, st2, it + it2, int(passes / COARSE_FACTOR) + p2, rn
+    return _solve_cold_grid(pb, tol, max_iter, J_out)
+
+
+def _solve_cold_grid(pb: _Problem, tol: float, max_iter: int,
+                     J_out: NDArray[np.float64] | None = None
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], int, int, int, float]:
     """Newton from rest; if that fails, continuation from the aligned, unloaded robot.
 
     The continuation starts with every actuator at α_1 and no load, then moves the
@@ -311,8 +355,8 @@ def _sensitivity(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64]
     Rq = np.empty((n, N + 6))
     Yq = np.empty((6, N + 6))
     K.sensitivities(x, RL0, pb.alpha, pb.beta, pb.F, pb.M, pb.kb, pb.kt, pb.length, pb.sec_a,
-                    pb.sec_b, pb.sec_u, pb.nsec, pb.lin_density, pb.f_dist, pb.gravity, pb.h,
-                    _FD_EPS, Jx, Yx, Rq, Yq)
+                    pb.sec_b, pb.sec_u, pb.nsec, pb.lin_density, pb.f_dist, pb.gravity,
+                    pb.h * SENSITIVITY_COARSENING, _FD_EPS, Jx, Yx, Rq, Yq)
     # implicit-function theorem: dy/dq = Y_q − Y_x J_x⁻¹ R_q ; r depends on α as −I rows
     Ra = np.zeros((n, N))
     Ra[3:, :] = -np.eye(N)
