@@ -12,7 +12,6 @@ from typing import TYPE_CHECKING
 
 import click
 
-
 from ..errors import ConvergenceError
 from ._common import emit_json, parse_vector
 

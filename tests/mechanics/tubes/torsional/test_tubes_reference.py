@@ -11,7 +11,6 @@ from flexteleop.mechanics.tubes.torsional._kernels import INTEGRATOR_ORDER
 
 from .tubes_reference import guess_from_solution, ref_tubes_from_robot, solve_reference
 
-
 _LOG: list[tuple[int, float]] = []
 
 

@@ -12,8 +12,9 @@ Packed layouts (named offsets below):
   ``P`` (``R_Lᵀ (p(s) - p(L))``), ``n_b`` (body-frame internal force), ``m_b,xy``
   (body-frame bending moment), ``θ_i`` (tube angles w.r.t. the Bishop frame), ``τ_i``
   (tube torsions ``u_iz = θ_i'``), ``cos θ_i``, ``sin θ_i`` (integrated too, so the
-  inner loop needs no trigonometry; consistent to the scheme's order). The body-frame torsional moment is not a state: it is
-  ``Σ_present GJ_i τ_i`` (its balance law is implied by the torsion equations).
+  inner loop needs no trigonometry; consistent to the scheme's order). The body-frame
+  torsional moment is not a state: it is ``Σ_present GJ_i τ_i`` (its balance law is
+  implied by the torsion equations).
 * unknowns ``x`` (length ``N + 3``): rotation vector ω of the tip backbone frame
   (``R_L = R_L0 exp([ω]×)``) and the angles ``θ_i`` at each tube's distal end.
 * residual ``r`` (length ``N + 3``): ``log(R_L G(0))`` (the backbone frame at the base

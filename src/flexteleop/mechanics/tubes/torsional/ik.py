@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from ...._validation import as_vector, check_positive
 from ....errors import ConvergenceError, UnreachableTargetError
 from .robot import TubeRobot
+from .solver import TubeSolution
 
 __all__ = ["TubeIKResult", "inverse_kinematics_tubes"]
 
@@ -116,18 +117,18 @@ def inverse_kinematics_tubes(robot: TubeRobot, target_m: ArrayLike, *,
     q = _project(robot, q)
     T = robot.joint_jacobian_matrix()
     lam = 1e-3
-    best = (np.inf, q.copy(), None)
+    best: tuple[float, NDArray[np.float64], TubeSolution | None] = (np.inf, q.copy(), None)
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007 - reported
         beta = robot.tube_translations(q[n:])
-        sol = robot.solve(q[:n], beta, F)
-        err = target - sol.tip_position_m
+        cur = robot.solve(q[:n], beta, F)
+        err = target - cur.tip_position_m
         e = float(np.linalg.norm(err))
         if e < best[0]:
-            best = (e, q.copy(), sol)
+            best = (e, q.copy(), cur)
         if e <= tol:
             break
-        J = (sol.jacobian @ T)[:3]
+        J = (cur.jacobian @ T)[:3]
         # scale translations to rad-like units (1 cm ~ 1 rad) for the damping
         W = np.ones(n + ng)
         W[n:] = 0.01

@@ -109,14 +109,17 @@ class _Problem:
         res = np.empty(self.n + 3)
         tip = np.empty(K.TIP_WIDTH)
         node = np.empty((self.n_nodes if store else 1, K.NODE_WIDTH_BASE + 2 * self.n))
-        nn, _, st = K.run_pass(x, RL0, *self.args(), res, tip, store, node)
+        run = K.run_pass
+        nn, _, st = run(x, RL0, *self.args(), res, tip, store, node)  # type: ignore[call-arg]
         return res, tip, node, nn, st
 
     def newton(self, x: NDArray[np.float64], RL0: NDArray[np.float64], J: NDArray[np.float64],
                have_J: bool, tol: float, max_iter: int) -> tuple[int, int, int, float]:
         res = np.empty(self.n + 3)
         tip = np.empty(K.TIP_WIDTH)
-        st, it, passes, rn = K.newton(x, RL0, *self.args(), J, have_J, tol, max_iter, res, tip)
+        a = self.args()
+        st, it, passes, rn = K.newton(x, RL0, *a, J, have_J, tol, max_iter,  # type: ignore[call-arg]
+                                      res, tip)
         return int(st), int(it), int(passes), float(rn)
 
 
@@ -234,8 +237,9 @@ def _stability(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64]
     s = np.empty(cap)
     # one scale for all conjugate variables keeps UᵀV symmetric: L / ΣEI (rad per N·m)
     lam = float(pb.seg_s[pb.nseg] / pb.kb.sum())
-    m, crossings = K.stability_dets(x, RL0, *pb.args(), 1e-6, N_TRANSMISSION_SAMPLES, dets, s,
-                                    lam)
+    a = pb.args()
+    m, crossings = K.stability_dets(x, RL0, *a, 1e-6,  # type: ignore[call-arg]
+                                    N_TRANSMISSION_SAMPLES, dets, s, lam)
     d = dets[:m].copy()
     if crossings < 0 or m == 0:
         return False, float("nan") if m == 0 else float(d.min()), s[:m].copy(), d
@@ -417,7 +421,10 @@ def _make_solution(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64
             raise ConvergenceError("tube solve produced non-finite values: " + msg)
     if not np.isfinite(margin):
         margin = -1.0
-    return TubeSolution(*arrays, converged=converged, stable=stable, stability_margin=margin,
+    names = ("s", "positions", "rotations", "tube_angles", "tube_torsions", "tube_present",
+             "curvature", "internal_force", "internal_moment", "tip_position_m", "tip_rotation")
+    return TubeSolution(**dict(zip(names, arrays, strict=True)), converged=converged,
+                        stable=stable, stability_margin=margin,
                         iterations=it, residual=float(np.linalg.norm(res)),
                         n_integrations=passes, message=msg, stability_s=_ro(ss),
                         stability_det=_ro(dd), _ctx=(pb, x.copy(), RL0.copy()))
