@@ -92,7 +92,7 @@ def solve(robot, rotations_rad, translations_m, tip_force, tip_moment, as_json) 
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 def ik(robot, tip, tip_force, tol_m, nearest, as_json) -> None:
     """Damped least-squares IK on the loaded model (exit 1 if out of reach)."""
-    from ..mechanics.tubes.torsional import inverse_kinematics_tubes
+    from ..mechanics.tubes.torsional.ik import inverse_kinematics_tubes
 
     r = _robot(robot)
     target = parse_vector("--tip-m", tip, 3)
