@@ -84,3 +84,41 @@ def test_tubes_reference_cases_cover_n_and_loads() -> None:
         return
     assert len({n for n, _ in _LOG}) >= 3
     assert any(f > 0 for _, f in _LOG)
+
+
+def test_tubes_four_tubes_sections_distributed_load_vs_reference() -> None:
+    """Four tubes, two-section tubes (TOML form), uniform load and gravity together."""
+    text = ""
+    radii = [(0.00030, 0.00022), (0.00045, 0.00033), (0.00060, 0.00048), (0.00080, 0.00065)]
+    lengths = [0.32, 0.26, 0.21, 0.16]
+    for k, ((ro, ri), L) in enumerate(zip(radii, lengths, strict=True)):
+        text += f"""
+[[tube]]
+outer_radius_m = {ro}
+inner_radius_m = {ri}
+length_m = {L}
+youngs_modulus_Pa = 6.0e10
+shear_modulus_Pa = 2.3e10
+[[tube.section]]
+length_m = 0.03
+precurvature_per_m = [{2.0 + k}, {4.0 - k}]
+[[tube.section]]
+length_m = 0.02
+precurvature_per_m = [0.0, {12.0 - 2 * k}]
+"""
+    robot = TubeRobot.from_toml_text(text, "four.toml")
+    assert [len(t.sections) for t in robot.tubes] == [2, 2, 2, 2]
+    alpha = [0.4, -1.2, 2.2, 0.1]
+    beta = [-0.2, -0.17, -0.14, -0.11]
+    F = [0.01, -0.02, 0.015]
+    M = [2e-4, 1e-4, -3e-4]
+    f = [0.0, 0.3, -0.1]
+    g = [0.0, 0.0, -9.81]
+    sol = robot.solve(alpha, beta, F, M, distributed_force_N_per_m=f, gravity_m_s2=g)
+    p, Rt, _ = solve_reference(ref_tubes_from_robot(robot), alpha, beta, F, M, f_dist=f,
+                               gravity=g, guess=guess_from_solution(sol))
+    np.testing.assert_allclose(sol.tip_position_m, p, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(sol.tip_rotation, Rt, atol=1e-8, rtol=0)
+    # the distal part of the backbone is carried by tube 1 alone
+    assert sol.tube_present[-1].tolist() == [True, False, False, False]
+    assert sol.tube_present[0].all()
