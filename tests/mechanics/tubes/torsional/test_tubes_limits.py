@@ -20,7 +20,7 @@ def _rz(a: float) -> np.ndarray:
 
 
 def _rod_for(t: Tube, exposed: float, n_nodes: int):  # type: ignore[no-untyped-def]
-    from flexteleop.rod import PiecewiseConstantCurvature, Rod
+    from flexteleop.mechanics.rod import PiecewiseConstantCurvature, Rod
 
     ux, uy = t.sections[0].precurvature_per_m
     k = np.array([t.bending_stiffness, t.bending_stiffness, t.torsional_stiffness])
@@ -32,8 +32,8 @@ def _rod_for(t: Tube, exposed: float, n_nodes: int):  # type: ignore[no-untyped-
 
 @pytest.mark.parametrize("alpha", [0.0, 0.3, -2.0])
 def test_tubes_one_tube_matches_rod_solver(alpha: float) -> None:
-    """β = 0: the tube is the rod of flexteleop.rod with base frame R_z(α)."""
-    from flexteleop.rod import solve_rod
+    """β = 0: the tube is the rod of flexteleop.mechanics.rod with base frame R_z(α)."""
+    from flexteleop.mechanics.rod import solve_rod
 
     t = _tube()
     F = np.array([0.05, -0.03, 0.02])
@@ -51,7 +51,7 @@ def test_tubes_one_tube_matches_rod_solver(alpha: float) -> None:
 
 def test_tubes_one_tube_transmission_twist() -> None:
     """β < 0: the rod's base angle is α − β m_z(0)/GJ (straight transmission, eq. of docs)."""
-    from flexteleop.rod import solve_rod
+    from flexteleop.mechanics.rod import solve_rod
 
     t = _tube()
     beta = -0.05
@@ -72,9 +72,9 @@ def test_tubes_one_tube_transmission_twist() -> None:
 
 
 def test_tubes_stiff_torsion_reproduces_ctr_kinematics() -> None:
-    """GJ -> inf, equal lengths: the torsion-free pair of eqs. 12-13 (flexteleop.ctr)."""
-    from flexteleop.ctr import JointLimits, TubePair, forward_kinematics
-    from flexteleop.ctr import Tube as CtrTube
+    """GJ -> inf, equal lengths: the torsion-free pair of eqs. 12-13 (flexteleop.mechanics.tubes.pair)."""
+    from flexteleop.mechanics.tubes.pair import JointLimits, TubePair, forward_kinematics
+    from flexteleop.mechanics.tubes.pair import PairTube as CtrTube
 
     L, ell = 0.2, 0.08  # total length, exposed (all precurved) length
     k1, k2 = 12.0, 9.0

@@ -43,7 +43,7 @@ class PrecurvedSection:
         Section length, m (> 0).
     precurvature_per_m : array_like, shape (2,), 1/m
         ``(ux, uy)`` in the tube's own material frame; ``(0, κ)`` bends the tube
-        towards its ``+x`` axis (as in ``flexteleop.ctr``).
+        towards its ``+x`` axis (as in ``flexteleop.mechanics.tubes.pair``).
     """
 
     length_m: float
