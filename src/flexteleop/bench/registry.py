@@ -21,6 +21,7 @@ _BENCH_MODULES: tuple[str, ...] = (
     "flexteleop.bench.onedof",
     "flexteleop.bench.rod_ctr",
     "flexteleop.bench.tubes",
+    "flexteleop.bench.runtime",
 )
 
 

@@ -25,6 +25,8 @@ _COMMANDS: dict[str, tuple[str, str, str]] = {
     "ctr": ("flexteleop.cli.ctr", "ctr", "Concentric tube robot kinematics."),
     "tubes": ("flexteleop.cli.tubes", "tubes", "N-tube concentric tube robot with torsion."),
     "bench": ("flexteleop.cli.bench", "bench", "Benchmarks against reference solvers."),
+    "serve": ("flexteleop.cli.serve", "serve", "Serve a scenario to a master device (UDP)."),
+    "device": ("flexteleop.cli.device", "device", "Master devices: the simulated one."),
 }
 
 
