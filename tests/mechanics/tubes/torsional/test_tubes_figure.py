@@ -7,12 +7,15 @@ import numpy as np
 from flexteleop.figures.registry import FigureConfig, figure_names, get_figure
 
 
-def test_tubes_torsion_figure() -> None:
+def test_tubes_torsion_figure(tmp_path) -> None:  # type: ignore[no-untyped-def]
     assert "tubes-torsion" in figure_names()
     res = get_figure("tubes-torsion")(FigureConfig(progress=False))
     for cols in (res.table, *res.extra_tables.values()):
         for k in cols:
             assert k.endswith(("_rad", "_m")), k
+    from flexteleop.io import write_csv
+
+    write_csv(tmp_path / "t.csv", res.table)  # units and finiteness enforced
     s = res.summary
     assert s["torsion_free_error_max_m"] > 1e-4  # torsion matters on fig5
     # the sweep snaps within one sweep step (2π/180) before the closed-form fold

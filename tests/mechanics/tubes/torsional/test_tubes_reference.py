@@ -44,7 +44,8 @@ def robots(draw):  # type: ignore[no-untyped-def]
     F = [draw(st.floats(-0.05, 0.05)) for _ in range(3)]
     M = [draw(st.floats(-5e-4, 5e-4)) for _ in range(3)]
     g = draw(st.sampled_from([None, [0.0, -9.81, 0.0]]))
-    return TubeRobot(tuple(tubes)), alpha, starts, F, M, g
+    # 1 mm steps: the 1e-9 m agreement must hold for large deflections too (docs)
+    return TubeRobot(tuple(tubes), max_step_m=1e-3), alpha, starts, F, M, g
 
 
 @settings(max_examples=8, derandomize=True, deadline=None)

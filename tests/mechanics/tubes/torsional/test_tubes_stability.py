@@ -87,8 +87,11 @@ def test_tubes_relative_rotation_curve_and_snap() -> None:
     loop = robot.solver()
     dal = np.linspace(0.0, 2 * np.pi, 121)
     psi_tip = []
+    fell_back, stable_after = [], []
     for d in dal:
         loop.solve([0.0, d], beta)
+        fell_back.append(loop.last_fell_back)
+        stable_after.append(loop.last_stable)
         sol = loop.solution()
         psi_tip.append(sol.tube_angles[-1, 1] - sol.tube_angles[-1, 0])
     psi = np.array(psi_tip)
@@ -97,6 +100,8 @@ def test_tubes_relative_rotation_curve_and_snap() -> None:
         assert _closed_form_curve(p, c, Lc, Ls) == pytest.approx(d, abs=1e-8)
     jump = np.argmax(np.abs(np.diff(psi)))
     assert abs(psi[jump + 1] - psi[jump]) > 1.0  # the snap
+    assert fell_back[jump + 1] and stable_after[jump + 1]  # detected, new branch stable
+    assert not any(fell_back[1:jump + 1])
     # the fold: largest Δα on the lower branch (ψ_L < π) of the closed-form curve
     grid = np.linspace(0.5, np.pi - 1e-3, 400)
     curve = np.array([_closed_form_curve(p, c, Lc, Ls) for p in grid])

@@ -506,8 +506,10 @@ class TubeLoopSolver:
     Notes
     -----
     Each call reuses the previous tip frame, tube angles and (Broyden-updated)
-    Jacobian. If the warm start fails, the call falls back to a solve from rest. The
-    stability test is not run per call (see :meth:`check_stability`).
+    Jacobian. If the warm start fails (the followed branch ended: a snap, or a large joint
+    jump), the call falls back to a solve from rest, sets ``last_fell_back`` and runs the
+    stability test on the new branch (``last_stable``). Warm-started calls do not run the
+    test (see :meth:`check_stability`).
     """
 
     def __init__(self, robot: TubeRobot, *, tol: float = 1e-12, max_iter: int = 30) -> None:
@@ -526,6 +528,11 @@ class TubeLoopSolver:
         self._group = np.zeros(robot.n_tubes, dtype=np.int64)
         for k, grp in enumerate(robot.translation_groups):
             self._group[list(grp)] = k
+        #: True when the last call's warm start failed and it re-solved from rest.
+        self.last_fell_back = False
+        #: Stability verdict of the branch, updated on every solve from rest (the first
+        #: call, after a fallback); warm-started calls stay on the same branch.
+        self.last_stable: bool | None = None
         self.last_status = -1
         self.last_iterations = 0
         self.last_passes = 0
@@ -588,6 +595,12 @@ class TubeLoopSolver:
             K.rebase(self._x, self._RL0)
             _, tip, _, _, _ = pb.run(self._x, self._RL0)
             self._tip[:] = tip
+            # A failed warm start means the followed branch ended (a fold: the robot
+            # snapped) or the joints jumped: check the new branch once (a few ms).
+            self.last_fell_back = self._have
+            self.last_stable = _stability(pb, self._x, self._RL0)[0]
+        else:
+            self.last_fell_back = False
         self._have = True
         self.last_status = st
         self.last_iterations = it
