@@ -508,8 +508,8 @@ class TubeLoopSolver:
     Each call reuses the previous tip frame, tube angles and (Broyden-updated)
     Jacobian. If the warm start fails (the followed branch ended: a snap, or a large joint
     jump), the call falls back to a solve from rest, sets ``last_fell_back`` and runs the
-    stability test on the new branch (``last_stable``). Warm-started calls do not run the
-    test (see :meth:`check_stability`).
+    stability test on the new branch (``last_stable``). Warm-started calls, the first call
+    and the first call after :meth:`reset` do not run it (see :meth:`check_stability`).
     """
 
     def __init__(self, robot: TubeRobot, *, tol: float = 1e-12, max_iter: int = 30) -> None:
@@ -530,8 +530,8 @@ class TubeLoopSolver:
             self._group[list(grp)] = k
         #: True when the last call's warm start failed and it re-solved from rest.
         self.last_fell_back = False
-        #: Stability verdict of the branch, updated on every solve from rest (the first
-        #: call, after a fallback); warm-started calls stay on the same branch.
+        #: Stability verdict of the new branch after a fallback (None after the first call
+        #: or reset(): call check_stability()); warm-started calls stay on the same branch.
         self.last_stable: bool | None = None
         self.last_status = -1
         self.last_iterations = 0
@@ -598,7 +598,7 @@ class TubeLoopSolver:
             # A failed warm start means the followed branch ended (a fold: the robot
             # snapped) or the joints jumped: check the new branch once (a few ms).
             self.last_fell_back = self._have
-            self.last_stable = _stability(pb, self._x, self._RL0)[0]
+            self.last_stable = _stability(pb, self._x, self._RL0)[0] if self._have else None
         else:
             self.last_fell_back = False
         self._have = True
