@@ -892,17 +892,39 @@ def joints_ok(beta, length, group, tol):  # type: ignore[no-untyped-def]
 @njit(cache=True)
 def loop_step(x, RL0, J, have_J, alpha, beta, F, M, kb, kt, length, sec_a, sec_b, sec_u, nsec,
               lin_density, f_dist, gravity, h_max, seg_s, seg_n, seg_pres, seg_u, seg_f,
-              no_ref, tol, max_iter, res, tip):  # type: ignore[no-untyped-def]
+              no_ref, tol, max_iter, res, tip, alpha_prev):  # type: ignore[no-untyped-def]
     """One warm-started control-loop solve in a single compiled call.
 
-    Builds the grid, runs :func:`newton` from ``(x, R_L0, J)`` and, on success, folds ω
-    into ``R_L0``. Returns ``(status, iterations, passes, n_segments)``; ``tip`` holds the
-    tip position/frame of the solution.
+    Builds the grid, predicts the change of the unknowns due to the change of the actuator
+    angles (the residual depends on α only through ``−α`` in the transmission rows, so
+    ``δx = J⁻¹ [0; δα]`` costs no pass), runs :func:`newton` from ``(x, R_L0, J)`` and, on
+    success, folds ω into ``R_L0`` and stores α in ``alpha_prev``. Returns
+    ``(status, iterations, passes, n_segments)``; ``tip`` holds the tip of the solution.
     """
+    n = x.shape[0]
+    N = n - 3
+    rhs = np.zeros(n)
+    moved = False
+    for i in range(N):
+        rhs[3 + i] = alpha[i] - alpha_prev[i]
+        if rhs[3 + i] != 0.0:
+            moved = True
+    if moved:
+        dx = np.empty(n)
+        if lu_solve(J, rhs, dx):
+            big = 0.0
+            for a in range(n):
+                if abs(dx[a]) > big:
+                    big = abs(dx[a])
+            if big < 0.5:  # only small, trustworthy predictions
+                for a in range(n):
+                    x[a] += dx[a]
     ns = build_segments(beta, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist, gravity,
                         h_max, seg_s, seg_n, seg_pres, seg_u, seg_f, no_ref, 0)
     st, it, passes, rn = newton(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres,
                                 seg_u, seg_f, ns, J, have_J, tol, max_iter, res, tip)
     if st == STATUS_CONVERGED:
         rebase(x, RL0)
+        for i in range(N):
+            alpha_prev[i] = alpha[i]
     return st, it, passes, ns

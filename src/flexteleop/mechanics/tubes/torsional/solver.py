@@ -525,6 +525,7 @@ class TubeLoopSolver:
         self._res = np.empty(n)
         self._tip = np.empty(K.TIP_WIDTH)
         self._zero = np.zeros(3)
+        self._alpha_prev = np.zeros(robot.n_tubes)
         self._group = np.zeros(robot.n_tubes, dtype=np.int64)
         for k, grp in enumerate(robot.translation_groups):
             self._group[list(grp)] = k
@@ -582,7 +583,7 @@ class TubeLoopSolver:
                 self._x, self._RL0, self._J, True, pb.alpha, pb.beta, pb.F, pb.M, pb.kb,
                 pb.kt, pb.length, pb.sec_a, pb.sec_b, pb.sec_u, pb.nsec, pb.lin_density,
                 pb.f_dist, pb.gravity, pb.h, pb.seg_s, pb.seg_n, pb.seg_p, pb.seg_u, pb.seg_f,
-                pb._no_ref, self.tol, self.max_iter, self._res, self._tip)
+                pb._no_ref, self.tol, self.max_iter, self._res, self._tip, self._alpha_prev)
         if st != K.STATUS_CONVERGED:
             pb.set(a, b, F, self._zero)
             x, RL0, st, it, passes, rn = _solve_cold(pb, self.tol, self.max_iter, self._J)
@@ -592,6 +593,7 @@ class TubeLoopSolver:
                                        f"(residual {rn:.3g} rad)")
             self._x[:] = x
             self._RL0[:] = RL0
+            self._alpha_prev[:] = a
             K.rebase(self._x, self._RL0)
             _, tip, _, _, _ = pb.run(self._x, self._RL0)
             self._tip[:] = tip
