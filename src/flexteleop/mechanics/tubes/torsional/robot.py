@@ -460,7 +460,38 @@ class TubeRobot:
               *, distributed_force_N_per_m: ArrayLike | None = None,
               gravity_m_s2: ArrayLike | None = None, tol: float = 1e-12,
               raise_on_failure: bool = True) -> TubeSolution:
-        """Static equilibrium under load (see :func:`~.solver.solve_tubes`)."""
+        """Static equilibrium under load (same as :func:`~.solver.solve_tubes`).
+
+        Parameters
+        ----------
+        rotations_rad : array_like, shape (N,), rad
+            Actuator rotations α_i about the base z axis, innermost first.
+        translations_m : array_like, shape (N,), m
+            Actuator positions β_i <= 0 (tube i occupies [β_i, β_i + L_i]).
+        tip_force_N, tip_moment_Nm : array_like, shape (3,), optional
+            Dead force (N) and moment (N·m) on the innermost tube's tip, base frame.
+        distributed_force_N_per_m : array_like, shape (3,), optional
+            Uniform dead load along the exposed backbone, N/m, base frame.
+        gravity_m_s2 : array_like, shape (3,), optional
+            Gravity, m/s², base frame.
+        tol : float
+            Boundary residual tolerance, rad.
+        raise_on_failure : bool
+            Raise on non-convergence (default) or return ``converged=False``.
+
+        Returns
+        -------
+        TubeSolution
+            Backbone, tube twists, internal loads, tip pose, ``stable``; ``jacobian``
+            (6, 2N) and ``compliance`` (6, 6) computed on first access.
+
+        Raises
+        ------
+        ParameterError
+            Bad input or joints outside the limits (the message names the joint).
+        ConvergenceError
+            No equilibrium found.
+        """
         from .solver import solve_tubes
 
         return solve_tubes(self, rotations_rad, translations_m, tip_force_N, tip_moment_Nm,
@@ -469,7 +500,21 @@ class TubeRobot:
                            raise_on_failure=raise_on_failure)
 
     def solver(self, *, tol: float = 1e-12, max_iter: int = 30) -> TubeLoopSolver:
-        """A preallocated, warm-started solver for a control loop (see ``TubeLoopSolver``)."""
+        """A preallocated, warm-started solver for a control loop.
+
+        Parameters
+        ----------
+        tol : float
+            Boundary residual tolerance, rad.
+        max_iter : int
+            Newton iterations per call.
+
+        Returns
+        -------
+        TubeLoopSolver
+            ``solve(rotations_rad (N,), translations_m (N,), tip_force_N (3,))`` returns the
+            tip position (3,) in m, warm-started from the previous call.
+        """
         from .solver import TubeLoopSolver
 
         return TubeLoopSolver(self, tol=tol, max_iter=max_iter)
