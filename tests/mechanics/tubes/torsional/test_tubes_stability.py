@@ -50,10 +50,13 @@ def test_tubes_two_tube_snap_threshold(Lc: float, Ls: float) -> None:
 
     def stable(k: float) -> bool:
         robot, beta = _pair(k, Lc, Ls)
-        sol = robot.solve([0.0, np.pi], beta)
-        assert sol.converged
-        # the symmetric equilibrium ψ ≡ π: tube angles differ by π everywhere
+        # the loop solver from rest lands on the symmetric equilibrium ψ ≡ π and keeps it
+        # (robot.solve would look further for a stable one: see the test below)
+        loop = robot.solver()
+        loop.solve([0.0, np.pi], beta)
+        sol = loop.solution()
         assert np.allclose(np.diff(sol.tube_angles, axis=1), np.pi, atol=1e-8)
+        assert loop.check_stability() == sol.stable
         return sol.stable
 
     assert stable(0.98 * kc)
@@ -135,3 +138,17 @@ def test_tubes_euler_column_buckling() -> None:
         sol = robot.solve([0.0], [0.0], [0.0, 0.0, -f * Pc])
         assert sol.converged
         assert sol.stable is expect
+
+
+def test_tubes_solve_from_rest_avoids_the_unstable_branch() -> None:
+    """Supercritical pair at Δα = π: Newton from rest finds the unstable symmetric state;
+    solve() detects it and returns a stable (asymmetric) equilibrium instead."""
+    Lc, Ls = 0.06, 0.1
+    robot, beta = _pair(1.5 * _critical_kappa(Lc, Ls), Lc, Ls)
+    loop = robot.solver()
+    loop.solve([0.0, np.pi], beta)
+    assert not loop.check_stability()
+    sol = robot.solve([0.0, np.pi], beta)
+    assert sol.converged and sol.stable
+    psi_tip = sol.tube_angles[-1, 1] - sol.tube_angles[-1, 0]
+    assert abs(np.mod(psi_tip, 2 * np.pi) - np.pi) > 0.5

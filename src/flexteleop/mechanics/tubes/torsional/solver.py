@@ -166,7 +166,7 @@ def _solve_cold(pb: _Problem, tol: float, max_iter: int,
 
 
 def _solve_cold_grid(pb: _Problem, tol: float, max_iter: int,
-                     J_out: NDArray[np.float64] | None = None
+                     J_out: NDArray[np.float64] | None = None, direct: bool = True
                      ) -> tuple[NDArray[np.float64], NDArray[np.float64], int, int, int, float]:
     """Newton from rest; if that fails, continuation from the aligned, unloaded robot.
 
@@ -181,11 +181,13 @@ def _solve_cold_grid(pb: _Problem, tol: float, max_iter: int,
     alpha = pb.alpha.copy()
     x, RL0 = _cold_guess(pb)
     J = np.zeros((pb.n + 3, pb.n + 3))
-    st, it, passes, rn = pb.newton(x, RL0, J, False, tol, max_iter)
-    if J_out is not None:  # the (Broyden-updated) Jacobian, for warm starts
-        J_out[:] = J
-    if st == K.STATUS_CONVERGED:
-        return x, RL0, st, it, passes, rn
+    st, it, passes, rn = K.STATUS_MAX_ITER, 0, 0, np.inf
+    if direct:
+        st, it, passes, rn = pb.newton(x, RL0, J, False, tol, max_iter)
+        if J_out is not None:  # the (Broyden-updated) Jacobian, for warm starts
+            J_out[:] = J
+        if st == K.STATUS_CONVERGED:
+            return x, RL0, st, it, passes, rn
     total_it, total_p = it, passes
     a0 = np.full(pb.n, alpha[0])
     # Shortest relative rotations first (α_i − α_1 wrapped into [−π, π)): 2π turns of an
@@ -487,6 +489,14 @@ def solve_tubes(robot: TubeRobot, rotations_rad: ArrayLike, translations_m: Arra
         raise ConvergenceError(f"tube solve failed: {_STATUS_TEXT[st]} "
                                f"(residual {rn:.3g} rad after {it} iterations)")
     sol = _make_solution(pb, x, RL0, st, it, passes, rn)
+    if sol.converged and not sol.stable:
+        # Newton from rest landed on an unstable branch: look for the stable equilibrium
+        # connected to the aligned robot by continuation, and keep it if it is stable.
+        x2, RL2, st2, it2, p2, rn2 = _solve_cold_grid(pb, tol, int(max_iter), direct=False)
+        if st2 == K.STATUS_CONVERGED:
+            sol2 = _make_solution(pb, x2, RL2, st2, it + it2, passes + p2, rn2)
+            if sol2.stable:
+                sol = sol2
     if not sol.converged and raise_on_failure:
         raise ConvergenceError(f"tube solve failed: {sol.message}")
     return sol
