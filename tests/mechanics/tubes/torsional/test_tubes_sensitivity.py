@@ -28,9 +28,12 @@ F0 = np.array([0.02, -0.01, 0.03])
 M0 = np.array([1e-4, -2e-4, 3e-4])
 
 
-def test_tubes_jacobian_and_compliance_match_finite_differences() -> None:
+@pytest.mark.parametrize("gravity", [[0.0, -9.81, 0.0], None])
+def test_tubes_jacobian_and_compliance_match_finite_differences(gravity) -> None:  # type: ignore[no-untyped-def]
+    """With gravity every column is a pass; without, the ω columns are assembled from
+    the load columns (kernel shortcut): both must match differences of full solves."""
     robot = _robot()
-    kw = {"gravity_m_s2": [0.0, -9.81, 0.0]}
+    kw = {"gravity_m_s2": gravity}
     s0 = robot.solve(A0, B0, F0, M0, **kw)
 
     def y(a, b, f, m):  # type: ignore[no-untyped-def]

@@ -810,7 +810,18 @@ def sensitivities(x, RL0, alpha, beta, F, M, kb, kt, length, sec_a, sec_b, sec_u
     Rp = np.empty((3, 3))
     v = np.empty(3)
     xp = x.copy()
+    # Without distributed loads the tip frame enters a pass only through the tip loads
+    # expressed in it and through explicit factors R_L: the ω columns then follow from
+    # the load columns (no pass; see the end). Requires ω = 0 (rebased x).
+    no_dist = True
+    for a in range(3):
+        if f_dist[a] != 0.0 or gravity[a] != 0.0:
+            no_dist = False
+    if x[0] != 0.0 or x[1] != 0.0 or x[2] != 0.0:
+        no_dist = False
     for c in range(n):
+        if no_dist and c < 3:
+            continue
         xp[c] = x[c] + eps
         run_pass(xp, RL0, alpha, beta, F, M, kb, kt, seg_s2, seg_n2, seg_p2, seg_u2, seg_f2,
                  ns, rp, tp, False, dummy)
@@ -866,6 +877,45 @@ def sensitivities(x, RL0, alpha, beta, F, M, kb, kt, length, sec_a, sec_b, sec_u
         tip_rotvec_delta(Rp, R0t, de, v)
         for a in range(3):
             Yq[3 + a, c] = v[a]
+    if no_dist:
+        # ω_k rotates R_L to R_L (I + [e_k]×): the same pass as the load change
+        # δF = −a_k × F, δM = −a_k × M (a_k = R_L e_k), plus the explicit factors:
+        # δ log(R_L G(0)) = a_k (G(0) = R_Lᵀ at the solution), δp_tip = a_k × p_tip,
+        # δφ_tip = a_k.
+        for k in range(3):
+            ak = np.empty(3)
+            for a in range(3):
+                ak[a] = RL0[a, k]
+            dF = np.empty(3)
+            dM = np.empty(3)
+            dF[0] = -(ak[1] * F[2] - ak[2] * F[1])
+            dF[1] = -(ak[2] * F[0] - ak[0] * F[2])
+            dF[2] = -(ak[0] * F[1] - ak[1] * F[0])
+            dM[0] = -(ak[1] * M[2] - ak[2] * M[1])
+            dM[1] = -(ak[2] * M[0] - ak[0] * M[2])
+            dM[2] = -(ak[0] * M[1] - ak[1] * M[0])
+            for a in range(n):
+                t = 0.0
+                for j in range(3):
+                    t += Rq[a, N + j] * dF[j] + Rq[a, N + 3 + j] * dM[j]
+                Jx[a, k] = t
+            for a in range(3):
+                Jx[a, k] += ak[a]
+            pt = np.empty(3)
+            for a in range(3):
+                pt[a] = t0[TIP_P + a]
+            cr = np.empty(3)
+            cr[0] = ak[1] * pt[2] - ak[2] * pt[1]
+            cr[1] = ak[2] * pt[0] - ak[0] * pt[2]
+            cr[2] = ak[0] * pt[1] - ak[1] * pt[0]
+            for a in range(6):
+                t = 0.0
+                for j in range(3):
+                    t += Yq[a, N + j] * dF[j] + Yq[a, N + 3 + j] * dM[j]
+                Yx[a, k] = t
+            for a in range(3):
+                Yx[a, k] += cr[a]
+                Yx[3 + a, k] += ak[a]
 
 
 @njit(cache=True)

@@ -356,6 +356,11 @@ def _sensitivity(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64]
                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     n = pb.n + 3
     N = pb.n
+    # ω = 0 (fold it into R_L0): the kernel's shortcut for the ω columns needs it, and the
+    # implicit-function derivatives do not depend on the parametrisation
+    x = x.copy()
+    RL0 = RL0.copy()
+    K.rebase(x, RL0)
     Jx = np.empty((n, n))
     Yx = np.empty((6, n))
     Rq = np.empty((n, N + 6))
