@@ -13,7 +13,10 @@ def test_tubes_torsion_figure(tmp_path) -> None:  # type: ignore[no-untyped-def]
     for cols in (res.table, *res.extra_tables.values()):
         for k in cols:
             assert k.endswith(("_rad", "_m")), k
-    from flexteleop.io import write_csv
+    try:
+        from flexteleop.files import write_csv
+    except ImportError:  # layout before the package reorganisation
+        from flexteleop.io import write_csv
 
     write_csv(tmp_path / "t.csv", res.table)  # units and finiteness enforced
     s = res.summary

@@ -7,6 +7,20 @@ import pytest
 
 from flexteleop.mechanics.tubes.torsional import PrecurvedSection, Tube, TubeRobot
 
+# The rod solver and the torsion-free pair moved in the package reorganisation
+# (flexteleop.rod -> flexteleop.mechanics.rod, flexteleop.ctr -> ...mechanics.tubes.pair,
+# ctr.Tube -> PairTube): accept either layout.
+try:
+    from flexteleop.mechanics.rod import PiecewiseConstantCurvature, Rod, solve_rod
+except ImportError:  # pragma: no cover - layout before the reorganisation
+    from flexteleop.rod import PiecewiseConstantCurvature, Rod, solve_rod
+try:
+    from flexteleop.mechanics.tubes.pair import JointLimits, TubePair, forward_kinematics
+    from flexteleop.mechanics.tubes.pair import PairTube as CtrTube
+except ImportError:  # pragma: no cover - layout before the reorganisation
+    from flexteleop.ctr import JointLimits, TubePair, forward_kinematics
+    from flexteleop.ctr import Tube as CtrTube
+
 
 def _tube(L=0.163, pl=0.05, u=(10.0, 3.0), ro=0.000762, ri=0.00065, **kw):  # type: ignore[no-untyped-def]
     return Tube.with_precurved_tip(outer_radius_m=ro, inner_radius_m=ri, length_m=L,
@@ -20,8 +34,6 @@ def _rz(a: float) -> np.ndarray:
 
 
 def _rod_for(t: Tube, exposed: float, n_nodes: int):  # type: ignore[no-untyped-def]
-    from flexteleop.rod import PiecewiseConstantCurvature, Rod
-
     ux, uy = t.sections[0].precurvature_per_m
     k = np.array([t.bending_stiffness, t.bending_stiffness, t.torsional_stiffness])
     start = exposed - t.sections[0].length_m
@@ -33,8 +45,6 @@ def _rod_for(t: Tube, exposed: float, n_nodes: int):  # type: ignore[no-untyped-
 @pytest.mark.parametrize("alpha", [0.0, 0.3, -2.0])
 def test_tubes_one_tube_matches_rod_solver(alpha: float) -> None:
     """β = 0: the tube is the rod of flexteleop.rod with base frame R_z(α)."""
-    from flexteleop.rod import solve_rod
-
     t = _tube()
     F = np.array([0.05, -0.03, 0.02])
     M = np.array([1e-3, 2e-3, -1.5e-3])
@@ -51,8 +61,6 @@ def test_tubes_one_tube_matches_rod_solver(alpha: float) -> None:
 
 def test_tubes_one_tube_transmission_twist() -> None:
     """β < 0: the rod's base angle is α − β m_z(0)/GJ (straight transmission, eq. of docs)."""
-    from flexteleop.rod import solve_rod
-
     t = _tube()
     beta = -0.05
     alpha = 0.4
@@ -73,9 +81,6 @@ def test_tubes_one_tube_transmission_twist() -> None:
 
 def test_tubes_stiff_torsion_reproduces_ctr_kinematics() -> None:
     """GJ -> inf, equal lengths: the torsion-free pair of eqs. 12-13 (flexteleop.ctr)."""
-    from flexteleop.ctr import JointLimits, TubePair, forward_kinematics
-    from flexteleop.ctr import Tube as CtrTube
-
     L, ell = 0.2, 0.08  # total length, exposed (all precurved) length
     k1, k2 = 12.0, 9.0
     theta = (0.7, -1.9)
