@@ -137,3 +137,16 @@ def test_tubes_cli_ik(capsys) -> None:  # type: ignore[no-untyped-def]
     assert code == 1 and "nearest point" in err
     code, out, _ = _run(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.5", "--nearest", "--json")
     assert code == 0 and not json.loads(out)["reached"]
+
+
+def test_tubes_ik_under_load_round_trips() -> None:
+    from flexteleop.mechanics.tubes.torsional.ik import inverse_kinematics_tubes
+
+    robot = TubeRobot.from_toml("fig5")
+    F = [0.0, 0.03, -0.02]
+    target = [0.015, -0.01, 0.16]
+    res = inverse_kinematics_tubes(robot, target, tip_force_N=F, tol=1e-7)
+    assert res.reached and res.tip_error_m <= 1e-7
+    robot.check_joints(res.rotations_rad, res.translations_m)  # inside the limits
+    sol = robot.solve(res.rotations_rad, res.translations_m, F)
+    assert np.linalg.norm(sol.tip_position_m - target) <= 1e-7
