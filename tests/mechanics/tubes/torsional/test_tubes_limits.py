@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from flexteleop.mechanics.rod import PiecewiseConstantCurvature, Rod, solve_rod
+from flexteleop.mechanics.tubes.pair import JointLimits, TubePair, forward_kinematics
+from flexteleop.mechanics.tubes.pair import PairTube as CtrTube
 from flexteleop.mechanics.tubes.torsional import PrecurvedSection, Tube, TubeRobot
 
 
@@ -20,8 +23,6 @@ def _rz(a: float) -> np.ndarray:
 
 
 def _rod_for(t: Tube, exposed: float, n_nodes: int):  # type: ignore[no-untyped-def]
-    from flexteleop.mechanics.rod import PiecewiseConstantCurvature, Rod
-
     ux, uy = t.sections[0].precurvature_per_m
     k = np.array([t.bending_stiffness, t.bending_stiffness, t.torsional_stiffness])
     start = exposed - t.sections[0].length_m
@@ -33,8 +34,6 @@ def _rod_for(t: Tube, exposed: float, n_nodes: int):  # type: ignore[no-untyped-
 @pytest.mark.parametrize("alpha", [0.0, 0.3, -2.0])
 def test_tubes_one_tube_matches_rod_solver(alpha: float) -> None:
     """β = 0: the tube is the rod of flexteleop.mechanics.rod with base frame R_z(α)."""
-    from flexteleop.mechanics.rod import solve_rod
-
     t = _tube()
     F = np.array([0.05, -0.03, 0.02])
     M = np.array([1e-3, 2e-3, -1.5e-3])
@@ -51,8 +50,6 @@ def test_tubes_one_tube_matches_rod_solver(alpha: float) -> None:
 
 def test_tubes_one_tube_transmission_twist() -> None:
     """β < 0: the rod's base angle is α − β m_z(0)/GJ (straight transmission, eq. of docs)."""
-    from flexteleop.mechanics.rod import solve_rod
-
     t = _tube()
     beta = -0.05
     alpha = 0.4
@@ -72,10 +69,7 @@ def test_tubes_one_tube_transmission_twist() -> None:
 
 
 def test_tubes_stiff_torsion_reproduces_ctr_kinematics() -> None:
-    """GJ -> inf, equal lengths: the torsion-free pair of eqs. 12-13 (flexteleop.mechanics.tubes.pair)."""
-    from flexteleop.mechanics.tubes.pair import JointLimits, TubePair, forward_kinematics
-    from flexteleop.mechanics.tubes.pair import PairTube as CtrTube
-
+    """GJ -> inf, equal lengths: the torsion-free pair of eqs. 12-13 (mechanics.tubes.pair)."""
     L, ell = 0.2, 0.08  # total length, exposed (all precurved) length
     k1, k2 = 12.0, 9.0
     theta = (0.7, -1.9)

@@ -50,10 +50,13 @@ def test_tubes_two_tube_snap_threshold(Lc: float, Ls: float) -> None:
 
     def stable(k: float) -> bool:
         robot, beta = _pair(k, Lc, Ls)
-        sol = robot.solve([0.0, np.pi], beta)
-        assert sol.converged
-        # the symmetric equilibrium ψ ≡ π: tube angles differ by π everywhere
+        # the loop solver from rest lands on the symmetric equilibrium ψ ≡ π and keeps it
+        # (robot.solve would look further for a stable one: see the test below)
+        loop = robot.solver()
+        loop.solve([0.0, np.pi], beta)
+        sol = loop.solution()
         assert np.allclose(np.diff(sol.tube_angles, axis=1), np.pi, atol=1e-8)
+        assert loop.check_stability() == sol.stable
         return sol.stable
 
     assert stable(0.98 * kc)
@@ -87,8 +90,11 @@ def test_tubes_relative_rotation_curve_and_snap() -> None:
     loop = robot.solver()
     dal = np.linspace(0.0, 2 * np.pi, 121)
     psi_tip = []
+    fell_back, stable_after = [], []
     for d in dal:
         loop.solve([0.0, d], beta)
+        fell_back.append(loop.last_fell_back)
+        stable_after.append(loop.last_stable)
         sol = loop.solution()
         psi_tip.append(sol.tube_angles[-1, 1] - sol.tube_angles[-1, 0])
     psi = np.array(psi_tip)
@@ -97,6 +103,8 @@ def test_tubes_relative_rotation_curve_and_snap() -> None:
         assert _closed_form_curve(p, c, Lc, Ls) == pytest.approx(d, abs=1e-8)
     jump = np.argmax(np.abs(np.diff(psi)))
     assert abs(psi[jump + 1] - psi[jump]) > 1.0  # the snap
+    assert fell_back[jump + 1] and stable_after[jump + 1]  # detected, new branch stable
+    assert not any(fell_back[1:jump + 1])
     # the fold: largest Δα on the lower branch (ψ_L < π) of the closed-form curve
     grid = np.linspace(0.5, np.pi - 1e-3, 400)
     curve = np.array([_closed_form_curve(p, c, Lc, Ls) for p in grid])
@@ -130,3 +138,17 @@ def test_tubes_euler_column_buckling() -> None:
         sol = robot.solve([0.0], [0.0], [0.0, 0.0, -f * Pc])
         assert sol.converged
         assert sol.stable is expect
+
+
+def test_tubes_solve_from_rest_avoids_the_unstable_branch() -> None:
+    """Supercritical pair at Δα = π: Newton from rest finds the unstable symmetric state;
+    solve() detects it and returns a stable (asymmetric) equilibrium instead."""
+    Lc, Ls = 0.06, 0.1
+    robot, beta = _pair(1.5 * _critical_kappa(Lc, Ls), Lc, Ls)
+    loop = robot.solver()
+    loop.solve([0.0, np.pi], beta)
+    assert not loop.check_stability()
+    sol = robot.solve([0.0, np.pi], beta)
+    assert sol.converged and sol.stable
+    psi_tip = sol.tube_angles[-1, 1] - sol.tube_angles[-1, 0]
+    assert abs(np.mod(psi_tip, 2 * np.pi) - np.pi) > 0.5

@@ -166,7 +166,7 @@ def _solve_cold(pb: _Problem, tol: float, max_iter: int,
 
 
 def _solve_cold_grid(pb: _Problem, tol: float, max_iter: int,
-                     J_out: NDArray[np.float64] | None = None
+                     J_out: NDArray[np.float64] | None = None, direct: bool = True
                      ) -> tuple[NDArray[np.float64], NDArray[np.float64], int, int, int, float]:
     """Newton from rest; if that fails, continuation from the aligned, unloaded robot.
 
@@ -181,11 +181,13 @@ def _solve_cold_grid(pb: _Problem, tol: float, max_iter: int,
     alpha = pb.alpha.copy()
     x, RL0 = _cold_guess(pb)
     J = np.zeros((pb.n + 3, pb.n + 3))
-    st, it, passes, rn = pb.newton(x, RL0, J, False, tol, max_iter)
-    if J_out is not None:  # the (Broyden-updated) Jacobian, for warm starts
-        J_out[:] = J
-    if st == K.STATUS_CONVERGED:
-        return x, RL0, st, it, passes, rn
+    st, it, passes, rn = K.STATUS_MAX_ITER, 0, 0, np.inf
+    if direct:
+        st, it, passes, rn = pb.newton(x, RL0, J, False, tol, max_iter)
+        if J_out is not None:  # the (Broyden-updated) Jacobian, for warm starts
+            J_out[:] = J
+        if st == K.STATUS_CONVERGED:
+            return x, RL0, st, it, passes, rn
     total_it, total_p = it, passes
     a0 = np.full(pb.n, alpha[0])
     # Shortest relative rotations first (α_i − α_1 wrapped into [−π, π)): 2π turns of an
@@ -354,6 +356,11 @@ def _sensitivity(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64]
                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     n = pb.n + 3
     N = pb.n
+    # ω = 0 (fold it into R_L0): the kernel's shortcut for the ω columns needs it, and the
+    # implicit-function derivatives do not depend on the parametrisation
+    x = x.copy()
+    RL0 = RL0.copy()
+    K.rebase(x, RL0)
     Jx = np.empty((n, n))
     Yx = np.empty((6, n))
     Rq = np.empty((n, N + 6))
@@ -487,6 +494,14 @@ def solve_tubes(robot: TubeRobot, rotations_rad: ArrayLike, translations_m: Arra
         raise ConvergenceError(f"tube solve failed: {_STATUS_TEXT[st]} "
                                f"(residual {rn:.3g} rad after {it} iterations)")
     sol = _make_solution(pb, x, RL0, st, it, passes, rn)
+    if sol.converged and not sol.stable:
+        # Newton from rest landed on an unstable branch: look for the stable equilibrium
+        # connected to the aligned robot by continuation, and keep it if it is stable.
+        x2, RL2, st2, it2, p2, rn2 = _solve_cold_grid(pb, tol, int(max_iter), direct=False)
+        if st2 == K.STATUS_CONVERGED:
+            sol2 = _make_solution(pb, x2, RL2, st2, it + it2, passes + p2, rn2)
+            if sol2.stable:
+                sol = sol2
     if not sol.converged and raise_on_failure:
         raise ConvergenceError(f"tube solve failed: {sol.message}")
     return sol
@@ -506,8 +521,10 @@ class TubeLoopSolver:
     Notes
     -----
     Each call reuses the previous tip frame, tube angles and (Broyden-updated)
-    Jacobian. If the warm start fails, the call falls back to a solve from rest. The
-    stability test is not run per call (see :meth:`check_stability`).
+    Jacobian. If the warm start fails (the followed branch ended: a snap, or a large joint
+    jump), the call falls back to a solve from rest, sets ``last_fell_back`` and runs the
+    stability test on the new branch (``last_stable``). Warm-started calls, the first call
+    and the first call after :meth:`reset` do not run it (see :meth:`check_stability`).
     """
 
     def __init__(self, robot: TubeRobot, *, tol: float = 1e-12, max_iter: int = 30) -> None:
@@ -523,9 +540,15 @@ class TubeLoopSolver:
         self._res = np.empty(n)
         self._tip = np.empty(K.TIP_WIDTH)
         self._zero = np.zeros(3)
+        self._alpha_prev = np.zeros(robot.n_tubes)
         self._group = np.zeros(robot.n_tubes, dtype=np.int64)
         for k, grp in enumerate(robot.translation_groups):
             self._group[list(grp)] = k
+        #: True when the last call's warm start failed and it re-solved from rest.
+        self.last_fell_back = False
+        #: Stability verdict of the new branch after a fallback (None after the first call
+        #: or reset(): call check_stability()); warm-started calls stay on the same branch.
+        self.last_stable: bool | None = None
         self.last_status = -1
         self.last_iterations = 0
         self.last_passes = 0
@@ -575,7 +598,7 @@ class TubeLoopSolver:
                 self._x, self._RL0, self._J, True, pb.alpha, pb.beta, pb.F, pb.M, pb.kb,
                 pb.kt, pb.length, pb.sec_a, pb.sec_b, pb.sec_u, pb.nsec, pb.lin_density,
                 pb.f_dist, pb.gravity, pb.h, pb.seg_s, pb.seg_n, pb.seg_p, pb.seg_u, pb.seg_f,
-                pb._no_ref, self.tol, self.max_iter, self._res, self._tip)
+                pb._no_ref, self.tol, self.max_iter, self._res, self._tip, self._alpha_prev)
         if st != K.STATUS_CONVERGED:
             pb.set(a, b, F, self._zero)
             x, RL0, st, it, passes, rn = _solve_cold(pb, self.tol, self.max_iter, self._J)
@@ -585,9 +608,16 @@ class TubeLoopSolver:
                                        f"(residual {rn:.3g} rad)")
             self._x[:] = x
             self._RL0[:] = RL0
+            self._alpha_prev[:] = a
             K.rebase(self._x, self._RL0)
             _, tip, _, _, _ = pb.run(self._x, self._RL0)
             self._tip[:] = tip
+            # A failed warm start means the followed branch ended (a fold: the robot
+            # snapped) or the joints jumped: check the new branch once (a few ms).
+            self.last_fell_back = self._have
+            self.last_stable = _stability(pb, self._x, self._RL0)[0] if self._have else None
+        else:
+            self.last_fell_back = False
         self._have = True
         self.last_status = st
         self.last_iterations = it
