@@ -43,13 +43,39 @@ STATUS_MAX_ITER = 1
 STATUS_NONFINITE = 2
 STATUS_UNDER_RESOLVED = 3
 STATUS_SINGULAR = 4
+STATUS_BRANCH_LOST = 5
+STATUS_JUMPED = 6
+STATUS_BAD_INPUT = 7
+
+#: Solve modes of :func:`solve_kernel`: the paper's one pass; Newton from the given tip
+#: frame (warm start, with the jump check); the branch traced from the unloaded shape.
+MODE_ONE_PASS = 0
+MODE_NEWTON = 1
+MODE_TRACE = 2
 
 #: Largest rotation allowed across one element, rad. Beyond it the fixed-step scheme is
 #: too coarse to be trusted and the solve is reported as failed (status 3).
 MAX_ROTATION_PER_ELEMENT = 0.5
 
-#: Initial tip-frame mismatch (rad) above which the exact solver uses load continuation.
-CONTINUATION_RESIDUAL = 0.5
+#: Largest shape change accepted per load-continuation step, rad: the bound
+#: Φ = ∫₀ᴸ |u_new − u_old| ds on the rotation between the frames of the two shapes at
+#: every node (and Φ·L on the distance between their nodes).
+CONTINUATION_SHAPE_STEP = 0.4
+
+#: Smallest load step of the continuation (fraction of the load) before it gives up.
+CONTINUATION_MIN_STEP = 1e-5
+
+#: Newton iterations allowed per continuation step (more: the step is halved).
+CONTINUATION_STEP_ITER = 20
+
+#: Largest tip-frame correction, rad, that a warm-started Newton solve may make from its
+#: predictor; a larger one is treated as a possible jump to another equilibrium
+#: (status 6) and ``RodSolver`` re-traces the branch from the unloaded shape.
+WARM_MAX_CORRECTION = 0.2
+
+#: Length of the ``info`` array of :func:`solve_kernel`: accepted continuation steps,
+#: rejected steps, sign changes of det J along the branch, load fraction reached.
+INFO_SIZE = 4
 
 #: LLVM fast-math flags that keep IEEE NaN/inf semantics (the blow-up checks rely on
 #: them): fused multiply-add contraction and reassociation only.
@@ -702,25 +728,190 @@ def _write_output(Gs, ws, us, uf, h, R0, p0, n, out):  # pragma: no cover - comp
         out[j, 20] = uz
 
 
+@njit(cache=True, fastmath=_FM, error_model="numpy")
+def _shape_change(us, uref, h, n):  # pragma: no cover - compiled
+    """Φ = ∫₀ᴸ |u − u_ref| ds (trapezoid on the nodes), rad.
+
+    For two frame fields with R(0) equal, R' = R[u]×, R_ref' = R_ref[u_ref]×, the matrix
+    Q = R R_refᵀ obeys Q' = [R (u − u_ref)]× Q, so the angle of R_refᵀ R at every node is
+    at most Φ, and the distance between the nodes at most Φ·L.
+    """
+    acc = 0.0
+    prev = 0.0
+    for k in range(n):
+        dx = us[k, 0] - uref[k, 0]
+        dy = us[k, 1] - uref[k, 1]
+        dz = us[k, 2] - uref[k, 2]
+        cur = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if k > 0:
+            acc += 0.5 * h * (prev + cur)
+        prev = cur
+    return acc
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _det3(J):  # pragma: no cover - compiled
+    return (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
+            - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
+            + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
+
+
 @njit(cache=True, error_model="numpy")
-def solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, RL_io, exact, tol, max_iter,
-                 fd_step, J_io, have_J_in, out):
+def _trace(uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot, tol,
+           max_iter, fd_step, RLt, Gs, ws, us, th, scratch, info):  # pragma: no cover
+    """Follow the equilibrium branch from the unloaded shape to the full load.
+
+    The load is λ (F, M, f) with λ stepped from 0 to 1; ``RL`` is the tip frame at λ = 0
+    (the unloaded rod, an exact solution there) and ``(rx, ry, rz, res)`` the residual of
+    the first trial step, λ = 1 from ``RL``. Each trial step starts from the secant
+    predictor through the last two accepted points and is corrected by :func:`_newton`.
+    A step is accepted (the branch check) only if Newton converges within
+    :data:`CONTINUATION_STEP_ITER` iterations and the shape moved by at most
+    Φ = ∫|u_new − u_old| ds <= :data:`CONTINUATION_SHAPE_STEP` rad (see
+    :func:`_shape_change`); otherwise the step is shortened. Steps grow again when the
+    correction is easy. Sign changes of det J between accepted steps (a singular point
+    of the branch: bifurcation) are counted in ``info[2]``.
+
+    Returns (iterations, n_integrations, residual, max_rot, status, stored_is_RL).
+    """
+    u_acc = np.empty((n, 3))
+    for k in range(n - 1):
+        for c in range(3):
+            u_acc[k, c] = uf[k, 0, c]
+    for c in range(3):
+        u_acc[n - 1, c] = uf[n - 2, 2, c]
+    RLa = RL.copy()
+    RLp = RL.copy()
+    Fk = np.empty(3)
+    Mk = np.empty(3)
+    ffk = ff.copy() if has_f else ff
+    tmp = np.empty((3, 3))
+    lam = 0.0
+    lam_prev = 0.0
+    dlam = 1.0
+    det_sign = -1.0  # det J at λ = 0: J = −G(0), a rotation times −1
+    it = 0
+    n_int = 0
+    status = STATUS_CONVERGED
+    stored_is_RL = True
+    have_J = False
+    first = True
+    attempts = 0
+    step_iter = min(max_iter, CONTINUATION_STEP_ITER)
+    while lam < 1.0:
+        attempts += 1
+        if attempts > 5000:
+            status = STATUS_BRANCH_LOST
+            break
+        lt = lam + dlam
+        if lt > 1.0 - 1e-12:
+            lt = 1.0
+        for c in range(3):
+            Fk[c] = lt * F[c]
+            Mk[c] = lt * M[c]
+        if has_f:
+            for e in range(ff.shape[0]):
+                for q in range(3):
+                    for c in range(3):
+                        ffk[e, q, c] = lt * ff[e, q, c]
+        ok = True
+        if not first:
+            if lam > 0.0:
+                # secant predictor on SO(3): RL_a exp(σ log(RL_pᵀ RL_a))
+                for r in range(3):
+                    for c in range(3):
+                        tmp[r, c] = RLp[0, r] * RLa[0, c] + RLp[1, r] * RLa[1, c] \
+                            + RLp[2, r] * RLa[2, c]
+                wx, wy, wz = log_so3(tmp)
+                sg = (lt - lam) / (lam - lam_prev)
+                _apply_rot(RLa, sg * wx, sg * wy, sg * wz, RL)
+            else:
+                for r in range(3):
+                    for c in range(3):
+                        RL[r, c] = RLa[r, c]
+            rx, ry, rz, max_rot, ok = _residual(uf, kinv, h, n, Fk, Mk, RL, ffk, has_f, R0,
+                                                True, Gs, ws, us, th, scratch)
+            n_int += 1
+            res = math.sqrt(rx * rx + ry * ry + rz * rz)
+        first = False
+        st = STATUS_NONFINITE
+        ki = 0
+        if ok:
+            tol_k = tol if lt == 1.0 else max(tol, 1e-7)
+            ki, kn, res, max_rot, st, stored_is_RL, have_J = _newton(
+                uf, kinv, h, n, Fk, Mk, ffk, has_f, R0, RL, J, have_J, rx, ry, rz, res,
+                max_rot, tol_k, step_iter, fd_step, RLt, Gs, ws, us, th, scratch)
+            it += ki
+            n_int += kn
+        phi = math.inf
+        if st == STATUS_CONVERGED:
+            phi = _shape_change(us, u_acc, h, n)
+        if st == STATUS_CONVERGED and phi <= CONTINUATION_SHAPE_STEP:
+            d = _det3(J)
+            if d * det_sign < 0.0:
+                info[2] += 1.0
+                det_sign = -det_sign
+            for r in range(3):
+                for c in range(3):
+                    RLp[r, c] = RLa[r, c]
+                    RLa[r, c] = RL[r, c]
+            for k in range(n):
+                for c in range(3):
+                    u_acc[k, c] = us[k, c]
+            lam_prev = lam
+            lam = lt
+            info[0] += 1.0
+            # the shape change is about proportional to the step: aim at 0.8 of the limit
+            grow = 2.0 if phi <= 0.0 else min(2.0, 0.8 * CONTINUATION_SHAPE_STEP / phi)
+            if ki > 8:
+                grow = min(grow, 1.0)
+            dlam = min(max(grow, 0.5) * (lt - lam_prev), 1.0)
+        else:
+            info[1] += 1.0
+            for r in range(3):
+                for c in range(3):
+                    RL[r, c] = RLa[r, c]
+            have_J = False
+            stored_is_RL = False
+            if st == STATUS_CONVERGED:  # converged, but the shape moved too far
+                dlam = (lt - lam) * max(0.1, min(0.5, 0.8 * CONTINUATION_SHAPE_STEP / phi))
+            else:
+                dlam = 0.5 * (lt - lam)
+            if dlam < CONTINUATION_MIN_STEP:
+                status = STATUS_BRANCH_LOST
+                break
+    info[3] = lam
+    return it, n_int, res, max_rot, status, stored_is_RL
+
+
+@njit(cache=True, error_model="numpy")
+def solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, RL_io, mode, tol, max_iter,
+                 fd_step, J_io, have_J_in, out, info):
     # pragma: no cover - compiled
     """Solve the rod, eqs. (15)–(18), for a tip load given in the base frame.
 
-    ``exact``: Newton iteration on the tip frame (3 unknowns, a rotation vector), with
-    the Jacobian of the linearised rod equations (:func:`_linear_jacobian`, or ``J_io``
-    if ``have_J_in``) and Broyden updates after each step, backtracking when the residual
-    does not decrease, re-linearisation when Broyden stalls and a forward-difference
-    Jacobian as the last resort; load continuation when the initial mismatch exceeds
-    :data:`CONTINUATION_RESIDUAL`. Otherwise the paper's one pass: the tip load is
-    expressed in ``RL_io`` (the unloaded or previous tip frame), one integration.
+    ``mode``:
+
+    * :data:`MODE_TRACE`: the equilibrium on the branch connected to the unloaded shape,
+      by load continuation from ``RL_io`` = the unloaded tip frame (:func:`_trace`).
+    * :data:`MODE_NEWTON`: Newton from ``RL_io`` (a warm start); status
+      :data:`STATUS_JUMPED` if the tip frame moved by more than
+      :data:`WARM_MAX_CORRECTION` from it.
+    * :data:`MODE_ONE_PASS`: the paper's one pass: the tip load is expressed in
+      ``RL_io`` (the unloaded or previous tip frame), one integration.
+
+    Newton's method (:func:`_newton`) iterates on the tip frame (3 unknowns, a rotation
+    vector) with the Jacobian of the linearised rod equations (:func:`_linear_jacobian`,
+    or ``J_io`` if ``have_J_in``), Broyden updates, backtracking, re-linearisation when
+    Broyden stalls and a forward-difference Jacobian as the last resort.
 
     ``RL_io`` (3, 3) is the starting tip frame and receives the final one; ``J_io``
     (3, 3) receives the last Jacobian (for warm starts). Writes ``out`` (n, 21): per
     node the frame R (9, row-major), position (3), internal force n and moment m in the
-    base frame (3 + 3) and body curvature u (3) (see :data:`OUT_COLUMNS`). Returns
-    (iterations, residual_rad, n_integrations, max_rot_per_element, status).
+    base frame (3 + 3) and body curvature u (3) (see :data:`OUT_COLUMNS`), and ``info``
+    (:data:`INFO_SIZE`,): accepted and rejected continuation steps, sign changes of
+    det J, load fraction reached. Returns (iterations, residual_rad, n_integrations,
+    max_rot_per_element, status).
     """
     Gs = np.empty((n, 3, 3))
     ws = np.empty((n, 6))
@@ -733,56 +924,39 @@ def solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, RL_io, exact, tol, max
     status = STATUS_CONVERGED
     n_int = 1
     it = 0
+    info[0] = 0.0
+    info[1] = 0.0
+    info[2] = 0.0
+    info[3] = 1.0
     rx, ry, rz, max_rot, ok = _residual(uf, kinv, h, n, F, M, RL, ff, has_f, R0, True,
                                         Gs, ws, us, th, scratch)
     res = math.sqrt(rx * rx + ry * ry + rz * rz)
     stored_is_RL = True
     if not ok:
         status = STATUS_NONFINITE
-    if exact and ok:
-        have_J = have_J_in
-        steps = 1
-        if res > CONTINUATION_RESIDUAL:
-            # Large initial mismatch: step the load up from zero (each step starts from
-            # the previous tip frame) so that Newton stays on the branch connected to
-            # the unloaded shape instead of jumping to a far equilibrium.
-            steps = min(64, int(math.ceil(res / (0.5 * CONTINUATION_RESIDUAL))))
-        Fk = np.empty(3)
-        Mk = np.empty(3)
-        ffk = ff.copy() if (has_f and steps > 1) else ff
-        for k in range(1, steps + 1):
-            a = k / steps
-            if steps > 1:
-                for c in range(3):
-                    Fk[c] = a * F[c]
-                    Mk[c] = a * M[c]
-                if has_f:
-                    for e in range(ff.shape[0]):
-                        for q in range(3):
-                            for c in range(3):
-                                ffk[e, q, c] = a * ff[e, q, c]
-                rx, ry, rz, max_rot, ok = _residual(uf, kinv, h, n, Fk, Mk, RL, ffk, has_f, R0,
-                                                    True, Gs, ws, us, th, scratch)
-                n_int += 1
-                res = math.sqrt(rx * rx + ry * ry + rz * rz)
-                if not ok:
-                    status = STATUS_NONFINITE
-                    break
-            else:
-                for c in range(3):
-                    Fk[c] = F[c]
-                    Mk[c] = M[c]
-            ki, kn, res, max_rot, status, stored_is_RL, have_J = _newton(
-                uf, kinv, h, n, Fk, Mk, ffk, has_f, R0, RL, J, have_J, rx, ry, rz, res, max_rot,
-                tol, max_iter, fd_step, RLt, Gs, ws, us, th, scratch)
-            it += ki
-            n_int += kn
-            if status != STATUS_CONVERGED:
-                stored_is_RL = stored_is_RL and k == steps
-                break
+    elif mode == MODE_NEWTON:
+        g00, g01, g02 = RL[0, 0], RL[0, 1], RL[0, 2]
+        g10, g11, g12 = RL[1, 0], RL[1, 1], RL[1, 2]
+        g20, g21, g22 = RL[2, 0], RL[2, 1], RL[2, 2]
+        it, kn, res, max_rot, status, stored_is_RL, _ = _newton(
+            uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, have_J_in, rx, ry, rz, res, max_rot,
+            tol, max_iter, fd_step, RLt, Gs, ws, us, th, scratch)
+        n_int += kn
+        # cos of the angle between the predictor and the result: (tr(Gᵀ RL) − 1) / 2
+        tr = (g00 * RL[0, 0] + g10 * RL[1, 0] + g20 * RL[2, 0]
+              + g01 * RL[0, 1] + g11 * RL[1, 1] + g21 * RL[2, 1]
+              + g02 * RL[0, 2] + g12 * RL[1, 2] + g22 * RL[2, 2])
+        if status == STATUS_CONVERGED and 0.5 * (tr - 1.0) < math.cos(WARM_MAX_CORRECTION):
+            status = STATUS_JUMPED
+    elif mode == MODE_TRACE:
+        it, kn, res, max_rot, status, stored_is_RL = _trace(
+            uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot, tol,
+            max_iter, fd_step, RLt, Gs, ws, us, th, scratch, info)
+        n_int += kn
     if not stored_is_RL:
-        _, _, _, max_rot, ok = _residual(uf, kinv, h, n, F, M, RL, ff, has_f, R0, True,
-                                         Gs, ws, us, th, scratch)
+        rx, ry, rz, max_rot, ok = _residual(uf, kinv, h, n, F, M, RL, ff, has_f, R0, True,
+                                            Gs, ws, us, th, scratch)
+        res = math.sqrt(rx * rx + ry * ry + rz * rz) if ok else math.inf
         n_int += 1
     if status == STATUS_CONVERGED and max_rot > MAX_ROTATION_PER_ELEMENT:
         status = STATUS_UNDER_RESOLVED
@@ -791,14 +965,14 @@ def solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, RL_io, exact, tol, max
 
 
 @njit(cache=True, error_model="numpy")
-def solve_packed(uf, ff, vec, out, F, M, guess, guess_prev, predict, h, has_f, exact, tol,
-                 max_iter, have_J_in):  # pragma: no cover - compiled
+def solve_packed(uf, ff, vec, out, F, M, guess, guess_prev, predict, h, has_f, mode, tol,
+                 max_iter, have_J_in, info):  # pragma: no cover - compiled
     """:func:`solve_kernel` with its small arrays packed (fewer arguments to unbox).
 
     ``vec`` (13, 3): rows F, M (overwritten from ``F``, ``M``), p0, kinv, R0 (3 rows),
     RL (3 rows, set from ``guess``, receives the final tip frame), J (3 rows, in/out).
-    ``out`` (n, 21) as in :func:`solve_kernel`. With ``predict``, the starting tip frame
-    is extrapolated linearly on SO(3) from the last two solutions,
+    ``out`` (n, 21) and ``info`` as in :func:`solve_kernel`. With ``predict``, the
+    starting tip frame is extrapolated linearly on SO(3) from the last two solutions,
     ``guess · exp(log(guess_prevᵀ guess))`` (a continuation predictor for a load that
     changes smoothly from tick to tick).
     """
@@ -821,8 +995,8 @@ def solve_packed(uf, ff, vec, out, F, M, guess, guess_prev, predict, h, has_f, e
             for c in range(3):
                 vec[7 + r, c] = guess[r, c]
     return solve_kernel(uf, vec[3], h, out.shape[0], vec[0], vec[1], ff, has_f, vec[4:7],
-                        vec[2], vec[7:10], exact, tol, max_iter, 1e-6, vec[10:13], have_J_in,
-                        out)
+                        vec[2], vec[7:10], mode, tol, max_iter, 1e-6, vec[10:13], have_J_in,
+                        out, info)
 
 
 #: Rows of the state array of :func:`solver_solve` (``RodSolver``), shape (25, 3).
@@ -834,28 +1008,43 @@ SOLVER_STATE_ROWS = 25
 
 
 @njit(cache=True, error_model="numpy")
-def solver_solve(uf, vec, out, F, M, exact):  # pragma: no cover - compiled
+def solver_solve(uf, vec, out, F, M, exact, info):  # pragma: no cover - compiled
     """One ``RodSolver`` solve: :func:`solve_packed` plus the warm-start bookkeeping.
 
     ``vec`` (:data:`SOLVER_STATE_ROWS`, 3) holds the solver's small arrays and state
     (layout above) so that a call from Python unboxes few arguments. Recomputes the
-    unloaded tip frame if it was invalidated and is needed; with warm starts, starts
-    from the previous tip frame (extrapolated after two converged solves) with the
-    previous Jacobian and records the result. Returns the kernel's 5-tuple.
+    unloaded tip frame if it was invalidated and is needed. Cold (or without warm
+    starts) the exact solve traces the branch from the unloaded shape
+    (:data:`MODE_TRACE`). With warm starts, Newton starts from the previous tip frame
+    (extrapolated after two converged solves) with the previous Jacobian
+    (:data:`MODE_NEWTON`); if that fails, or moves the tip frame by more than
+    :data:`WARM_MAX_CORRECTION` (a possible jump to another equilibrium), the branch is
+    traced from the unloaded shape instead (the counters add up). Returns the kernel's
+    5-tuple; ``info`` as in :func:`solve_kernel`.
     """
     n = out.shape[0]
     h = vec[22, 0]
     warm_start = vec[23, 0] != 0.0
     n_prev = int(vec[23, 1])
     warm = warm_start and exact and n_prev >= 1
-    if not warm and vec[24, 0] == 0.0:  # the unloaded tip frame only when it is the guess
-        unloaded_tip_frame(uf, h, n, vec[4:7], vec[19:22])
-        vec[24, 0] = 1.0
-    guess = vec[13:16] if warm else vec[19:22]
     ff = np.zeros((1, 3, 3))
-    res = solve_packed(uf, ff, vec, out, F, M, guess, vec[16:19], warm and n_prev >= 2, h,
-                       False, exact, vec[22, 1], int(vec[22, 2]),
-                       warm and vec[23, 2] != 0.0)
+    tol = vec[22, 1]
+    max_iter = int(vec[22, 2])
+    it0 = 0
+    n0 = 0
+    res = (0, 0.0, 0, 0.0, STATUS_JUMPED)
+    if warm:
+        res = solve_packed(uf, ff, vec, out, F, M, vec[13:16], vec[16:19], n_prev >= 2, h,
+                           False, MODE_NEWTON, tol, max_iter, vec[23, 2] != 0.0, info)
+        it0 = res[0]
+        n0 = res[2]
+    if not warm or (res[4] != STATUS_CONVERGED and res[4] != STATUS_UNDER_RESOLVED):
+        if vec[24, 0] == 0.0:  # the unloaded tip frame only when it is needed
+            unloaded_tip_frame(uf, h, n, vec[4:7], vec[19:22])
+            vec[24, 0] = 1.0
+        res = solve_packed(uf, ff, vec, out, F, M, vec[19:22], vec[19:22], False, h, False,
+                           MODE_TRACE if exact else MODE_ONE_PASS, tol, max_iter, False, info)
+        res = (res[0] + it0, res[1], res[2] + n0, res[3], res[4])
     if warm_start and exact:
         ok = res[4] == STATUS_CONVERGED
         if ok:
@@ -900,8 +1089,9 @@ def solve_rod_fast(u_nodes, kinv, length, F, M, R0, p0, exact, tol, max_iter, ou
     length : L, m.
     F, M : (3,) tip force (N) and moment (N·m) in the base frame.
     R0 : (3, 3) base frame; p0 : (3,) base position, m.
-    exact : True for the Newton solution, False for the paper's one pass (tip frame
-        of the unloaded rod).
+    exact : True for the equilibrium on the branch of the unloaded shape (load
+        continuation + Newton), False for the paper's one pass (tip frame of the
+        unloaded rod).
     tol : residual tolerance on the tip frame, rad; max_iter : Newton iterations.
     out : (n, 21) written in place, columns :data:`OUT_COLUMNS`: frame R (9, row-major),
         position (3) m, internal force (3) N and moment (3) N·m in the base frame, body
@@ -911,9 +1101,22 @@ def solve_rod_fast(u_nodes, kinv, length, F, M, R0, p0, exact, tol, max_iter, ou
     -------
     (iterations, residual_rad, n_integrations, max_rotation_per_element_rad, status)
     with status 0 = converged, 1 = no convergence, 2 = non-finite, 3 = under-resolved,
-    4 = singular Jacobian.
+    4 = singular Jacobian, 5 = the load continuation lost the branch (limit point),
+    7 = invalid input (non-finite or non-positive length, stiffness, tol, loads or û;
+    ``out`` then untouched). The exact solve traces the branch from the unloaded shape.
     """
     n = u_nodes.shape[0]
+    info = np.zeros(INFO_SIZE)
+    bad = not (length > 0.0 and length < math.inf) or n < 2 or not (tol > 0.0)
+    for c in range(3):
+        if not (abs(F[c]) < math.inf and abs(M[c]) < math.inf and 0.0 < kinv[c] < math.inf):
+            bad = True
+    for i in range(n):
+        for c in range(3):
+            if not (abs(u_nodes[i, c]) < math.inf):
+                bad = True
+    if bad or out.shape[0] != n:
+        return 0, math.inf, 0, 0.0, STATUS_BAD_INPUT
     uf = np.empty((n - 1, 3, 3))
     refine_nodes(u_nodes, uf)
     h = length / (n - 1)
@@ -921,5 +1124,147 @@ def solve_rod_fast(u_nodes, kinv, length, F, M, R0, p0, exact, tol, max_iter, ou
     unloaded_tip_frame(uf, h, n, R0, RLg)
     ff = np.zeros((1, 3, 3))
     J = np.zeros((3, 3))
-    return solve_kernel(uf, kinv, h, n, F, M, ff, False, R0, p0, RLg, exact, tol, max_iter,
-                        1e-6, J, False, out)
+    return solve_kernel(uf, kinv, h, n, F, M, ff, False, R0, p0, RLg,
+                        MODE_TRACE if exact else MODE_ONE_PASS, tol, max_iter, 1e-6, J, False,
+                        out, info)
+
+
+@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+def _jacobi_rhs(kx, ky, kz, ux, uy, uz, nx, ny, nz, mx, my, mz, z, o):  # pragma: no cover
+    """Linearised equilibrium (Jacobi) equations, body frame, one column z = (ξ, δm).
+
+    δu = K⁻¹ δm, ξ' = δu − u × ξ, δn = n × ξ (dead loads: the base-frame force does not
+    change), δm' = −δu × m − u × δm − e3 × δn. Written into o[0:6].
+    """
+    dux, duy, duz = kx * z[3], ky * z[4], kz * z[5]
+    cx, cy, cz = _cross(ux, uy, uz, z[0], z[1], z[2])
+    o[0] = dux - cx
+    o[1] = duy - cy
+    o[2] = duz - cz
+    dnx, dny, dnz = _cross(nx, ny, nz, z[0], z[1], z[2])
+    ax, ay, az = _cross(dux, duy, duz, mx, my, mz)
+    bx, by, bz = _cross(ux, uy, uz, z[3], z[4], z[5])
+    o[3] = -ax - bx + dny  # −e3 × δn = (δn_y, −δn_x, 0)
+    o[4] = -ay - by - dnx
+    o[5] = -az - bz
+
+
+@njit(cache=True, error_model="numpy")
+def stability_scan(out, uf, kinv, h, scale, xp):  # pragma: no cover - compiled
+    """Jacobi fields of the second variation along a solved rod, from the tip to the base.
+
+    ``out`` (n, 21) is a solved rod (:data:`OUT_COLUMNS`); ``uf`` its element
+    precurvature; ``scale`` (m/(N·m²), e.g. L / mean K) makes ``scale · p`` dimensionless.
+    Integrates (classical RK4 on the node grid; mid-element coefficients by the cubic
+    stencil of :func:`refine_nodes`) the three Jacobi fields with ξ(L) = e_j (a rotation
+    of the free tip) and the dead tip load unchanged, δm(L) = m(L) × e_j. With
+    p = δm − ½ m × ξ (the momentum conjugate to ξ of the second variation, see
+    ``docs/rod.md``), X = [ξ_j], P = [p_j] form a Lagrangian frame and
+    Z = X + i·scale·P is tracked through ψ = arg det Z, unwrapped node by node.
+
+    Writes X(0), scale·P(0) into ``xp`` (2, 3, 3). Returns (ψ(0) rad, largest change of ψ
+    between two nodes rad, smallest |det X| / |det Z| over the nodes).
+    """
+    n = out.shape[0]
+    nb = np.empty((n, 3))
+    mb = np.empty((n, 3))
+    for k in range(n):
+        for i in range(3):
+            nb[k, i] = out[k, i] * out[k, 12] + out[k, 3 + i] * out[k, 13] \
+                + out[k, 6 + i] * out[k, 14]
+            mb[k, i] = out[k, i] * out[k, 15] + out[k, 3 + i] * out[k, 16] \
+                + out[k, 6 + i] * out[k, 17]
+    nbf = np.empty((max(n - 1, 1), 3, 3))
+    mbf = np.empty((max(n - 1, 1), 3, 3))
+    refine_nodes(nb, nbf)
+    refine_nodes(mb, mbf)
+    kx, ky, kz = kinv[0], kinv[1], kinv[2]
+    z = np.zeros((3, 6))
+    for j in range(3):
+        z[j, j] = 1.0
+        ex = 1.0 if j == 0 else 0.0
+        ey = 1.0 if j == 1 else 0.0
+        ez = 1.0 if j == 2 else 0.0
+        a, b, c = _cross(mb[n - 1, 0], mb[n - 1, 1], mb[n - 1, 2], ex, ey, ez)
+        z[j, 3] = a
+        z[j, 4] = b
+        z[j, 5] = c
+    k1 = np.empty(6)
+    k2 = np.empty(6)
+    k3 = np.empty(6)
+    k4 = np.empty(6)
+    zt = np.empty(6)
+    zc = np.empty(6)
+    Zr = np.empty((3, 3))
+    Zi = np.empty((3, 3))
+    hs = -h
+    psi = 0.0
+    max_dpsi = 0.0
+    min_ratio = 1.0
+    for node in range(n - 1, -1, -1):
+        if node < n - 1:
+            e = node  # element [s_node, s_node+1], integrated from its end to its start
+            for j in range(3):
+                for q in range(6):
+                    zc[q] = z[j, q]
+                # stage coefficients: end (q=2), mid (q=1), start (q=0) of element e
+                for st in range(4):
+                    qq = 2 if st == 0 else (1 if st < 3 else 0)
+                    mx, my, mz = mbf[e, qq, 0], mbf[e, qq, 1], mbf[e, qq, 2]
+                    ux = uf[e, qq, 0] + kx * mx
+                    uy = uf[e, qq, 1] + ky * my
+                    uz = uf[e, qq, 2] + kz * mz
+                    if st == 0:
+                        for q in range(6):
+                            zt[q] = zc[q]
+                        _jacobi_rhs(kx, ky, kz, ux, uy, uz, nbf[e, qq, 0], nbf[e, qq, 1],
+                                    nbf[e, qq, 2], mx, my, mz, zt, k1)
+                    elif st == 1:
+                        for q in range(6):
+                            zt[q] = zc[q] + 0.5 * hs * k1[q]
+                        _jacobi_rhs(kx, ky, kz, ux, uy, uz, nbf[e, qq, 0], nbf[e, qq, 1],
+                                    nbf[e, qq, 2], mx, my, mz, zt, k2)
+                    elif st == 2:
+                        for q in range(6):
+                            zt[q] = zc[q] + 0.5 * hs * k2[q]
+                        _jacobi_rhs(kx, ky, kz, ux, uy, uz, nbf[e, qq, 0], nbf[e, qq, 1],
+                                    nbf[e, qq, 2], mx, my, mz, zt, k3)
+                    else:
+                        for q in range(6):
+                            zt[q] = zc[q] + hs * k3[q]
+                        _jacobi_rhs(kx, ky, kz, ux, uy, uz, nbf[e, qq, 0], nbf[e, qq, 1],
+                                    nbf[e, qq, 2], mx, my, mz, zt, k4)
+                for q in range(6):
+                    z[j, q] = zc[q] + hs / 6.0 * (k1[q] + 2.0 * (k2[q] + k3[q]) + k4[q])
+        # Z = X + i scale P, columns j, p = δm − ½ m × ξ
+        mx, my, mz = mb[node, 0], mb[node, 1], mb[node, 2]
+        for j in range(3):
+            cx, cy, cz = _cross(mx, my, mz, z[j, 0], z[j, 1], z[j, 2])
+            Zr[0, j] = z[j, 0]
+            Zr[1, j] = z[j, 1]
+            Zr[2, j] = z[j, 2]
+            Zi[0, j] = scale * (z[j, 3] - 0.5 * cx)
+            Zi[1, j] = scale * (z[j, 4] - 0.5 * cy)
+            Zi[2, j] = scale * (z[j, 5] - 0.5 * cz)
+        A = Zr + 1j * Zi
+        dz = (A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1])
+              - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
+              + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]))
+        ang = math.atan2(dz.imag, dz.real)
+        d = ang - psi
+        d -= 2.0 * math.pi * math.floor((d + math.pi) / (2.0 * math.pi))
+        psi += d
+        if abs(d) > max_dpsi:
+            max_dpsi = abs(d)
+        adz = abs(dz)
+        if adz > 0.0:
+            ratio = abs(_det3(Zr)) / adz
+            if ratio < min_ratio:
+                min_ratio = ratio
+        else:
+            min_ratio = 0.0
+    for r in range(3):
+        for c in range(3):
+            xp[0, r, c] = Zr[r, c]
+            xp[1, r, c] = Zi[r, c]
+    return psi, max_dpsi, min_ratio

@@ -29,12 +29,25 @@ Method = Literal["exact", "one_pass"]
 _METHODS = ("exact", "one_pass")
 _STATUS_TEXT = {
     K.STATUS_CONVERGED: "converged",
-    K.STATUS_MAX_ITER: "Newton iteration on the tip frame did not converge",
-    K.STATUS_NONFINITE: "the state became non-finite (load far too large for the rod?)",
+    K.STATUS_MAX_ITER: "Newton iteration on the tip frame did not converge within max_iter",
+    K.STATUS_NONFINITE: "the state became non-finite (tip_force/tip_moment/"
+    "distributed_force far too large for the rod?)",
     K.STATUS_UNDER_RESOLVED: "under-resolved: an element rotates by more than "
     f"{K.MAX_ROTATION_PER_ELEMENT} rad; increase n_nodes",
     K.STATUS_SINGULAR: "singular Jacobian in the Newton iteration",
+    K.STATUS_BRANCH_LOST: "the load continuation could not follow the equilibrium branch of "
+    "the unloaded shape (a limit point: the rod snaps, or a bifurcation)",
+    K.STATUS_JUMPED: "the warm-started Newton iteration moved the tip frame by more than "
+    f"{K.WARM_MAX_CORRECTION} rad (possible jump to another equilibrium)",
+    K.STATUS_BAD_INPUT: "invalid input",
 }
+
+#: Values of :attr:`RodSolution.status`.
+STATUSES = ("converged", "approximate", "unstable", "not_unique", "failed")
+
+#: Eigenphase distance from π (rad) below which the stability verdict is "critical":
+#: the base is (numerically) at a conjugate point, i.e. the load is a critical load.
+STABILITY_MARGIN = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,9 +71,12 @@ class RodSolution:
     curvature : ndarray, shape (n, 3), 1/m
         u(s) in the body frame.
     iterations : int
-        Newton iterations on the tip frame (0 for ``one_pass`` or a tip-frame load).
+        Newton iterations on the tip frame, all continuation steps together (0 for
+        ``one_pass`` or a tip-frame load).
     converged : bool
-        True if the residual is below ``tol`` (exact) or the pass completed (one_pass).
+        True if the returned shape is an equilibrium to within ``tol``: the tip-frame
+        residual is below ``tol`` and nothing failed. False for a one pass under load (an
+        approximation, see :attr:`status`), and for every failure.
     residual : float
         Tip-frame inconsistency, rad: the angle between the tip frame in which the
         base-frame load was expressed and the tip frame of the computed shape. The
@@ -73,6 +89,28 @@ class RodSolution:
         Number of tip-to-base integrations used (work counter).
     max_rotation_per_element : float
         Largest frame rotation across one element, rad (resolution diagnostic).
+    status : str
+        One of :data:`STATUSES`: ``"converged"`` (an equilibrium on the branch of the
+        unloaded shape, stable where assessed), ``"approximate"`` (the one pass: not an
+        equilibrium, its error is :attr:`residual`), ``"unstable"`` (an equilibrium that
+        is not a local minimum of the energy: :attr:`stability_index` > 0),
+        ``"not_unique"`` (at a critical load, or the branch crossed a bifurcation) or
+        ``"failed"`` (``converged`` is False; see :attr:`message`).
+    stable : bool or None
+        Whether the equilibrium is a strict local minimum of the potential energy (no
+        conjugate point on [0, L], see ``docs/rod.md``); None if not assessed (one pass,
+        failed solves, a dead tip moment or a tip-frame load, which are not conservative,
+        or ``check_stability=False``).
+    stability_index : int or None
+        Number of conjugate points in (0, L), with multiplicity: the number of independent
+        shape perturbations that lower the energy (0 = stable). None if not assessed.
+    n_continuation_steps : int
+        Accepted load-continuation steps of the exact solve (1 = the full load at once).
+    n_rejected_steps : int
+        Continuation steps rejected by the branch check and retried shorter.
+    n_bifurcations : int
+        Sign changes of det J between accepted continuation steps (singular points
+        crossed along the branch).
     """
 
     s: NDArray[np.float64]
@@ -88,6 +126,12 @@ class RodSolution:
     message: str
     n_integrations: int = 0
     max_rotation_per_element: float = 0.0
+    status: str = "converged"
+    stable: bool | None = None
+    stability_index: int | None = None
+    n_continuation_steps: int = 0
+    n_rejected_steps: int = 0
+    n_bifurcations: int = 0
 
     @property
     def tip_position(self) -> NDArray[np.float64]:
@@ -194,6 +238,8 @@ class RodSolver:
         max_iter: int = 50,
         warm_start: bool = False,
     ) -> None:
+        if not isinstance(rod, Rod):
+            raise ParameterError("rod", f"must be a Rod, got {type(rod).__name__}")
         self.rod = rod
         self.n = rod.n_nodes
         self.h = rod.element_length
@@ -202,8 +248,9 @@ class RodSolver:
         self.R0 = _check_rotation(
             "base_rotation", np.eye(3) if base_rotation is None else base_rotation)
         self.tol = check_positive("tol", tol)
-        self.max_iter = int(max_iter)
+        self.max_iter = _check_max_iter(max_iter)
         self.warm_start = bool(warm_start)
+        self._info = np.zeros(K.INFO_SIZE)
         self._uf = rod.element_precurvature()
         self._ff = np.zeros((1, 3, 3))
         # packed small arrays and warm-start state, rows as in K.solver_solve: F, M, p0,
@@ -275,13 +322,30 @@ class RodSolver:
         kernel's ``(iterations, residual_rad, n_integrations, max_rot_rad, status)``.
         """
         return K.solver_solve(self._uf, self._vec, self.out, tip_force,  # type: ignore[no-any-return]
-                              self._zero if tip_moment is None else tip_moment, exact)
+                              self._zero if tip_moment is None else tip_moment, exact,
+                              self._info)
 
     def tip_position(self, tip_force: ArrayLike, exact: bool = True) -> NDArray[np.float64]:
-        """Tip position (3,), m, for a base-frame tip force (3,), N; raises on failure."""
+        """Tip position (3,), m, for a base-frame tip force (3,), N; raises on failure.
+
+        The hot path: the exact solve follows the branch of the unloaded shape (load
+        continuation when cold, the warm start's jump check otherwise) but does not
+        assess stability (use :meth:`solve` or :meth:`stability` for that).
+
+        Raises
+        ------
+        ParameterError
+            ``tip_force`` not three finite numbers.
+        ConvergenceError
+            The solve failed (the message says why).
+        """
         f = np.asarray(tip_force, dtype=np.float64)
+        if f.shape != (3,):
+            raise ParameterError("tip_force", f"must have shape (3,), got {f.shape}")
         status = self.solve_raw(f, None, exact)[4]
         if status != K.STATUS_CONVERGED:
+            # only now check what could have caused it (no cost on success)
+            as_finite_array("tip_force", f, (3,))
             raise ConvergenceError(f"rod solve failed: {_STATUS_TEXT[status]}")
         return self.out_p[-1].copy()
 
@@ -293,8 +357,8 @@ class RodSolver:
         tip-frame guess. Leaves the warm-start state alone.
         """
         out = K.solve_packed(self._uf, self._ff, self._vec, self.out, self._zero, self._zero,
-                             self.R0, self.R0, False, self.h, False, False, self.tol, 0,
-                             False)
+                             self.R0, self.R0, False, self.h, False, K.MODE_ONE_PASS, self.tol,
+                             0, False, self._info)
         if out[4] != K.STATUS_CONVERGED:
             raise ConvergenceError(f"rod solve failed: {_STATUS_TEXT[out[4]]}")
         return self.out_p[-1].copy()
@@ -306,15 +370,104 @@ class RodSolver:
         *,
         method: Method = "exact",
         raise_on_failure: bool = True,
+        check_stability: bool = True,
     ) -> RodSolution:
-        """Checked solve returning a :class:`RodSolution` (see :func:`solve_rod`)."""
+        """Checked solve returning a :class:`RodSolution` (see :func:`solve_rod`).
+
+        ``check_stability`` runs the conjugate-point test on the result (:meth:`stability`;
+        about the cost of two to three passes).
+        """
         if method not in _METHODS:
             raise UnknownNameError("method", str(method), _METHODS)
         f = np.ascontiguousarray(as_finite_array("tip_force", tip_force, (3,)))
         m = None if tip_moment is None else np.ascontiguousarray(
             as_finite_array("tip_moment", tip_moment, (3,)))
         out = self.solve_raw(f, m, method == "exact")
-        return _make_solution(self.rod, out, method, self.out.copy(), raise_on_failure)
+        moment = m is not None and bool(np.any(m != 0.0))
+        return _make_solution(self.rod, out, method, self.out.copy(), raise_on_failure,
+                              self._info.copy(), self.tol, self._uf, self.kinv, self.h,
+                              check_stability, moment)
+
+    def stability(self) -> tuple[int | None, str]:
+        """Conjugate-point test of the last solve in :attr:`out` (tip force only).
+
+        Returns ``(stability_index, message)``: the number of conjugate points in
+        (0, L) (0 = a stable equilibrium), or None with the reason if it cannot be
+        assessed. Meaningful after an exact solve without a tip moment.
+        """
+        idx, msg, _ = _stability(self.out, self._uf, self.kinv, self.h, False)
+        return idx, msg
+
+
+def _check_max_iter(max_iter: object) -> int:
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)):
+        raise ParameterError("max_iter", f"must be an integer >= 0, got {max_iter!r}")
+    if int(max_iter) < 0:
+        raise ParameterError("max_iter", f"must be an integer >= 0, got {max_iter}")
+    return int(max_iter)
+
+
+def _stability(
+    packed: NDArray[np.float64],
+    uf: NDArray[np.float64],
+    kinv: NDArray[np.float64],
+    h: float,
+    moment: bool,
+) -> tuple[int | None, str, bool]:
+    """(stability index or None, message, critical) of a solved rod (docs/rod.md).
+
+    The index is the number of conjugate points in (0, L): the Jacobi fields X (rotation
+    perturbations started by a rotation of the free tip under the unchanged dead load)
+    and their conjugate momenta P span a Lagrangian plane, and X(s) is singular exactly
+    at a conjugate point. The eigenphases of U = (X + iP)(X − iP)⁻¹ (scaled P) start at 0
+    at the tip and, because K > 0 (Legendre's condition), cross π only in one direction,
+    so the number of crossings is (arg det U unwrapped along the rod − Σ eigenphases of
+    U(0)) / 2π.
+    """
+    if moment:
+        return None, "stability not assessed (a dead tip moment is not conservative)", False
+    n = packed.shape[0]
+    length = h * (n - 1)
+    # Scale of the momenta: 1/sqrt(K q), q the load scale of the Jacobi equations, so that
+    # the phases turn by about h·sqrt(q/K) per element (well resolved, see max_dpsi).
+    k_mean = 1.0 / float(np.mean(kinv))
+    q = max(k_mean / length**2, float(np.abs(packed[:, 12:15]).sum(axis=1).max())
+            + float(np.abs(packed[:, 15:18]).sum(axis=1).max()
+                    * np.abs(packed[:, 18:21]).sum(axis=1).max()))
+    scale = 1.0 / math.sqrt(k_mean * q)
+    xp = np.empty((2, 3, 3))
+    psi, max_dpsi, _ = K.stability_scan(packed, uf, kinv, h, scale, xp)
+    if not (np.isfinite(psi) and np.all(np.isfinite(xp))):
+        return None, "stability not assessed (non-finite Jacobi fields)", False
+    if max_dpsi > 1.0:
+        return None, ("stability not assessed: the grid is too coarse for the Jacobi fields "
+                      "(increase n_nodes)"), False
+    X, P = xp[0], xp[1]
+    sym = np.abs(X.T @ P - P.T @ X).max()
+    if sym > 1e-6 * max(1.0, float(np.abs(X).max() * np.abs(P).max())):
+        return None, ("stability not assessed: the Jacobi fields lost their Lagrangian "
+                      f"symmetry ({sym:.2g}); increase n_nodes"), False
+    Z = X + 1j * P
+    try:
+        U = Z @ np.linalg.inv(Z.conj())
+    except np.linalg.LinAlgError:  # pragma: no cover - Z is never singular (Lagrangian)
+        return None, "stability not assessed (singular Jacobi frame)", False
+    theta = np.angle(np.linalg.eigvals(U))
+    count = (2.0 * psi - float(theta.sum())) / (2.0 * math.pi)
+    idx = int(round(count))
+    if abs(count - idx) > 1e-3 or idx < 0:
+        return None, f"stability not assessed (inconsistent phase count {count:.3g})", False
+    margin = float(np.min(math.pi - np.abs(theta)))
+    critical = margin < STABILITY_MARGIN
+    if critical:
+        return idx, ("at a critical load: the base is at a conjugate point (det J ≈ 0), so "
+                     "neighbouring equilibria exist and stability is undecided"), True
+    if idx == 0:
+        return 0, "stable (no conjugate point on [0, L])", False
+    return idx, (f"UNSTABLE: {idx} conjugate point(s) in (0, L), i.e. {idx} independent "
+                 "perturbations lower the energy; the branch from the unloaded shape has "
+                 "passed a bifurcation, so stable equilibria of other shapes exist (e.g. a "
+                 "rod compressed beyond its Euler load)"), False
 
 
 def _make_solution(
@@ -323,27 +476,76 @@ def _make_solution(
     method: str,
     packed: NDArray[np.float64],
     raise_on_failure: bool,
+    info: NDArray[np.float64] | None = None,
+    tol: float = 0.0,
+    uf: NDArray[np.float64] | None = None,
+    kinv: NDArray[np.float64] | None = None,
+    h: float = 0.0,
+    check_stability: bool = False,
+    moment: bool = False,
 ) -> RodSolution:
-    it, res, n_int, max_rot, status = out
+    it, res, n_int, max_rot, code = out
     n = packed.shape[0]
-    ok = status == K.STATUS_CONVERGED
-    msg = _STATUS_TEXT[status]
-    if method == "exact":
-        msg += f" after {it} Newton iterations (residual {res:.3g} rad)"
+    ok = code == K.STATUS_CONVERGED
+    n_steps = n_rej = n_bif = 0
+    if info is not None and method == "exact":
+        n_steps, n_rej, n_bif = int(info[0]), int(info[1]), int(info[2])
+    stable: bool | None = None
+    index: int | None = None
     if not ok:
+        status = "failed"
+        msg = _STATUS_TEXT[code]
+        if method == "exact":
+            msg += f" after {it} Newton iterations (residual {res:.3g} rad)"
+            if code == K.STATUS_BRANCH_LOST and info is not None:
+                msg += f"; the branch was followed up to {info[3]:.4g} of the load"
         if raise_on_failure:
             raise ConvergenceError(f"rod solve ({method}): {msg}")
         # Never hand out NaN: keep finite buffers, zero anything non-finite.
         packed[~np.isfinite(packed)] = 0.0
         if not np.isfinite(res):
             res = float("inf")
+    elif method == "one_pass":
+        ok = res <= tol
+        status = "converged" if ok else "approximate"
+        msg = ("one-pass approximation (paper Sec. IV-C): the load is expressed in the "
+               f"unloaded (or given) tip frame, one integration; tip-frame residual "
+               f"{res:.3g} rad, so this is not an equilibrium unless the load is zero")
+    elif method == "tip_frame":
+        status = "converged"
+        msg = ("converged (load given in the tip frame: an initial value problem; stability "
+               "not assessed, a follower load is not conservative)")
+    else:
+        status = "converged"
+        msg = (f"converged after {it} Newton iterations (residual {res:.3g} rad) in "
+               f"{n_steps} continuation step(s) from the unloaded shape")
+        if check_stability and uf is not None and kinv is not None:
+            index, smsg, critical = _stability(packed, uf, kinv, h, moment)
+            msg += "; " + smsg
+            if index is not None:
+                stable = index == 0 and not critical
+                if index > 0:
+                    status = "unstable"
+                elif critical or n_bif > 0:
+                    status = "not_unique"
+        if n_bif > 0 and status == "converged":
+            status = "not_unique"
+        if n_bif > 0:
+            msg += (f"; det J changed sign {n_bif} time(s) along the branch (a bifurcation "
+                    "was crossed: the equilibrium is not unique)")
+        if not check_stability:
+            msg += "; stability not assessed"
     return RodSolution(
-        s=rod.s, positions=packed[:, 9:12].copy(),
+        s=rod.s if h == 0.0 or abs(rod.length - h * (n - 1)) <= 1e-12 * rod.length
+        else np.linspace(0.0, h * (n - 1), n),
+        positions=packed[:, 9:12].copy(),
         rotations=packed[:, 0:9].reshape(n, 3, 3).copy(),
         internal_force=packed[:, 12:15].copy(), internal_moment=packed[:, 15:18].copy(),
         curvature=packed[:, 18:21].copy(), iterations=int(it), converged=ok,
         residual=float(res), method=method, message=msg, n_integrations=int(n_int),
-        max_rotation_per_element=float(max_rot),
+        max_rotation_per_element=float(max_rot), status=status, stable=stable,
+        stability_index=index, n_continuation_steps=n_steps, n_rejected_steps=n_rej,
+        n_bifurcations=n_bif,
     )
 
 
@@ -361,6 +563,7 @@ def solve_rod(
     max_iter: int = 50,
     tip_rotation_guess: ArrayLike | None = None,
     raise_on_failure: bool = True,
+    check_stability: bool = True,
 ) -> RodSolution:
     """Static shape of a Cosserat rod under tip and distributed loads, eqs. (15)–(18).
 
@@ -369,10 +572,13 @@ def solve_rod(
     with the base frame. A tip load given in the base frame needs the (unknown) tip
     frame (READING-NOTES item 9):
 
-    * ``method="exact"`` iterates the tip frame to consistency by Newton's method on
-      SO(3) (3 unknowns; Jacobian of the linearised rod equations, Broyden updates,
-      backtracking, load continuation for large loads). If that fails it retries with
-      finer load continuation.
+    * ``method="exact"`` returns the equilibrium on the branch connected to the unloaded
+      shape: the load is ramped from zero (adaptive continuation, secant predictor,
+      each step checked to stay on the branch; the full load in one step when that
+      passes the check) and the tip frame is iterated to consistency by Newton's method
+      on SO(3) at each step (3 unknowns; Jacobian of the linearised rod equations,
+      Broyden updates, backtracking). Its stability is then assessed by the
+      conjugate-point test (``check_stability``), see :attr:`RodSolution.status`.
     * ``method="one_pass"`` is the paper's approximation: the load is expressed in the
       tip frame of the unloaded rod (or ``tip_rotation_guess``, e.g. the previous
       shape), one integration, no iteration.
@@ -398,10 +604,16 @@ def solve_rod(
     max_iter : int
         Newton iterations.
     tip_rotation_guess : array_like, shape (3, 3), optional
-        Starting tip frame (exact) or the frame used by the one pass.
+        The tip frame in which the one pass expresses the load (e.g. the previous
+        shape's); only for ``method="one_pass"``.
     raise_on_failure : bool
         Raise :class:`~flexteleop.errors.ConvergenceError` on failure (default);
-        otherwise return ``converged=False`` with a message (finite arrays, no NaN).
+        otherwise return ``converged=False``, ``status="failed"`` with a message (finite
+        arrays, no NaN).
+    check_stability : bool
+        Run the conjugate-point stability test on the exact solution (cost about two to
+        three integrations). An unstable equilibrium is returned with
+        ``status="unstable"``, not raised.
 
     Returns
     -------
@@ -410,9 +622,10 @@ def solve_rod(
     Raises
     ------
     ParameterError
-        Non-finite or ill-shaped input.
+        Non-finite or ill-shaped input (the message names the argument).
     ConvergenceError
-        No convergence, non-finite state or under-resolved grid (if ``raise_on_failure``).
+        No convergence, non-finite state, under-resolved grid or a branch the
+        continuation cannot follow (a limit point), if ``raise_on_failure``.
 
     Examples
     --------
@@ -423,6 +636,8 @@ def solve_rod(
     >>> bool(abs(sol.tip_position[0] - 1e-3 * 0.1**3 / 3) < 1e-9)
     True
     """
+    if not isinstance(rod, Rod):
+        raise ParameterError("rod", f"must be a Rod, got {type(rod).__name__}")
     if method not in _METHODS:
         raise UnknownNameError("method", str(method), _METHODS)
     if force_frame not in ("base", "tip"):
@@ -433,58 +648,42 @@ def solve_rod(
     p0 = np.ascontiguousarray(as_finite_array("base_position", base_position, (3,)))
     R0 = _check_rotation("base_rotation", np.eye(3) if base_rotation is None else base_rotation)
     tol = check_positive("tol", tol)
-    if int(max_iter) < 0:
-        raise ParameterError("max_iter", "must be >= 0")
+    max_iter = _check_max_iter(max_iter)
     ff, has_f = _distributed(rod, distributed_force)
     n = rod.n_nodes
     h = rod.element_length
     uf = rod.element_precurvature()
     kinv = 1.0 / np.asarray(rod.stiffness, dtype=float)
     packed = np.empty((n, 21))
+    info = np.zeros(K.INFO_SIZE)
+    moment = bool(np.any(M != 0.0))
     if force_frame == "tip":
         if has_f:
             raise ParameterError(
                 "force_frame", "'tip' cannot be combined with a base-frame distributed_force")
+        if tip_rotation_guess is not None:
+            raise ParameterError("tip_rotation_guess", "is not used with force_frame='tip'")
         # Tip frame = identity in the tip-relative integration: a pure initial value problem.
-        out = K.solve_kernel(uf, kinv, h, n, F, M, ff, False, R0, p0, np.eye(3), False, tol, 0,
-                             1e-6, np.zeros((3, 3)), False, packed)
+        out = K.solve_kernel(uf, kinv, h, n, F, M, ff, False, R0, p0, np.eye(3),
+                             K.MODE_ONE_PASS, tol, 0, 1e-6, np.zeros((3, 3)), False, packed,
+                             info)
         out = (0, 0.0, out[2], out[3], out[4])
-        return _make_solution(rod, out, "tip_frame", packed, raise_on_failure)
+        return _make_solution(rod, out, "tip_frame", packed, raise_on_failure, info, tol)
+    exact = method == "exact"
     if tip_rotation_guess is None:
         guess = np.empty((3, 3))
         K.unloaded_tip_frame(uf, h, n, R0, guess)
+    elif exact:
+        raise ParameterError(
+            "tip_rotation_guess", "is only used by method='one_pass' (the exact method "
+            "follows the equilibrium branch from the unloaded shape)")
     else:
         guess = _check_rotation("tip_rotation_guess", tip_rotation_guess)
-    exact = method == "exact"
-    out = K.solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, guess.copy(), exact, tol,
-                         int(max_iter), 1e-6, np.zeros((3, 3)), False, packed)
-    if exact and out[4] in (K.STATUS_MAX_ITER, K.STATUS_SINGULAR):
-        out = _continuation(uf, kinv, h, n, F, M, ff, has_f, R0, p0, guess, tol, int(max_iter),
-                            packed, out)
-    return _make_solution(rod, out, method, packed, raise_on_failure)
-
-
-def _continuation(uf, kinv, h, n, F, M, ff, has_f, R0, p0, guess, tol, max_iter, packed,
-                  first):  # type: ignore[no-untyped-def]
-    """Load stepping from zero: each step starts from the previous tip frame."""
-    total_int = first[2]
-    total_it = first[0]
-    for steps in (8, 64):
-        g = guess.copy()
-        ok = True
-        out = first
-        for alpha in np.linspace(0.0, 1.0, steps + 1)[1:]:
-            out = K.solve_kernel(uf, kinv, h, n, alpha * F, alpha * M, alpha * ff if has_f else ff,
-                                 has_f, R0, p0, g, True, tol, max_iter, 1e-6, np.zeros((3, 3)),
-                                 False, packed)
-            total_int += out[2]
-            total_it += out[0]
-            if out[4] != K.STATUS_CONVERGED:
-                ok = False
-                break
-        if ok:
-            return (total_it, out[1], total_int, out[3], out[4])
-    return (total_it, out[1], total_int, out[3], out[4])
+    out = K.solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, guess.copy(),
+                         K.MODE_TRACE if exact else K.MODE_ONE_PASS, tol, max_iter, 1e-6,
+                         np.zeros((3, 3)), False, packed, info)
+    return _make_solution(rod, out, method, packed, raise_on_failure, info, tol, uf, kinv, h,
+                          check_stability and exact, moment)
 
 
 @dataclass(frozen=True)
