@@ -67,3 +67,41 @@ def test_subprocess_entry_point():
     out = json.loads(proc.stdout)
     # Bisshopp & Drucker (1945), P L²/EI = 1: δ_v / L = 0.30172
     assert out["tip_position_m"][1] == pytest.approx(0.30172, abs=1e-5)
+
+
+def test_one_pass_json_is_approximate_not_converged():
+    res = _run(["--length", "0.1", "--stiffness", "3e-4,3e-4,2.3e-4", "--tip-force", "0.5,0,0",
+                "--method", "one-pass", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["converged"] is False and out["status"] == "approximate"
+    assert out["residual_rad"] > 0.1
+    assert "warning: rod solution is approximate" in res.stderr
+
+
+def test_large_tip_force_json_on_the_branch():
+    res = _run(["--length", "0.1", "--stiffness", "3e-4,3e-4,2.3e-4", "--tip-force", "2,0,0",
+                "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    # Bisshopp & Drucker elastica, α = P L²/EI = 66.7: δ_v / L = 0.928256 (tests/oracles)
+    from tests.oracles.elastica import elastica_tip
+
+    assert out["tip_position_m"][0] / 0.1 == pytest.approx(elastica_tip(2 * 0.01 / 3e-4)[0],
+                                                           rel=2e-5)
+    assert out["status"] == "converged" and out["stable"] is True
+    for key in ("tip_position_m", "tip_rotation", "base_force_N", "base_moment_N_m", "method",
+                "converged", "iterations", "residual_rad", "n_integrations", "n_nodes",
+                "message", "stability_index", "n_continuation_steps"):
+        assert key in out
+
+
+def test_compression_beyond_euler_is_flagged_unstable():
+    # Euler load π² EI / (4 L²) = 0.074 N; 1 N is 13.5 times it
+    res = _run(["--length", "0.1", "--stiffness", "3e-4,3e-4,2.3e-4", "--tip-force", "0,0,-1",
+                "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["status"] == "unstable" and out["stable"] is False
+    assert out["stability_index"] == 4  # beyond the 2nd critical load 9 π² EI/(4 L²)
+    assert "warning: rod solution is unstable" in res.stderr

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import click
 import numpy as np
 
@@ -36,13 +38,16 @@ def rod(
     """Solve a rod clamped at the origin (base frame = identity, e3 along z).
 
     All quantities SI. Prints the tip position and frame; --json adds convergence data.
+    The exact method returns the equilibrium on the branch of the unloaded shape (load
+    continuation) with a stability verdict; "status" is converged, approximate (the one
+    pass), unstable or not_unique (a warning goes to stderr for all but converged).
     """
     from flexteleop.mechanics.rod import Rod, solve_rod
 
     K = parse_vector("--stiffness", stiffness, 3)
     if np.any(K <= 0.0):
         raise ParameterError("--stiffness", f"all entries must be > 0 N·m², got {stiffness!r}")
-    if not np.isfinite(length) or length <= 0.0:
+    if not math.isfinite(length) or length <= 0.0:
         raise ParameterError("--length", f"must be a finite length > 0 m, got {length}")
     if nodes < 2:
         raise ParameterError("--nodes", f"must be >= 2, got {nodes}")
@@ -51,6 +56,9 @@ def rod(
     M = None if tip_moment is None else parse_vector("--tip-moment", tip_moment, 3)
     the_rod = Rod(length, K, u, nodes)
     sol = solve_rod(the_rod, F, tip_moment=M, method="exact" if method == "exact" else "one_pass")
+    if sol.status != "converged":
+        # not an error (the result is what was asked for), but never silent
+        click.echo(f"warning: rod solution is {sol.status}: {sol.message}", err=True)
     if as_json:
         emit_json({
             "tip_position_m": sol.tip_position.tolist(),
@@ -58,10 +66,15 @@ def rod(
             "base_force_N": sol.internal_force[0].tolist(),
             "base_moment_N_m": sol.internal_moment[0].tolist(),
             "method": sol.method,
+            "status": sol.status,
             "converged": bool(sol.converged),
+            "stable": sol.stable,
+            "stability_index": sol.stability_index,
             "iterations": int(sol.iterations),
             "residual_rad": float(sol.residual),
             "n_integrations": int(sol.n_integrations),
+            "n_continuation_steps": int(sol.n_continuation_steps),
+            "n_rejected_steps": int(sol.n_rejected_steps),
             "n_nodes": int(nodes),
             "message": sol.message,
         })
@@ -71,4 +84,4 @@ def rod(
     click.echo("tip rotation (rows):")
     for row in sol.tip_rotation:
         click.echo("  " + " ".join(f"{x: .9f}" for x in row))
-    click.echo(f"{sol.method}: {sol.message}")
+    click.echo(f"{sol.method} ({sol.status}): {sol.message}")

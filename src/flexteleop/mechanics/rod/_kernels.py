@@ -1008,7 +1008,7 @@ SOLVER_STATE_ROWS = 25
 
 
 @njit(cache=True, error_model="numpy")
-def solver_solve(uf, vec, out, F, M, exact, info):  # pragma: no cover - compiled
+def solver_solve(uf, vec, out, F, M, exact, info, u_prev):  # pragma: no cover - compiled
     """One ``RodSolver`` solve: :func:`solve_packed` plus the warm-start bookkeeping.
 
     ``vec`` (:data:`SOLVER_STATE_ROWS`, 3) holds the solver's small arrays and state
@@ -1019,8 +1019,11 @@ def solver_solve(uf, vec, out, F, M, exact, info):  # pragma: no cover - compile
     (extrapolated after two converged solves) with the previous Jacobian
     (:data:`MODE_NEWTON`); if that fails, or moves the tip frame by more than
     :data:`WARM_MAX_CORRECTION` (a possible jump to another equilibrium), the branch is
-    traced from the unloaded shape instead (the counters add up). Returns the kernel's
-    5-tuple; ``info`` as in :func:`solve_kernel`.
+    traced from the unloaded shape instead (the counters add up). The warm result is
+    also rejected if the shape moved by more than :data:`CONTINUATION_SHAPE_STEP`
+    (Φ = ∫|u − u_prev| ds, see :func:`_shape_change`) from the previous solution
+    ``u_prev`` (n, 3), 1/m, which receives the curvature of every converged exact solve.
+    Returns the kernel's 5-tuple; ``info`` as in :func:`solve_kernel`.
     """
     n = out.shape[0]
     h = vec[22, 0]
@@ -1033,11 +1036,16 @@ def solver_solve(uf, vec, out, F, M, exact, info):  # pragma: no cover - compile
     it0 = 0
     n0 = 0
     res = (0, 0.0, 0, 0.0, STATUS_JUMPED)
+    traced = True
     if warm:
+        traced = False
         res = solve_packed(uf, ff, vec, out, F, M, vec[13:16], vec[16:19], n_prev >= 2, h,
                            False, MODE_NEWTON, tol, max_iter, vec[23, 2] != 0.0, info)
         it0 = res[0]
         n0 = res[2]
+        if res[4] == STATUS_CONVERGED and _shape_change(out[:, 18:21], u_prev, h, n) \
+                > CONTINUATION_SHAPE_STEP:
+            res = (res[0], res[1], res[2], res[3], STATUS_JUMPED)
     if not warm or (res[4] != STATUS_CONVERGED and res[4] != STATUS_UNDER_RESOLVED):
         if vec[24, 0] == 0.0:  # the unloaded tip frame only when it is needed
             unloaded_tip_frame(uf, h, n, vec[4:7], vec[19:22])
@@ -1045,6 +1053,11 @@ def solver_solve(uf, vec, out, F, M, exact, info):  # pragma: no cover - compile
         res = solve_packed(uf, ff, vec, out, F, M, vec[19:22], vec[19:22], False, h, False,
                            MODE_TRACE if exact else MODE_ONE_PASS, tol, max_iter, False, info)
         res = (res[0] + it0, res[1], res[2] + n0, res[3], res[4])
+        traced = True
+    if exact and res[4] == STATUS_CONVERGED:
+        for k in range(n):
+            for c in range(3):
+                u_prev[k, c] = out[k, 18 + c]
     if warm_start and exact:
         ok = res[4] == STATUS_CONVERGED
         if ok:
@@ -1052,7 +1065,8 @@ def solver_solve(uf, vec, out, F, M, exact, info):  # pragma: no cover - compile
                 for c in range(3):
                     vec[16 + r, c] = vec[13 + r, c]
                     vec[13 + r, c] = vec[7 + r, c]
-            vec[23, 1] = n_prev + 1.0
+            # after a re-trace the previous solution is not a smooth predecessor
+            vec[23, 1] = 1.0 if traced else n_prev + 1.0
         else:
             vec[23, 1] = 0.0
         vec[23, 2] = 1.0 if (ok and res[0] > 0) else 0.0

@@ -129,6 +129,10 @@ class Rod:
         k = as_finite_array("stiffness", self.stiffness, (3,))
         if np.any(k <= 0.0):
             raise ParameterError("stiffness", f"all three entries must be > 0 N·m², got {k}")
+        with np.errstate(over="ignore", divide="ignore"):
+            kinv = 1.0 / k
+        if not np.all(np.isfinite(kinv)):
+            raise ParameterError("stiffness", f"entries too small (1/K overflows), got {k}")
         object.__setattr__(self, "stiffness", _readonly(k))
         if isinstance(self.n_nodes, bool) or int(self.n_nodes) != self.n_nodes:
             raise ParameterError("n_nodes", f"must be an integer, got {self.n_nodes!r}")

@@ -251,6 +251,7 @@ class RodSolver:
         self.max_iter = _check_max_iter(max_iter)
         self.warm_start = bool(warm_start)
         self._info = np.zeros(K.INFO_SIZE)
+        self._u_prev = np.zeros((self.n, 3))  # curvature of the last exact solution, 1/m
         self._uf = rod.element_precurvature()
         self._ff = np.zeros((1, 3, 3))
         # packed small arrays and warm-start state, rows as in K.solver_solve: F, M, p0,
@@ -323,7 +324,7 @@ class RodSolver:
         """
         return K.solver_solve(self._uf, self._vec, self.out, tip_force,  # type: ignore[no-any-return]
                               self._zero if tip_moment is None else tip_moment, exact,
-                              self._info)
+                              self._info, self._u_prev)
 
     def tip_position(self, tip_force: ArrayLike, exact: bool = True) -> NDArray[np.float64]:
         """Tip position (3,), m, for a base-frame tip force (3,), N; raises on failure.

@@ -1,0 +1,127 @@
+"""Stability verdict (conjugate-point test) against the Euler load of a cantilever.
+
+A clamped-free rod under a dead axial compression P stays straight; it is stable for
+P L² < π² EI / 4 and loses stability there (Euler 1744; Timoshenko & Gere, Theory of
+Elastic Stability, 2nd ed., 1961, Sec. 2.1). Above the k-th critical load
+(2k − 1)² π² EI / (4 L²) of a bending direction the straight shape has k unstable modes in
+it, so the stability index counts them.
+"""
+
+import numpy as np
+import pytest
+
+from flexteleop.mechanics.rod import Rod, RodSolver, solve_rod
+
+L = 0.1
+
+
+def _euler(ei, k=1):
+    return (2 * k - 1) ** 2 * np.pi**2 * ei / (4 * L**2)
+
+
+@pytest.mark.parametrize("ratio, index", [(0.98, 0), (1.02, 2), (8.9, 2), (9.1, 4)])
+def test_isotropic_cantilever_under_compression(ratio, index):
+    # EI_x = EI_y: both bending directions buckle together (a double conjugate point,
+    # which a sign test of det J alone would miss).
+    rod = Rod.straight(L, [3e-4, 3e-4, 2.3e-4], n_nodes=100)
+    sol = solve_rod(rod, [0.0, 0.0, -ratio * _euler(3e-4)])
+    assert sol.converged
+    np.testing.assert_allclose(sol.tip_position, [0.0, 0.0, L], atol=1e-15)
+    assert sol.stability_index == index
+    assert sol.stable is (index == 0)
+    assert sol.status == ("converged" if index == 0 else "unstable")
+    if index:
+        assert "UNSTABLE" in sol.message
+
+
+@pytest.mark.parametrize("ratio, index", [(0.99, 0), (1.01, 1), (5 / 3 * 0.99, 1),
+                                          (5 / 3 * 1.01, 2)])
+def test_anisotropic_cantilever_buckles_about_its_weak_axis_first(ratio, index):
+    rod = Rod.straight(L, [3e-4, 5e-4, 2.3e-4], n_nodes=100)
+    sol = solve_rod(rod, [0.0, 0.0, -ratio * _euler(3e-4)])
+    assert sol.stability_index == index
+
+
+def test_tension_and_lateral_loads_are_stable():
+    rod = Rod.constant_curvature(L, [3e-4, 3e-4, 2.3e-4], [0.0, 8.0, 1.0], n_nodes=80)
+    for f in ([0.0, 0.0, 5.0], [0.3, -0.2, 0.1], [0.0, 0.05, -0.05]):
+        sol = solve_rod(rod, f)
+        assert sol.status == "converged" and sol.stable and sol.stability_index == 0
+
+
+def test_verdict_does_not_depend_on_the_grid_near_the_critical_load():
+    for n in (30, 60, 120):
+        rod = Rod.straight(L, [3e-4, 3e-4, 2.3e-4], n_nodes=n)
+        assert solve_rod(rod, [0.0, 0.0, -0.995 * _euler(3e-4)]).stable
+        assert not solve_rod(rod, [0.0, 0.0, -1.005 * _euler(3e-4)]).stable
+
+
+def test_jacobi_frame_is_lagrangian_for_a_3d_loaded_curved_rod():
+    # X(0)ᵀ P(0) is symmetric iff p = δm − ½ m × ξ is the momentum conjugate to ξ of the
+    # second variation (docs/rod.md): an identity of the derivation. Numerically the
+    # asymmetry is a discretisation error that falls like h⁴ (a wrong momentum: O(1)).
+    from flexteleop.mechanics.rod import _kernels as K
+
+    asym = []
+    for n in (20, 40, 80):
+        rod = Rod.constant_curvature(0.05, [3e-4, 2e-4, 1.5e-4], [3.0, 12.0, 2.0], n_nodes=n)
+        solver = RodSolver(rod, tol=1e-13)
+        solver.solve_raw(np.array([0.2, -0.1, -0.15]))
+        xp = np.empty((2, 3, 3))
+        K.stability_scan(solver.out, solver._uf, solver.kinv, solver.h, 30.0, xp)
+        X, P = xp
+        assert abs(X.T @ P).max() > 1e-2  # not trivially symmetric
+        asym.append(np.abs(X.T @ P - P.T @ X).max() / (np.abs(X).max() * np.abs(P).max()))
+    assert asym[2] < 1e-8
+    assert asym[0] / asym[1] > 10 and asym[1] / asym[2] > 10
+
+
+def test_shooting_jacobian_determinant_is_that_of_the_jacobi_fields():
+    # J = −G(0) X(0) (docs/rod.md): the finite-difference Jacobian of the tip-frame
+    # residual has det J = −det X(0), an independent route to the base value.
+    from scipy.spatial.transform import Rotation
+
+    from flexteleop.mechanics.rod import _kernels as K
+
+    rod = Rod.constant_curvature(0.05, [3e-4, 2e-4, 1.5e-4], [3.0, 12.0, 2.0], n_nodes=80)
+    F = np.array([0.2, -0.1, -0.15])
+    sol = solve_rod(rod, F)
+    uf, kinv, h = rod.element_precurvature(), 1.0 / rod.stiffness, rod.element_length
+    RL = np.ascontiguousarray(sol.tip_rotation)
+    bufs = (np.empty((80, 3, 3)), np.empty((80, 6)), np.empty((80, 3)), np.empty((79, 9)),
+            np.empty((4, 3, 3)))
+
+    def rho(w):
+        R = np.ascontiguousarray(RL @ Rotation.from_rotvec(w).as_matrix())
+        r = K._residual(uf, kinv, h, 80, F, np.zeros(3), R, np.zeros((1, 3, 3)), False,
+                        np.eye(3), False, *bufs)
+        return np.array(r[:3])
+
+    eps = 1e-6
+    J = np.column_stack([(rho(eps * e) - rho(-eps * e)) / (2 * eps) for e in np.eye(3)])
+    packed = np.empty((80, 21))
+    packed[:, 0:9] = sol.rotations.reshape(80, 9)
+    packed[:, 9:12] = sol.positions
+    packed[:, 12:15] = sol.internal_force
+    packed[:, 15:18] = sol.internal_moment
+    packed[:, 18:21] = sol.curvature
+    xp = np.empty((2, 3, 3))
+    K.stability_scan(packed, uf, kinv, h, 30.0, xp)
+    assert np.linalg.det(J) == pytest.approx(-np.linalg.det(xp[0]), rel=1e-5)
+
+
+def test_tip_moment_is_not_assessed():
+    rod = Rod.straight(L, [3e-4, 3e-4, 2.3e-4], n_nodes=50)
+    sol = solve_rod(rod, [0.0, 0.0, 0.0], tip_moment=[0.001, 0.0, 0.0])
+    assert sol.converged and sol.stable is None and sol.stability_index is None
+    assert "not assessed" in sol.message
+
+
+def test_rod_solver_solve_and_stability_method():
+    rod = Rod.straight(L, [3e-4, 3e-4, 2.3e-4], n_nodes=60)
+    solver = RodSolver(rod, warm_start=True)
+    assert solver.solve([0.0, 0.0, -2 * _euler(3e-4)]).status == "unstable"
+    solver.solve_raw(np.array([0.0, 0.0, -0.5 * _euler(3e-4)]))
+    assert solver.stability()[0] == 0
+    sol = solver.solve([0.0, 0.0, -2 * _euler(3e-4)], check_stability=False)
+    assert sol.stable is None and sol.status == "converged"
