@@ -7,9 +7,9 @@ moves towards the load, monotonically in the load.
 
 import numpy as np
 import pytest
+from tests.oracles.elastica import elastica_tip
 
 from flexteleop.mechanics.rod import Rod, RodSolver, solve_rod
-from tests.oracles.elastica import elastica_tip
 
 L, EI, GJ = 0.1, 3e-4, 2.3e-4
 
