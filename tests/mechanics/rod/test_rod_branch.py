@@ -79,3 +79,10 @@ def test_small_load_is_one_continuation_step():
     sol = solve_rod(_rod(), [0.01, 0.0, 0.0])
     assert sol.n_continuation_steps == 1 and sol.n_rejected_steps == 0
     assert sol.status == "converged"
+
+
+def test_continuation_work_for_the_2n_cantilever_is_bounded():
+    # docs/rod.md quotes about 20 steps and 250 integrations for this case
+    sol = solve_rod(_rod(), [2.0, 0.0, 0.0])
+    assert 10 <= sol.n_continuation_steps <= 30
+    assert sol.n_integrations <= 400

@@ -119,3 +119,12 @@ def test_solve_rod_fast_reports_bad_input(what):
     res = solve_rod_fast(u, kinv, length, F, np.zeros(3), np.eye(3), np.zeros(3), True, 1e-10,
                          20, out)
     assert res[4] == 7 and not np.any(out)
+
+
+def test_continuation_failure_names_the_cause():
+    sol = solve_rod(_rod(), [1.0, 0.0, 0.0], max_iter=0, raise_on_failure=False)
+    assert sol.status == "failed" and not sol.converged
+    assert "continuation" in sol.message and "max_iter" in sol.message
+    assert np.all(np.isfinite(sol.positions))
+    with pytest.raises(ConvergenceError, match="max_iter"):
+        solve_rod(_rod(), [1.0, 0.0, 0.0], max_iter=0)

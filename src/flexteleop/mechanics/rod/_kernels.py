@@ -74,8 +74,9 @@ CONTINUATION_STEP_ITER = 20
 WARM_MAX_CORRECTION = 0.2
 
 #: Length of the ``info`` array of :func:`solve_kernel`: accepted continuation steps,
-#: rejected steps, sign changes of det J along the branch, load fraction reached.
-INFO_SIZE = 4
+#: rejected steps, sign changes of det J along the branch, load fraction reached, why
+#: the last step was rejected (a status code, or −1: the shape moved too far).
+INFO_SIZE = 5
 
 #: LLVM fast-math flags that keep IEEE NaN/inf semantics (the blow-up checks rely on
 #: them): fused multiply-add contraction and reassociation only.
@@ -873,6 +874,7 @@ def _trace(uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot,
                     RL[r, c] = RLa[r, c]
             have_J = False
             stored_is_RL = False
+            info[4] = -1.0 if st == STATUS_CONVERGED else float(st)
             if st == STATUS_CONVERGED:  # converged, but the shape moved too far
                 dlam = (lt - lam) * max(0.1, min(0.5, 0.8 * CONTINUATION_SHAPE_STEP / phi))
             else:
@@ -928,6 +930,7 @@ def solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, RL_io, mode, tol, max_
     info[1] = 0.0
     info[2] = 0.0
     info[3] = 1.0
+    info[4] = 0.0
     rx, ry, rz, max_rot, ok = _residual(uf, kinv, h, n, F, M, RL, ff, has_f, R0, True,
                                         Gs, ws, us, th, scratch)
     res = math.sqrt(rx * rx + ry * ry + rz * rz)
@@ -1260,10 +1263,17 @@ def stability_scan(out, uf, kinv, h, scale, xp):  # pragma: no cover - compiled
             Zi[0, j] = scale * (z[j, 3] - 0.5 * cx)
             Zi[1, j] = scale * (z[j, 4] - 0.5 * cy)
             Zi[2, j] = scale * (z[j, 5] - 0.5 * cz)
-        A = Zr + 1j * Zi
-        dz = (A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1])
-              - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
-              + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]))
+        a00 = complex(Zr[0, 0], Zi[0, 0])
+        a01 = complex(Zr[0, 1], Zi[0, 1])
+        a02 = complex(Zr[0, 2], Zi[0, 2])
+        a10 = complex(Zr[1, 0], Zi[1, 0])
+        a11 = complex(Zr[1, 1], Zi[1, 1])
+        a12 = complex(Zr[1, 2], Zi[1, 2])
+        a20 = complex(Zr[2, 0], Zi[2, 0])
+        a21 = complex(Zr[2, 1], Zi[2, 1])
+        a22 = complex(Zr[2, 2], Zi[2, 2])
+        dz = (a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20)
+              + a02 * (a10 * a21 - a11 * a20))
         ang = math.atan2(dz.imag, dz.real)
         d = ang - psi
         d -= 2.0 * math.pi * math.floor((d + math.pi) / (2.0 * math.pi))
@@ -1282,3 +1292,63 @@ def stability_scan(out, uf, kinv, h, scale, xp):  # pragma: no cover - compiled
             xp[0, r, c] = Zr[r, c]
             xp[1, r, c] = Zi[r, c]
     return psi, max_dpsi, min_ratio
+
+
+@njit(cache=True, error_model="numpy")
+def stability_verdict(out, uf, kinv, h):  # pragma: no cover - compiled
+    """Conjugate-point count of a solved rod (``out`` (n, 21), see :func:`stability_scan`).
+
+    The momentum scale is 1/√(K q), q = max(K/L², max|n| + max|m| max|u|) (N), so that
+    the phases turn by about h √(q/K) per element. With U = Z Z̄⁻¹ (unitary for a
+    Lagrangian frame; eigenvalue −1 exactly where X is singular) the count is
+    (2ψ − Σ principal eigenphases of U(0)) / 2π.
+
+    Returns (count (≈ an integer), distance of the eigenphases of U(0) from π rad,
+    largest phase step between nodes rad, relative asymmetry of XᵀP at the base).
+    """
+    n = out.shape[0]
+    length = h * (n - 1)
+    kmean = 3.0 / (kinv[0] + kinv[1] + kinv[2])
+    fmax = 0.0
+    mmax = 0.0
+    umax = 0.0
+    for k in range(n):
+        fmax = max(fmax, abs(out[k, 12]) + abs(out[k, 13]) + abs(out[k, 14]))
+        mmax = max(mmax, abs(out[k, 15]) + abs(out[k, 16]) + abs(out[k, 17]))
+        umax = max(umax, abs(out[k, 18]) + abs(out[k, 19]) + abs(out[k, 20]))
+    q = max(kmean / (length * length), fmax + mmax * umax)
+    scale = 1.0 / math.sqrt(kmean * q)
+    xp = np.empty((2, 3, 3))
+    psi, max_dpsi, _ = stability_scan(out, uf, kinv, h, scale, xp)
+    X = xp[0]
+    P = xp[1]
+    xm = 0.0
+    pm = 0.0
+    asym = 0.0
+    for r in range(3):
+        for c in range(3):
+            xm = max(xm, abs(X[r, c]))
+            pm = max(pm, abs(P[r, c]))
+            a = 0.0
+            for k in range(3):
+                a += X[k, r] * P[k, c] - P[k, r] * X[k, c]
+            asym = max(asym, abs(a))
+    asym /= max(1.0, xm * pm)
+    Z = np.empty((3, 3), dtype=np.complex128)
+    Zc = np.empty((3, 3), dtype=np.complex128)
+    for r in range(3):
+        for c in range(3):
+            Z[r, c] = complex(X[r, c], P[r, c])
+            Zc[r, c] = complex(X[r, c], -P[r, c])
+    ok = math.isfinite(psi) and math.isfinite(xm) and math.isfinite(pm)
+    if not ok:
+        return math.nan, 0.0, math.inf, math.inf
+    U = Z @ np.linalg.inv(Zc)
+    ev = np.linalg.eigvals(U)
+    tsum = 0.0
+    margin = math.pi
+    for k in range(3):
+        t = math.atan2(ev[k].imag, ev[k].real)
+        tsum += t
+        margin = min(margin, math.pi - abs(t))
+    return (2.0 * psi - tsum) / (2.0 * math.pi), margin, max_dpsi, asym

@@ -427,38 +427,18 @@ def _stability(
     """
     if moment:
         return None, "stability not assessed (a dead tip moment is not conservative)", False
-    n = packed.shape[0]
-    length = h * (n - 1)
-    # Scale of the momenta: 1/sqrt(K q), q the load scale of the Jacobi equations, so that
-    # the phases turn by about h·sqrt(q/K) per element (well resolved, see max_dpsi).
-    k_mean = 1.0 / float(np.mean(kinv))
-    q = max(k_mean / length**2, float(np.abs(packed[:, 12:15]).sum(axis=1).max())
-            + float(np.abs(packed[:, 15:18]).sum(axis=1).max()
-                    * np.abs(packed[:, 18:21]).sum(axis=1).max()))
-    scale = 1.0 / math.sqrt(k_mean * q)
-    xp = np.empty((2, 3, 3))
-    psi, max_dpsi, _ = K.stability_scan(packed, uf, kinv, h, scale, xp)
-    if not (np.isfinite(psi) and np.all(np.isfinite(xp))):
+    count, margin, max_dpsi, asym = K.stability_verdict(packed, uf, kinv, h)
+    if not math.isfinite(count):
         return None, "stability not assessed (non-finite Jacobi fields)", False
     if max_dpsi > 1.0:
         return None, ("stability not assessed: the grid is too coarse for the Jacobi fields "
                       "(increase n_nodes)"), False
-    X, P = xp[0], xp[1]
-    sym = np.abs(X.T @ P - P.T @ X).max()
-    if sym > 1e-6 * max(1.0, float(np.abs(X).max() * np.abs(P).max())):
+    if asym > 1e-6:
         return None, ("stability not assessed: the Jacobi fields lost their Lagrangian "
-                      f"symmetry ({sym:.2g}); increase n_nodes"), False
-    Z = X + 1j * P
-    try:
-        U = Z @ np.linalg.inv(Z.conj())
-    except np.linalg.LinAlgError:  # pragma: no cover - Z is never singular (Lagrangian)
-        return None, "stability not assessed (singular Jacobi frame)", False
-    theta = np.angle(np.linalg.eigvals(U))
-    count = (2.0 * psi - float(theta.sum())) / (2.0 * math.pi)
+                      f"symmetry ({asym:.2g}); increase n_nodes"), False
     idx = int(round(count))
     if abs(count - idx) > 1e-3 or idx < 0:
         return None, f"stability not assessed (inconsistent phase count {count:.3g})", False
-    margin = float(np.min(math.pi - np.abs(theta)))
     critical = margin < STABILITY_MARGIN
     if critical:
         return idx, ("at a critical load: the base is at a conjugate point (det J ≈ 0), so "
@@ -500,6 +480,11 @@ def _make_solution(
             msg += f" after {it} Newton iterations (residual {res:.3g} rad)"
             if code == K.STATUS_BRANCH_LOST and info is not None:
                 msg += f"; the branch was followed up to {info[3]:.4g} of the load"
+                why = int(info[4])
+                if why == -1:
+                    msg += " (the shape kept jumping: a limit point or bifurcation)"
+                elif why in _STATUS_TEXT:
+                    msg += f" (last step: {_STATUS_TEXT[why]})"
         if raise_on_failure:
             raise ConvergenceError(f"rod solve ({method}): {msg}")
         # Never hand out NaN: keep finite buffers, zero anything non-finite.
