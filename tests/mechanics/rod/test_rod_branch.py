@@ -79,6 +79,10 @@ def test_small_load_is_one_continuation_step():
     sol = solve_rod(_rod(), [0.01, 0.0, 0.0])
     assert sol.n_continuation_steps == 1 and sol.n_rejected_steps == 0
     assert sol.status == "converged"
+    # docs/rod.md: the 50 mm rod of the one-pass table, one step up to α = 0.7, two at 1
+    rod = Rod.straight(0.05, [3e-4] * 3, 100)
+    assert solve_rod(rod, [0.7 * 3e-4 / 0.05**2, 0, 0]).n_continuation_steps == 1
+    assert solve_rod(rod, [1.0 * 3e-4 / 0.05**2, 0, 0]).n_continuation_steps == 2
 
 
 def test_continuation_work_for_the_2n_cantilever_is_bounded():

@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
-#: Global order of the fixed-step integrator (checked by tests/rod/test_rod_order.py).
+#: Global order of the fixed-step integrator (checked by tests/mechanics/rod/test_rod_order.py).
 INTEGRATOR_ORDER = 4
 
 #: Column layout of the packed per-node output of the kernels, shape (n, 21).
