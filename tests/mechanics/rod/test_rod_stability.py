@@ -125,3 +125,31 @@ def test_rod_solver_solve_and_stability_method():
     assert solver.stability()[0] == 0
     sol = solver.solve([0.0, 0.0, -2 * _euler(3e-4)], check_stability=False)
     assert sol.stable is None and sol.status == "converged"
+
+
+@pytest.mark.parametrize("ratio, index", [(0.99, 0), (1.01, 2)])
+def test_heavy_column_buckles_at_greenhills_load(ratio, index):
+    # A clamped vertical column under its own weight q (N/m) buckles at
+    # q L³ / EI = (9/4) j², j the first zero of the Bessel function J_{−1/3}
+    # (Greenhill 1881; Timoshenko & Gere 1961, Sec. 2.10: 7.837). Checks the distributed
+    # (dead) load path of the stability test.
+    from scipy.optimize import brentq
+    from scipy.special import jv
+
+    j = brentq(lambda x: jv(-1.0 / 3.0, x), 1.0, 2.5, xtol=1e-14)
+    ei = 3e-4
+    q_cr = 2.25 * j**2 * ei / L**3
+    assert q_cr * L**3 / ei == pytest.approx(7.837, abs=1e-3)
+    rod = Rod.straight(L, [ei, ei, 2.3e-4], n_nodes=100)
+    sol = solve_rod(rod, [0.0, 0.0, 0.0], distributed_force=[0.0, 0.0, -ratio * q_cr])
+    assert sol.converged and sol.stability_index == index
+
+
+@pytest.mark.parametrize("ratio, status", [(1 - 1e-6, "converged"), (1.0, "not_unique"),
+                                           (1 + 1e-6, "unstable")])
+def test_euler_boundary_is_sharp(ratio, status):
+    # at 100 nodes the discretisation moves the critical load by ~(kh)⁴ ≈ 1e-7 relative
+    rod = Rod.straight(L, [3e-4, 5e-4, 2.3e-4], n_nodes=100)
+    sol = solve_rod(rod, [0.0, 0.0, -ratio * _euler(3e-4)])
+    assert sol.status == status
+    assert sol.stable is (status == "converged")
