@@ -153,3 +153,34 @@ def test_euler_boundary_is_sharp(ratio, status):
     sol = solve_rod(rod, [0.0, 0.0, -ratio * _euler(3e-4)])
     assert sol.status == status
     assert sol.stable is (status == "converged")
+
+
+def test_bifurcation_on_the_path_is_located_at_the_euler_load():
+    # K_x < K_y: a simple crossing, so det J changes sign where the straight branch
+    # passes the first Euler load; the continuation localises it to 1e-3 of the load.
+    rod = Rod.straight(L, [3e-4, 5e-4, 2.3e-4], n_nodes=100)
+    sol = solve_rod(rod, [0.0, 0.0, -1.2 * _euler(3e-4)])
+    assert sol.status == "unstable" and sol.n_bifurcations == 1
+    assert sol.bifurcation_load_fraction * 1.2 == pytest.approx(1.0, abs=2e-3)
+
+
+def test_curved_rod_out_of_plane_buckling_perfect_and_imperfect():
+    # A planar arc loaded in its plane loses stability out of plane (lateral buckling).
+    # Perfect load: the planar branch continues, flagged unstable, with the bifurcation
+    # at the same load whatever the final load. With a small lateral imperfection the
+    # branch bends out of plane and stays stable: the imperfect rod's lateral deflection
+    # is large beyond that load and small before it.
+    rod = Rod.constant_curvature(0.1, [3e-4, 3e-4, 2.3e-4], [0.0, 20.0, 0.0], n_nodes=100)
+    d = np.array([-1.0, 0.0, -1.0]) / np.sqrt(2.0)
+    crit = []
+    for f in (0.25, 0.29):
+        perfect = solve_rod(rod, f * d)
+        assert perfect.status == "unstable" and perfect.stability_index == 1
+        assert perfect.n_bifurcations == 1
+        crit.append(perfect.bifurcation_load_fraction * f)
+        imperfect = solve_rod(rod, f * d + [0.0, 1e-4, 0.0])
+        assert imperfect.status == "converged" and imperfect.stable
+        assert abs(imperfect.tip_position[1]) > 0.01  # out of plane, ~cm
+    assert crit[0] == pytest.approx(crit[1], abs=2e-3 * 0.29)
+    below = solve_rod(rod, 0.9 * crit[0] * d + [0.0, 1e-4, 0.0])
+    assert below.stable and abs(below.tip_position[1]) < 0.002

@@ -75,8 +75,14 @@ WARM_MAX_CORRECTION = 0.2
 
 #: Length of the ``info`` array of :func:`solve_kernel`: accepted continuation steps,
 #: rejected steps, sign changes of det J along the branch, load fraction reached, why
-#: the last step was rejected (a status code, or −1: the shape moved too far).
-INFO_SIZE = 5
+#: the last step was rejected (a status code, or −1: the shape moved too far), load
+#: fraction of the first sign change of det J (0 if none).
+INFO_SIZE = 6
+
+#: A sign change of det J is accepted (as a singular point crossed by the branch) only
+#: on a load step at most this long (fraction of the load); a longer step is shortened,
+#: so that a step across to a nearby branch is not taken for a bifurcation.
+BIFURCATION_STEP = 1e-3
 
 #: LLVM fast-math flags that keep IEEE NaN/inf semantics (the blow-up checks rely on
 #: them): fused multiply-add contraction and reassociation only.
@@ -759,7 +765,8 @@ def _det3(J):  # pragma: no cover - compiled
 
 @njit(cache=True, error_model="numpy")
 def _trace(uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot, tol,
-           max_iter, fd_step, RLt, Gs, ws, us, th, scratch, info):  # pragma: no cover
+           max_iter, fd_step, RLt, Gs, ws, us, th, scratch, info, shape_step):
+    # pragma: no cover - compiled
     """Follow the equilibrium branch from the unloaded shape to the full load.
 
     The load is λ (F, M, f) with λ stepped from 0 to 1; ``RL`` is the tip frame at λ = 0
@@ -768,7 +775,7 @@ def _trace(uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot,
     predictor through the last two accepted points and is corrected by :func:`_newton`.
     A step is accepted (the branch check) only if Newton converges within
     :data:`CONTINUATION_STEP_ITER` iterations and the shape moved by at most
-    Φ = ∫|u_new − u_old| ds <= :data:`CONTINUATION_SHAPE_STEP` rad (see
+    Φ = ∫|u_new − u_old| ds <= ``shape_step`` rad (:data:`CONTINUATION_SHAPE_STEP`, see
     :func:`_shape_change`); otherwise the step is shortened. Steps grow again when the
     correction is easy. Sign changes of det J between accepted steps (a singular point
     of the branch: bifurcation) are counted in ``info[2]``.
@@ -799,6 +806,9 @@ def _trace(uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot,
     first = True
     attempts = 0
     step_iter = min(max_iter, CONTINUATION_STEP_ITER)
+    careful = shape_step < CONTINUATION_SHAPE_STEP
+    tmp_out = np.empty((n, 21))
+    xp = np.empty((2, 3, 3))
     while lam < 1.0:
         attempts += 1
         if attempts > 5000:
@@ -847,11 +857,30 @@ def _trace(uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot,
         phi = math.inf
         if st == STATUS_CONVERGED:
             phi = _shape_change(us, u_acc, h, n)
-        if st == STATUS_CONVERGED and phi <= CONTINUATION_SHAPE_STEP:
-            d = _det3(J)
-            if d * det_sign < 0.0:
+        flips = False
+        if st == STATUS_CONVERGED and phi <= shape_step:
+            # det J of the converged point: Newton's (Broyden-updated) J when it iterated,
+            # confirmed or replaced by the linearised J of the stored pass when it matters
+            # (no iteration, a sign change, or the careful retrace)
+            fresh = ki == 0 or careful
+            if not fresh:
+                flips = _det3(J) * det_sign < 0.0
+                fresh = flips
+            if fresh and stored_is_RL:
+                # det J = −det X(0) (docs/rod.md), X from the O(h⁴) Jacobi fields: the
+                # O(h²) linearised J would misplace the sign change by ~h² near it
+                _write_output(Gs, ws, us, uf, h, R0, R0[0], n, tmp_out)
+                stability_scan(tmp_out, uf, kinv, h, 1.0, xp)
+                flips = -_det3(xp[0]) * det_sign < 0.0
+            if flips and lt - lam > BIFURCATION_STEP:
+                phi = math.inf  # shorten the step: a genuine crossing survives that
+                st = -1
+        if st == STATUS_CONVERGED and phi <= shape_step:
+            if flips:
                 info[2] += 1.0
                 det_sign = -det_sign
+                if info[5] == 0.0:
+                    info[5] = lt
             for r in range(3):
                 for c in range(3):
                     RLp[r, c] = RLa[r, c]
@@ -863,7 +892,7 @@ def _trace(uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot,
             lam = lt
             info[0] += 1.0
             # the shape change is about proportional to the step: aim at 0.8 of the limit
-            grow = 2.0 if phi <= 0.0 else min(2.0, 0.8 * CONTINUATION_SHAPE_STEP / phi)
+            grow = 2.0 if phi <= 0.0 else min(2.0, 0.8 * shape_step / phi)
             if ki > 8:
                 grow = min(grow, 1.0)
             dlam = min(max(grow, 0.5) * (lt - lam_prev), 1.0)
@@ -876,7 +905,10 @@ def _trace(uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot,
             stored_is_RL = False
             info[4] = -1.0 if st == STATUS_CONVERGED else float(st)
             if st == STATUS_CONVERGED:  # converged, but the shape moved too far
-                dlam = (lt - lam) * max(0.1, min(0.5, 0.8 * CONTINUATION_SHAPE_STEP / phi))
+                dlam = (lt - lam) * max(0.1, min(0.5, 0.8 * shape_step / phi))
+            elif st == -1:  # det J changed sign: localise the crossing
+                info[4] = -2.0
+                dlam = max(0.25 * (lt - lam), 0.5 * BIFURCATION_STEP)
             else:
                 dlam = 0.5 * (lt - lam)
             if dlam < CONTINUATION_MIN_STEP:
@@ -888,7 +920,7 @@ def _trace(uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot,
 
 @njit(cache=True, error_model="numpy")
 def solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, RL_io, mode, tol, max_iter,
-                 fd_step, J_io, have_J_in, out, info):
+                 fd_step, J_io, have_J_in, out, info, shape_step=CONTINUATION_SHAPE_STEP):
     # pragma: no cover - compiled
     """Solve the rod, eqs. (15)–(18), for a tip load given in the base frame.
 
@@ -912,8 +944,9 @@ def solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, RL_io, mode, tol, max_
     node the frame R (9, row-major), position (3), internal force n and moment m in the
     base frame (3 + 3) and body curvature u (3) (see :data:`OUT_COLUMNS`), and ``info``
     (:data:`INFO_SIZE`,): accepted and rejected continuation steps, sign changes of
-    det J, load fraction reached. Returns (iterations, residual_rad, n_integrations,
-    max_rot_per_element, status).
+    det J, load fraction reached, why the last step was rejected. ``shape_step`` (rad)
+    is the branch check's largest shape change per step. Returns (iterations,
+    residual_rad, n_integrations, max_rot_per_element, status).
     """
     Gs = np.empty((n, 3, 3))
     ws = np.empty((n, 6))
@@ -931,6 +964,7 @@ def solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, RL_io, mode, tol, max_
     info[2] = 0.0
     info[3] = 1.0
     info[4] = 0.0
+    info[5] = 0.0
     rx, ry, rz, max_rot, ok = _residual(uf, kinv, h, n, F, M, RL, ff, has_f, R0, True,
                                         Gs, ws, us, th, scratch)
     res = math.sqrt(rx * rx + ry * ry + rz * rz)
@@ -954,7 +988,7 @@ def solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, RL_io, mode, tol, max_
     elif mode == MODE_TRACE:
         it, kn, res, max_rot, status, stored_is_RL = _trace(
             uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot, tol,
-            max_iter, fd_step, RLt, Gs, ws, us, th, scratch, info)
+            max_iter, fd_step, RLt, Gs, ws, us, th, scratch, info, shape_step)
         n_int += kn
     if not stored_is_RL:
         rx, ry, rz, max_rot, ok = _residual(uf, kinv, h, n, F, M, RL, ff, has_f, R0, True,

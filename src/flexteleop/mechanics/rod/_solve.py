@@ -110,7 +110,9 @@ class RodSolution:
         Continuation steps rejected by the branch check and retried shorter.
     n_bifurcations : int
         Sign changes of det J between accepted continuation steps (singular points
-        crossed along the branch).
+        crossed along the branch), each localised to 1e-3 of the load.
+    bifurcation_load_fraction : float or None
+        λ at the first of them (the load there is λ times the given load), else None.
     """
 
     s: NDArray[np.float64]
@@ -132,6 +134,7 @@ class RodSolution:
     n_continuation_steps: int = 0
     n_rejected_steps: int = 0
     n_bifurcations: int = 0
+    bifurcation_load_fraction: float | None = None
 
     @property
     def tip_position(self) -> NDArray[np.float64]:
@@ -464,6 +467,7 @@ def _make_solution(
     h: float = 0.0,
     check_stability: bool = False,
     moment: bool = False,
+    stab: tuple[int | None, str, bool] | None = None,
 ) -> RodSolution:
     it, res, n_int, max_rot, code = out
     n = packed.shape[0]
@@ -506,7 +510,9 @@ def _make_solution(
         msg = (f"converged after {it} Newton iterations (residual {res:.3g} rad) in "
                f"{n_steps} continuation step(s) from the unloaded shape")
         if check_stability and uf is not None and kinv is not None:
-            index, smsg, critical = _stability(packed, uf, kinv, h, moment)
+            if stab is None:
+                stab = _stability(packed, uf, kinv, h, moment)
+            index, smsg, critical = stab
             msg += "; " + smsg
             if index is not None:
                 stable = index == 0 and not critical
@@ -516,9 +522,10 @@ def _make_solution(
                     status = "not_unique"
         if n_bif > 0 and status == "converged":
             status = "not_unique"
-        if n_bif > 0:
-            msg += (f"; det J changed sign {n_bif} time(s) along the branch (a bifurcation "
-                    "was crossed: the equilibrium is not unique)")
+        if n_bif > 0 and info is not None:
+            msg += (f"; det J changed sign {n_bif} time(s) along the branch, first at "
+                    f"{info[5]:.4g} of the load (a bifurcation was crossed: the equilibrium "
+                    "is not unique)")
         if not check_stability:
             msg += "; stability not assessed"
     return RodSolution(
@@ -532,6 +539,7 @@ def _make_solution(
         max_rotation_per_element=float(max_rot), status=status, stable=stable,
         stability_index=index, n_continuation_steps=n_steps, n_rejected_steps=n_rej,
         n_bifurcations=n_bif,
+        bifurcation_load_fraction=float(info[5]) if (info is not None and n_bif > 0) else None,
     )
 
 
@@ -668,8 +676,29 @@ def solve_rod(
     out = K.solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, guess.copy(),
                          K.MODE_TRACE if exact else K.MODE_ONE_PASS, tol, max_iter, 1e-6,
                          np.zeros((3, 3)), False, packed, info)
+    stab = None
+    if exact and check_stability and out[4] == K.STATUS_CONVERGED:
+        stab = _stability(packed, uf, kinv, h, moment)
+        # Parity check of the branch: the index is 0 at zero load and changes only where
+        # det J = 0, a simple crossing flipping the sign of det J; so an index whose parity
+        # differs from the number of sign changes seen along the path means the
+        # continuation stepped across to another branch (near a bifurcation). Retrace
+        # with 4x finer shape steps.
+        if stab[0] is not None and stab[0] % 2 != int(info[2]) % 2:
+            packed2, info2 = np.empty_like(packed), np.zeros(K.INFO_SIZE)
+            out2 = K.solve_kernel(uf, kinv, h, n, F, M, ff, has_f, R0, p0, guess.copy(),
+                                  K.MODE_TRACE, tol, max_iter, 1e-6, np.zeros((3, 3)), False,
+                                  packed2, info2, 0.25 * K.CONTINUATION_SHAPE_STEP)
+            out = (out[0] + out2[0], out2[1], out[2] + out2[2], out2[3], out2[4])
+            if out2[4] == K.STATUS_CONVERGED:
+                packed, info = packed2, info2
+                stab = _stability(packed, uf, kinv, h, moment)
+            if stab[0] is not None and stab[0] % 2 != int(info[2]) % 2:
+                stab = (stab[0], stab[1] + "; the continuation may have crossed to another "
+                        "branch near a bifurcation (stability index and det J sign changes "
+                        "disagree)", True)
     return _make_solution(rod, out, method, packed, raise_on_failure, info, tol, uf, kinv, h,
-                          check_stability and exact, moment)
+                          check_stability and exact, moment, stab)
 
 
 @dataclass(frozen=True)
