@@ -182,5 +182,6 @@ def test_curved_rod_out_of_plane_buckling_perfect_and_imperfect():
         assert imperfect.status == "converged" and imperfect.stable
         assert abs(imperfect.tip_position[1]) > 0.01  # out of plane, ~cm
     assert crit[0] == pytest.approx(crit[1], abs=2e-3 * 0.29)
+    assert 0.24 < crit[0] < 0.25  # quoted in docs/rod.md
     below = solve_rod(rod, 0.9 * crit[0] * d + [0.0, 1e-4, 0.0])
     assert below.stable and abs(below.tip_position[1]) < 0.002
