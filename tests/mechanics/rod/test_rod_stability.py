@@ -9,6 +9,8 @@ it, so the stability index counts them.
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from flexteleop.mechanics.rod import Rod, RodSolver, solve_rod
 
@@ -185,3 +187,26 @@ def test_curved_rod_out_of_plane_buckling_perfect_and_imperfect():
     assert 0.24 < crit[0] < 0.25  # quoted in docs/rod.md
     below = solve_rod(rod, 0.9 * crit[0] * d + [0.0, 1e-4, 0.0])
     assert below.stable and abs(below.tip_position[1]) < 0.002
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    u=st.tuples(*[st.floats(-20.0, 20.0)] * 3),
+    k=st.tuples(*[st.floats(1e-4, 5e-4)] * 3),
+    f=st.tuples(*[st.floats(-0.1, 0.1)] * 3),
+)
+def test_jacobi_frame_is_lagrangian_for_any_dead_tip_force(u, k, f):
+    # the identity XᵀP = PᵀX of the derivation holds for every equilibrium with a dead
+    # tip force (to the discretisation error)
+    from flexteleop.mechanics.rod import _kernels as K
+
+    rod = Rod.constant_curvature(0.05, k, u, n_nodes=60)
+    sol = solve_rod(rod, f, raise_on_failure=False)
+    if not sol.converged:
+        return
+    count, _, max_dpsi, asym = K.stability_verdict(
+        np.column_stack([sol.rotations.reshape(60, 9), sol.positions, sol.internal_force,
+                         sol.internal_moment, sol.curvature]),
+        rod.element_precurvature(), 1.0 / rod.stiffness, rod.element_length)
+    assert asym < 1e-7 and max_dpsi < 1.0
+    assert abs(count - round(count)) < 1e-6

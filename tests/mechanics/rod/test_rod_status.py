@@ -128,3 +128,12 @@ def test_continuation_failure_names_the_cause():
     assert np.all(np.isfinite(sol.positions))
     with pytest.raises(ConvergenceError, match="max_iter"):
         solve_rod(_rod(), [1.0, 0.0, 0.0], max_iter=0)
+
+
+def test_docs_quick_example_statuses():
+    # the statuses quoted at the top of docs/rod.md
+    rod = Rod.constant_curvature(0.0427, [3e-4, 3e-4, 3e-4], [0.0, 7.5, 0.0], n_nodes=100)
+    sol = solve_rod(rod, [0.0, 0.0, -0.05])
+    one = solve_rod(rod, [0.0, 0.0, -0.05], method="one_pass")
+    assert (sol.status, sol.stable, sol.stability_index) == ("converged", True, 0)
+    assert (one.status, one.converged) == ("approximate", False)

@@ -487,6 +487,8 @@ def _make_solution(
                 why = int(info[4])
                 if why == -1:
                     msg += " (the shape kept jumping: a limit point or bifurcation)"
+                elif why == -2:
+                    msg += " (a sign change of det J could not be localised)"
                 elif why in _STATUS_TEXT:
                     msg += f" (last step: {_STATUS_TEXT[why]})"
         if raise_on_failure:
@@ -507,8 +509,9 @@ def _make_solution(
                "not assessed, a follower load is not conservative)")
     else:
         status = "converged"
-        msg = (f"converged after {it} Newton iterations (residual {res:.3g} rad) in "
-               f"{n_steps} continuation step(s) from the unloaded shape")
+        how = (f"in {n_steps} continuation step(s) from the unloaded shape" if n_steps
+               else "warm-started from the previous solution")
+        msg = f"converged after {it} Newton iterations (residual {res:.3g} rad) {how}"
         if check_stability and uf is not None and kinv is not None:
             if stab is None:
                 stab = _stability(packed, uf, kinv, h, moment)
