@@ -22,6 +22,12 @@ inverse ``dexp`` (terms up to the B₂ Bernoulli term suffice for order 4 since 
 positions follow from the frames and curvatures at the nodes (corrected trapezoid).
 Frames are updated by the exponential map (Rodrigues), so they stay orthonormal up to
 round-off of the products.
+
+The exact solve follows the equilibrium branch of the unloaded shape by load
+continuation with a branch check (:func:`_trace`); :func:`stability_scan` and
+:func:`stability_verdict` integrate the Jacobi fields of the second variation and count
+conjugate points (the stability index). The derivations are in ``docs/rod.md``, "Branch
+and stability checks".
 """
 
 from __future__ import annotations

@@ -38,7 +38,8 @@ _STATUS_TEXT = {
     K.STATUS_BRANCH_LOST: "the load continuation could not follow the equilibrium branch of "
     "the unloaded shape (a limit point: the rod snaps, or a bifurcation)",
     K.STATUS_JUMPED: "the warm-started Newton iteration moved the tip frame by more than "
-    f"{K.WARM_MAX_CORRECTION} rad (possible jump to another equilibrium)",
+    f"{K.WARM_MAX_CORRECTION} rad or the shape by more than {K.CONTINUATION_SHAPE_STEP} rad "
+    "(possible jump to another equilibrium)",
     K.STATUS_BAD_INPUT: "invalid input",
 }
 
