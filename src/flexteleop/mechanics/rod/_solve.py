@@ -380,7 +380,7 @@ class RodSolver:
         """Checked solve returning a :class:`RodSolution` (see :func:`solve_rod`).
 
         ``check_stability`` runs the conjugate-point test on the result (:meth:`stability`;
-        about the cost of two to three passes).
+        about the cost of three one-pass solves).
         """
         if method not in _METHODS:
             raise UnknownNameError("method", str(method), _METHODS)
@@ -609,8 +609,8 @@ def solve_rod(
         otherwise return ``converged=False``, ``status="failed"`` with a message (finite
         arrays, no NaN).
     check_stability : bool
-        Run the conjugate-point stability test on the exact solution (cost about two to
-        three integrations). An unstable equilibrium is returned with
+        Run the conjugate-point stability test on the exact solution (about the cost of
+        three one-pass solves). An unstable equilibrium is returned with
         ``status="unstable"``, not raised.
 
     Returns
