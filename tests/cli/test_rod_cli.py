@@ -105,3 +105,12 @@ def test_compression_beyond_euler_is_flagged_unstable():
     assert out["status"] == "unstable" and out["stable"] is False
     assert out["stability_index"] == 4  # beyond the 2nd critical load 9 π² EI/(4 L²)
     assert "warning: rod solution is unstable" in res.stderr
+
+
+def test_nodes_that_cannot_fit_are_refused(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["rod", "--length", "1", "--stiffness", "1,1,1", "--tip-force", "0,0,0",
+              "--nodes", "1000000000"])
+    assert exc.value.code == 1
+    err = capsys.readouterr().err
+    assert "--nodes" in err and "1000000" in err and "Traceback" not in err

@@ -43,14 +43,15 @@ def rod(
     pass), unstable or not_unique (a warning goes to stderr for all but converged).
     """
     from flexteleop.mechanics.rod import Rod, solve_rod
+    from flexteleop.mechanics.rod._rod import MAX_NODES
 
     K = parse_vector("--stiffness", stiffness, 3)
     if np.any(K <= 0.0):
         raise ParameterError("--stiffness", f"all entries must be > 0 N·m², got {stiffness!r}")
     if not math.isfinite(length) or length <= 0.0:
         raise ParameterError("--length", f"must be a finite length > 0 m, got {length}")
-    if nodes < 2:
-        raise ParameterError("--nodes", f"must be >= 2, got {nodes}")
+    if not 2 <= nodes <= MAX_NODES:
+        raise ParameterError("--nodes", f"must be between 2 and {MAX_NODES}, got {nodes}")
     u = parse_vector("--precurvature", precurvature, 3)
     F = parse_vector("--tip-force", tip_force, 3)
     M = None if tip_moment is None else parse_vector("--tip-moment", tip_moment, 3)

@@ -137,3 +137,27 @@ def test_docs_quick_example_statuses():
     one = solve_rod(rod, [0.0, 0.0, -0.05], method="one_pass")
     assert (sol.status, sol.stable, sol.stability_index) == ("converged", True, 0)
     assert (one.status, one.converged) == ("approximate", False)
+
+
+@pytest.mark.parametrize("n", [10**9, 1])
+def test_grids_that_cannot_fit_are_refused(n):
+    from flexteleop.mechanics.rod import CurvatureEstimator
+
+    with pytest.raises(ParameterError, match="n_nodes"):
+        Rod(0.1, [1.0, 1.0, 1.0], n_nodes=n)
+    with pytest.raises(ParameterError, match="n_nodes"):
+        CurvatureEstimator(np.linspace(0.0, 0.05, 21), n_nodes=n)
+
+
+def test_curvature_estimator_rejects_fractional_nodes():
+    from flexteleop.mechanics.rod import CurvatureEstimator
+
+    with pytest.raises(ParameterError, match="n_nodes"):
+        CurvatureEstimator(np.linspace(0.0, 0.05, 21), n_nodes=30.5)
+
+
+@pytest.mark.parametrize("length", ["abc", np.nan, 0.0, -1.0, np.inf])
+def test_set_precurvature_names_a_bad_length(length):
+    solver = RodSolver(_rod(10))
+    with pytest.raises(ParameterError, match="length"):
+        solver.set_precurvature(np.zeros((10, 3)), length=length)

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from flexteleop._validation import check_positive
 from flexteleop.errors import ParameterError, SensorError
 from flexteleop.mechanics.rod._kernels import _FM, log_so3
-from flexteleop.mechanics.rod._rod import Rod
+from flexteleop.mechanics.rod._rod import MAX_NODES, Rod
 
 __all__ = ["CurvatureEstimate", "CurvatureEstimator", "estimate_curvature"]
 
@@ -355,9 +355,11 @@ class CurvatureEstimator:
             raise SensorError("s: arc lengths must be strictly increasing")
         self.s_samples = sv
         self.length = float(sv[-1] - sv[0])
+        if n_nodes is not None and (isinstance(n_nodes, bool) or int(n_nodes) != n_nodes):
+            raise ParameterError("n_nodes", f"must be an integer, got {n_nodes!r}")
         m = sv.size if n_nodes is None else int(n_nodes)
-        if m < 2:
-            raise ParameterError("n_nodes", f"must be >= 2, got {m}")
+        if not 2 <= m <= MAX_NODES:
+            raise ParameterError("n_nodes", f"must be between 2 and {MAX_NODES}, got {m}")
         self.n_nodes = m
         self.s = np.linspace(0.0, self.length, m)
         if smoothing is None:

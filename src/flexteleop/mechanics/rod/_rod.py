@@ -15,6 +15,10 @@ from flexteleop.mechanics.rod._kernels import refine_nodes
 
 __all__ = ["PiecewiseConstantCurvature", "Precurvature", "Rod", "tube_stiffness"]
 
+#: Largest number of nodes of a rod grid (the solver's work arrays take about 1 kB per
+#: node; beyond this a grid would only exhaust memory, the scheme is O(h⁴) already).
+MAX_NODES = 1_000_000
+
 #: What ``Rod.precurvature`` accepts: a constant (3,) vector, node samples (n_nodes, 3),
 #: or a callable mapping arc length s (m) to û(s) (3,) in 1/m.
 Precurvature = ArrayLike | Callable[[float], ArrayLike]
@@ -137,8 +141,8 @@ class Rod:
         if isinstance(self.n_nodes, bool) or int(self.n_nodes) != self.n_nodes:
             raise ParameterError("n_nodes", f"must be an integer, got {self.n_nodes!r}")
         n = int(self.n_nodes)
-        if n < 2:
-            raise ParameterError("n_nodes", f"must be >= 2, got {n}")
+        if not 2 <= n <= MAX_NODES:
+            raise ParameterError("n_nodes", f"must be between 2 and {MAX_NODES}, got {n}")
         object.__setattr__(self, "n_nodes", n)
         p = self.precurvature
         if callable(p):

@@ -290,8 +290,8 @@ class RodSolver:
         the current extension of a tube pair measured by the shape sensor.
         """
         if length is not None:
-            if not (0.0 < length < math.inf):
-                raise ParameterError("length", f"must be finite and > 0 m, got {length}")
+            if not (type(length) is float and 0.0 < length < math.inf):
+                length = check_positive("length", length)
             self.h = float(length) / (self.n - 1)
             self._vec[22, 0] = self.h
         if (type(u_nodes) is np.ndarray and u_nodes.dtype == np.float64
