@@ -850,6 +850,8 @@ def _trace(uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, rx, ry, rz, res, max_rot,
                                                 True, Gs, ws, us, th, scratch)
             n_int += 1
             res = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if not first:
+            have_J = False  # a fresh linearised J at each predictor (the old one is stale)
         first = False
         st = STATUS_NONFINITE
         ki = 0
