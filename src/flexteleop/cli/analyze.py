@@ -152,8 +152,12 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
         "immittance": "admittance Y: [dp/dt, dq2/dt] = Y [fh, fe]",
         "absolutely_stable": r.absolutely_stable, "open_port_stable": r.open_port_stable,
         "passive": r.passive, "min_eta": r.min_eta,
-        "omega_min_eta_rad_s": r.omega_min_eta_rad_s,
-        "violations": [list(b) for b in r.violations], "notes": r.notes,
+        "omega_min_eta_rad_s": _finite(r.omega_min_eta_rad_s),
+        "violations": [[a, _finite(b)] for a, b in r.violations], "notes": r.notes,
+        "method": r.method,
+        "verdict_range_rad_s": [r.verdict_range_rad_s[0], _finite(r.verdict_range_rad_s[1])],
+        "note_null": "null frequency: infinity (a band open to the top, or the infimum of "
+                     "eta reached as w -> inf)",
         "omega_rad_s": r.omega_rad_s, "eta": r.eta, "eta_resolved": r.eta_resolved,
         "re_y11_m_per_Ns": r.re_y11, "re_y22_m_per_Ns": r.re_y22,
     }
@@ -161,9 +165,11 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
         emit_json(data)
     else:
         bands = ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in r.violations) or "none"
+        lo_v, hi_v = r.verdict_range_rad_s
         click.echo(f"{controller}: absolutely stable: {r.absolutely_stable} (open-port "
                    f"stable: {r.open_port_stable}); min eta = {r.min_eta:.4g} at "
-                   f"{r.omega_min_eta_rad_s:.4g} rad/s; violations (rad/s): {bands}")
+                   f"{r.omega_min_eta_rad_s:.4g} rad/s; violations (rad/s): {bands}; "
+                   f"verdict for w in [{lo_v:.4g}, {hi_v:.4g}] rad/s ({r.method})")
 
 
 def _range(text: str, name: str) -> tuple[float, float]:

@@ -27,7 +27,7 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
-from flexteleop._validation import check_positive
+from flexteleop._validation import check_nonnegative, check_positive
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.twoport import twoport_admittance
 from flexteleop.onedof.linear import (
@@ -102,8 +102,11 @@ def eta_resolved(P: NDArray[np.complex128]) -> NDArray[np.bool_]:
 def llewellyn_margins(P: NDArray[np.complex128]) -> NDArray[np.float64]:
     """Three bounded margins whose signs are the three inequalities of the criterion.
 
-    ``[Re p11/|p11|, Re p22/|p22|, (2 Re p11 Re p22 − Re p12p21 − |p12p21|) /
-    (|p11||p22| + |p12p21|)]``; all ≥ 0 (up to rounding) iff conditions 2 and 3 hold.
+    ``[Re p11/|p11|, Re p22/|p22|, ≈ (η − 1)/(|η| + 1)]`` (the last computed as
+    ``(n − |p12p21|)/(|n| + |p12p21| + 10⁻⁶ |p11||p22|)``,
+    ``n = 2 Re p11 Re p22 − Re p12p21``, the floor keeping rounding in ``Re p_ii`` inside
+    the tolerance); all ≥ 0
+    (up to the tolerance :data:`ETA_TOL`) iff conditions 2 and 3 hold.
 
     Parameters
     ----------
@@ -119,7 +122,13 @@ def llewellyn_margins(P: NDArray[np.complex128]) -> NDArray[np.float64]:
     tiny = 1e-300
     g1 = p11.real / (a11 + tiny)
     g2 = p22.real / (a22 + tiny)
-    g3 = (2.0 * p11.real * p22.real - prod.real - ap) / (a11 * a22 + ap + tiny)
+    # (η − 1)/(|η| + 1): the sign of η − 1, bounded, and a tolerance on it is a
+    # tolerance on η itself (a normalisation by |p11||p22| would shrink it, and shift the
+    # band edges, wherever |p12 p21| ≪ |p11 p22|)
+    # floored at 1e-6 |p11||p22|, where rounding in Re p_ii (≈ eps |p_ii|) is far inside
+    # the tolerance
+    num = 2.0 * p11.real * p22.real - prod.real
+    g3 = (num - ap) / (np.abs(num) + ap + 1e-6 * a11 * a22 + tiny)
     return np.stack([g1, g2, g3]) + ETA_TOL
 
 
@@ -284,6 +293,17 @@ class AbsoluteStabilityResult:
     rate_hz : float or None
     delay_s : float
     notes : list of str
+    verdict_range_rad_s : (float, float)
+        The frequencies the verdict covers, rad/s: ``(0, inf)`` when it holds for all
+        ``ω`` (``method="exact-asymptotes+grid"``), else the grid's ends.
+    method : str
+        ``"exact-asymptotes+grid"`` (continuous, no delay, operator-form controller: the
+        exact polynomial signs of :mod:`._rational` outside their root bounds, the
+        refined grid inside) or ``"grid"`` (digital, delayed or bridged: the grid only).
+    eta_high_terms : tuple of (coef, power)
+        ``η ≈ Σ coef·ω^power`` as ``ω → ∞`` (exact method only; empty otherwise).
+    eta_minus_one_low : (coef, power) or None
+        ``η − 1 ≈ coef·ω^power`` as ``ω → 0`` (exact method only).
     """
 
     omega_rad_s: NDArray[np.float64]
@@ -303,6 +323,10 @@ class AbsoluteStabilityResult:
     rate_hz: float | None
     delay_s: float
     notes: list[str] = field(default_factory=list)
+    verdict_range_rad_s: tuple[float, float] = (0.0, math.inf)
+    method: str = "grid"
+    eta_high_terms: tuple[tuple[float, float], ...] = ()
+    eta_minus_one_low: tuple[float, float] | None = None
 
 
 def absolute_stability(
@@ -352,6 +376,24 @@ def absolute_stability(
     True
     """
     lo, hi = default_omega_range(rate_hz)
+    if int(n_omega) < 8:
+        raise ParameterError("n_omega", f"must be >= 8, got {n_omega}")
+    exact = None
+    user_range = omega_min is not None or omega_max is not None
+    if rate_hz is None and check_nonnegative("delay_s", delay_s) == 0.0 and not user_range:
+        from flexteleop.onedof.analysis._rational import (
+            asymptotic_verdict,
+            dyn_polynomials,
+            rational_twoport,
+        )
+
+        dyn = dyn_polynomials(params, controller, derivative, tau_d_s)
+        if dyn is not None:
+            exact = asymptotic_verdict(rational_twoport(dyn))
+            # the grid covers every sign change of the sign polynomials (root bounds)
+            lo = min(lo, 0.5 * exact.omega_lo)
+            hi = max(hi, 2.0 * exact.omega_hi)
+            n_omega = max(n_omega, int(math.ceil(100 * math.log10(hi / lo))))
     w0 = frequency_grid(omega_min or lo, omega_max or hi, n_omega)
     check_below_nyquist("omega_max", float(w0[-1]), rate_hz)
 
@@ -373,14 +415,40 @@ def absolute_stability(
         notes.append("open-port stability checked without the delay (continuous time)")
     if rate_hz is not None:
         notes.append("sampled-data approximation: D(e^jwT) with ZOH, aliasing neglected")
-    if bands and bands[0][0] <= w[0]:
-        notes.append(f"a violation band reaches the lowest frequency {w[0]:g} rad/s")
+    if exact is not None:
+        method = "exact-asymptotes+grid"
+        verdict_range = (0.0, math.inf)
+        bands = _with_asymptotes(bands, w, exact.low_ok, exact.high_ok, notes)
+        notes.append(
+            f"all frequencies: exact polynomial signs below {0.5 * exact.omega_lo:.4g} and "
+            f"above {2.0 * exact.omega_hi:.4g} rad/s (Fujiwara root bounds), refined "
+            "grid between")
+        hi_txt = " + ".join(f"{c:.4g} w^{p:g}" for c, p in exact.eta_high)
+        notes.append(f"eta -> {hi_txt} as w -> inf")
+        if exact.eta_minus_one_low is not None:
+            c, p_ = exact.eta_minus_one_low
+            notes.append(f"eta - 1 -> {c:.4g} w^{p_:g} as w -> 0")
+    else:
+        method = "grid"
+        verdict_range = (float(w[0]), float(w[-1]))
+        notes.append(f"verdict on the grid {w[0]:.4g}..{w[-1]:.4g} rad/s only "
+                     "(no exact asymptote for a digital, delayed or bridged controller, "
+                     "or a user-given range)")
+        if bands and bands[0][0] <= w[0]:
+            notes.append(f"a violation band reaches the lowest frequency {w[0]:g} rad/s")
     resolved = eta_resolved(Y)
     if np.any(resolved):
         k = int(np.argmin(np.where(resolved, eta, np.inf)))
         min_eta, w_min = float(eta[k]), float(w[k])
     else:
         min_eta, w_min = ETA_CAP, float(w[0])
+    if exact is not None and not exact.high_ok and exact.eta_high:
+        # η keeps falling above the grid: report its limit
+        lim = sum(c for c, p_ in exact.eta_high if p_ == 0.0)
+        if any(p_ > 0.0 for _, p_ in exact.eta_high):
+            lim = -math.inf
+        if lim < min_eta:
+            min_eta, w_min = float(max(lim, -ETA_CAP)), math.inf
     return AbsoluteStabilityResult(
         omega_rad_s=w, eta=eta, y11=Y[:, 0, 0], y22=Y[:, 1, 1], re_y11=re11, re_y22=re22,
         eta_resolved=resolved,
@@ -388,7 +456,36 @@ def absolute_stability(
         open_port_stable=ops, absolutely_stable=bool(ops and not bands), passive=passive,
         min_eta=min_eta, omega_min_eta_rad_s=w_min, controller=controller,
         rate_hz=rate_hz, delay_s=float(delay_s), notes=notes,
+        verdict_range_rad_s=verdict_range, method=method,
+        eta_high_terms=() if exact is None else exact.eta_high,
+        eta_minus_one_low=None if exact is None else exact.eta_minus_one_low,
     )
+
+
+def _with_asymptotes(bands: list[tuple[float, float]], w: NDArray[np.float64], low_ok: bool,
+                     high_ok: bool, notes: list[str]) -> list[tuple[float, float]]:
+    """Extend the grid's bands to 0 / ∞ by the exact signs beyond the root bounds."""
+    out = list(bands)
+    lo_end, hi_end = float(w[0]), float(w[-1])
+    if not low_ok:
+        if out and out[0][0] <= lo_end:
+            out[0] = (0.0, out[0][1])
+        else:  # rounding hid it on the grid's first points: the exact sign decides
+            out.insert(0, (0.0, lo_end))
+            notes.append("low-frequency violation from the exact sign only (below grid "
+                         "resolution)")
+    elif out and out[0][0] <= lo_end:
+        notes.append("the grid's lowest point fails by rounding; exact sign: holds below")
+    if not high_ok:
+        if out and out[-1][1] >= hi_end:
+            out[-1] = (out[-1][0], math.inf)
+        else:
+            out.append((hi_end, math.inf))
+            notes.append("high-frequency violation from the exact sign only (above grid "
+                         "resolution)")
+    elif out and out[-1][1] >= hi_end:
+        notes.append("the grid's highest point fails by rounding; exact sign: holds above")
+    return out
 
 
 def min_eta_batch(
