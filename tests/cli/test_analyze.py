@@ -43,7 +43,10 @@ def test_passivity_json():
     r = run(["passivity", "--controller", "proposed", "--json", "--n-omega", "80"])
     d = json.loads(r.output)
     assert d["absolutely_stable"] is False
-    assert all(len(b) == 2 and b[0] < b[1] for b in d["violations"])
+    # null upper end: a band open to ω → ∞ (all-frequency verdict)
+    assert all(len(b) == 2 and (b[1] is None or b[0] < b[1]) for b in d["violations"])
+    assert d["violations"][0][0] == 0.0 and d["violations"][-1][1] is None
+    assert d["verdict_range_rad_s"] == [0.0, None]
 
 
 def test_stability_map_and_palpation_write_files(tmp_path):

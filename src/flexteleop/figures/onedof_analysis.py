@@ -30,8 +30,9 @@ from flexteleop.onedof.params import TeleoperatorParams
 CONTROLLERS = ("proposed", "conventional", "feedforward")
 KE = 500.0  # the paper's environment, N/m
 PAPER_OMEGA = math.pi  # the paper's probe fh = 2 sin(πt), rad/s
-#: Gains found by the trade-off search (gain-tradeoff figure) that make the proposed and
-#: feed-forward controllers absolutely stable while keeping |kt/ke − 1| < 10 %.
+#: Low-kc2 gains from an earlier trade-off search: |kt/ke − 1| < 10 % and η ≥ 1 on
+#: 0.01–1.1e4 rad/s, but NOT absolutely stable: η falls like 1/ω above 1.13e4 rad/s
+#: (the all-frequency verdict of the passivity figure).
 PASSIVE_GAINS = {"kc1": 5000.0, "kc2": 2.5, "kc3": 20000.0, "kc4": 5000.0}
 
 
@@ -54,7 +55,7 @@ def _ff_rows(q: dict[str, Any], f: dict[str, Any], abs_gains: bool) -> str:
         f"{_fmt(f['bandwidth_rad_s'])} |",
         f"| absolutely stable (paper gains) | {q['absolutely_stable']} | "
         f"{f['absolutely_stable']} |",
-        f"| absolutely stable (gains {PASSIVE_GAINS}) | — | {abs_gains} |",
+        f"| absolutely stable, all ω (low-kc2 gains {PASSIVE_GAINS}) | — | {abs_gains} |",
     ]
     return "\n".join(rows)
 
@@ -63,6 +64,17 @@ def _first_stable(rates: np.ndarray, kemax: np.ndarray) -> float:
     """Lowest rate of the list with a stable soft contact (``ke_max > 0``)."""
     ok = np.nonzero(np.asarray(kemax) > 0.0)[0]
     return float(rates[ok[0]]) if ok.size else math.inf
+
+
+def _jf(x: float) -> float | None:
+    """JSON-safe float: ``None`` for ±∞ (documented in the summary as infinity)."""
+    return float(x) if math.isfinite(x) else None
+
+
+def _band(a: float | None, b: float | None) -> str:
+    """A frequency band, rad/s (``None``/∞ printed as ∞)."""
+    hi = "∞" if b is None or not math.isfinite(b) else f"{b:.4g}"
+    return f"[{a:.4g}, {hi}]"
 
 
 def _fmt(x: float, nd: int = 4) -> str:
@@ -84,7 +96,7 @@ def figure_transparency(config: FigureConfig) -> FigureResult:
                             omega=w))
     fig = plot_transparency(res)[0].figure
     ax = fig.axes[0]
-    ax.get_lines()[-3].set_label("proposed, absolutely-stable gains")
+    ax.get_lines()[-3].set_label("proposed, low-kc2 gains (not abs. stable)")
     ax.legend(fontsize=7)
     summary: dict[str, Any] = {}
     for key, r in zip([*CONTROLLERS, "proposed_20kHz", "proposed_passive_gains"], res,
@@ -121,9 +133,9 @@ frequency π rad/s (fh = 2 sin πt) the felt stiffness is already
 force-displacement loop is not a steady-state measurement. DC transparency is also
 off by the force scale (kt/ke = {_fmt(s['proposed']['ratio_dc'])}); the feed-forward
 variant removes it (kt/ke = {_fmt(s['feedforward']['ratio_dc'])}, limited by kc1 only)
-and widens the band to {_fmt(s['feedforward']['bandwidth_rad_s'])} rad/s. The
-absolutely-stable gains of the gain-tradeoff figure give
-{_fmt(s['proposed_passive_gains']['bandwidth_rad_s'])} rad/s.
+and widens the band to {_fmt(s['feedforward']['bandwidth_rad_s'])} rad/s. The low-kc2
+gains {PASSIVE_GAINS} give {_fmt(s['proposed_passive_gains']['bandwidth_rad_s'])} rad/s
+(they are not absolutely stable: see passivity).
 """
     table = {"omega_rad_s": w}
     for key, r in zip([*CONTROLLERS, "proposed_20kHz", "proposed_passive"], res, strict=True):
@@ -168,8 +180,11 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
     keys = [*CONTROLLERS, "proposed_passive_gains", "proposed_20kHz"]
     summary: dict[str, Any] = {k: {"absolutely_stable": r.absolutely_stable, "passive": r.passive,
                    "open_port_stable": r.open_port_stable, "min_eta": r.min_eta,
-                   "omega_min_eta_rad_s": r.omega_min_eta_rad_s,
-                   "violations_rad_s": [list(b) for b in r.violations]}
+                   "omega_min_eta_rad_s": _jf(r.omega_min_eta_rad_s),
+                   "violations_rad_s": [[a, _jf(b)] for a, b in r.violations],
+                   "verdict_range_rad_s": [r.verdict_range_rad_s[0],
+                                           _jf(r.verdict_range_rad_s[1])],
+                   "method": r.method}
                for k, r in zip(keys, res, strict=True)}
     # A passive load that destabilises the proposed loop: a stiff spring + the paper gains?
     rpro = res[0]
@@ -192,37 +207,47 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
                   f"gives an unstable closed loop (eigenvalues).")
     else:  # pragma: no cover - not the case at the paper's gains
         destab = "No destabilising operator mass up to 100 kg was found on this grid."
-    bands = "; ".join(f"[{a:.3g}, {b:.3g}]" for a, b in rpro.violations)
+    bands = "; ".join(_band(a, b) for a, b in rpro.violations)
+    lk = summary["proposed_passive_gains"]
     report = """## Passivity / absolute stability
 
 **Paper (Sec. II-D):** "we use constant joint dampers kc3 and a force-tracking damper kc4
 to make the one DOF teleoperator passive for a linear passive load. The passivity
 condition ... can be obtained using the absolute stability theorem."
 
-**Evidence.** Llewellyn's criterion on the admittance two-port `[ṗ, q̇2] = Y [fh, fe]`
-(continuous time, exact ḟm), 600 log-spaced frequencies 0.01–10⁴ rad/s, minima and band
-edges refined:
+**Method.** Llewellyn's criterion on the admittance two-port `[ṗ, q̇2] = Y [fh, fe]`
+(continuous time, exact ḟm). Continuous cases: **all frequencies** — the conditions are
+signs of real polynomials in ω computed in exact rational arithmetic; outside their
+Fujiwara root bounds the sign of the extreme coefficient decides, inside a refined
+log grid (≥ 100 points per decade, minima polished, band edges by Brent's method to
+1e-10 in log ω; η tolerance 1e-9). The 20 kHz digital case is checked on its grid only
+(0.01 rad/s to 0.98 × Nyquist, sampled-data approximation). ∞ ends a band that never
+closes; 0 starts one that reaches DC. Two-port passivity (`Y + Yᴴ ⪰ 0`) and the
+`Re y11 < 0` band below are evaluated on the grid points only.
 
-| case | absolutely stable | two-port passive | min η | violated bands (rad/s) |
-|---|---|---|---|---|
+| case | absolutely stable | two-port passive | inf η | violated bands (rad/s) | range checked |
+|---|---|---|---|---|---|
 """ + "\n".join(
         f"| {k} | {v['absolutely_stable']} | {v['passive']} | {_fmt(v['min_eta'])} | "
-        + ("; ".join(f"[{a:.3g}, {b:.3g}]" for a, b in v["violations_rad_s"]) or "none")
-        + " |" for k, v in summary.items()) + f"""
+        + ("; ".join(_band(a, b) for a, b in v["violations_rad_s"]) or "none")
+        + f" | {_band(*v['verdict_range_rad_s'])} |" for k, v in summary.items()
+        if "verdict_range_rad_s" in v) + f"""
 
 **Verdict: the claim fails at the paper's gains.** The proposed two-port violates the
-criterion in {bands} rad/s: η < 1 near DC (η → 1 only at ω = 0, where the force
-scale 1 + kl/kc3 makes it a lossless force amplifier), and Re y11 < 0 (the master port
-is active with the slave free) over
+criterion in {bands} rad/s: η − 1 ≈ {_fmt(rpro.eta_minus_one_low[0] if
+rpro.eta_minus_one_low else math.nan)}·ω² < 0 near DC (η → 1 only at ω = 0, where the
+translation mode makes Y singular), and Re y11 < 0 (the master port is active with the
+slave free) over
 {_fmt(summary['proposed']['re_y11_negative_band_rad_s'][0] if re_neg.size else math.nan)}–
-{_fmt(summary['proposed']['re_y11_negative_band_rad_s'][1] if re_neg.size else math.nan)} rad/s.
-So some passive operator/environment pair destabilises it; the spring ke = 500 N/m
-alone does not (closed loop stable). {destab} The conventional controller, a passive
-mechanical network, is absolutely stable, as the paper says. Gains exist that satisfy
-the criterion and keep low-frequency transparency ({', '.join(f'{k} = {v:g}' for k, v in
-PASSIVE_GAINS.items())}: absolutely stable = {summary['proposed_passive_gains']
-['absolutely_stable']}); the key changes are kc2 below the master's own damping
-(c = 3 N·s/m) and a much stiffer, more damped actuator loop (see gain-tradeoff).
+{_fmt(summary['proposed']['re_y11_negative_band_rad_s'][1] if re_neg.size else math.nan)} rad/s
+(grid points). So some passive operator/environment pair destabilises it; the spring
+ke = 500 N/m alone does not (closed loop stable). {destab} The conventional controller,
+a passive mechanical network, is absolutely stable for all ω, as the paper says.
+**The low-kc2 gains {PASSIVE_GAINS} are not absolutely stable either:** they pass on
+0.01–10⁴ rad/s, but η < 1 above {_fmt(lk['violations_rad_s'][0][0] if
+lk['violations_rad_s'] else math.nan)} rad/s and η → 0 like 1/ω
+(η ≈ {' + '.join(f"{c:.4g}·ω^{k:g}" for c, k in res[3].eta_high_terms)}). The
+gain-tradeoff figure searches the gain family again with this all-frequency test.
 """
     table = {"omega_rad_s": res[0].omega_rad_s,
              **{f"eta_{k}_1": np.interp(res[0].omega_rad_s, r.omega_rad_s, r.eta)
@@ -248,41 +273,110 @@ def figure_gain_tradeoff(config: FigureConfig) -> FigureResult:
         me[i:i + 500], ok[i:i + 500] = min_eta_batch(p, w, sub, controller="proposed")
     kt = LINEAR_CONTROLLERS["proposed"].kt_formula(param_arrays(p, g), KE)
     err = np.abs(kt / KE - 1.0)
+    # The grid is a screen only: every set that passes it is re-checked for all ω.
+    screen = ok.copy()
+    n_high_fail = 0
+    for i in np.nonzero(screen)[0]:
+        ri = absolute_stability(p.with_overrides({k: float(v[i]) for k, v in g.items()}),
+                                n_omega=200)
+        ok[i] = ri.absolutely_stable
+        n_high_fail += bool(ri.violations and ri.violations[-1][1] == math.inf)
     ref = min_eta_batch(p, w, {}, controller="proposed")
     pas = min_eta_batch(p, w, PASSIVE_GAINS, controller="proposed")
+    pas_all = absolute_stability(p.with_overrides(PASSIVE_GAINS))
     kt_p = float(LINEAR_CONTROLLERS["proposed"].kt_formula(param_arrays(p), KE))
     kt_g = float(LINEAR_CONTROLLERS["proposed"].kt_formula(
         param_arrays(p.with_overrides(PASSIVE_GAINS)), KE))
+    # Second family: kc2 = 0 (with kc2 > 0 the exact high-frequency asymptote fails in
+    # every sample: η ~ C/ω).
+    fam = _kc2_zero_family(p, rng, 300)
     marks = [(abs(kt_p / KE - 1), float(ref[0]), "paper gains"),
-             (abs(kt_g / KE - 1), float(pas[0]), "chosen gains")]
+             (abs(kt_g / KE - 1), float(pas[0]), "low-kc2 gains")]
     fig = plot_tradeoff(err, np.clip(me, -1.0, 1.2), ok, marks)[0].figure
     best = float(err[ok].min()) if ok.any() else math.inf
     i_best = int(np.nonzero(ok)[0][np.argmin(err[ok])]) if ok.any() else 0
     summary = {
-        "n_samples": n, "log10_box": box, "fraction_absolutely_stable": float(ok.mean()),
-        "best_transparency_error_absolutely_stable": best,
-        "best_gains": {k: float(v[i_best]) for k, v in g.items()},
+        "n_samples": n, "log10_box": box,
+        "fraction_pass_grid_screen": float(screen.mean()),
+        "n_screen_pass_failing_to_infinity": n_high_fail,
+        "fraction_absolutely_stable": float(ok.mean()),
+        "best_transparency_error_absolutely_stable": _jf(best),
+        "best_gains": {k: float(v[i_best]) for k, v in g.items()} if ok.any() else None,
         "paper_gains": {"transparency_error": marks[0][0], "min_eta": marks[0][1]},
-        "chosen_gains": {**PASSIVE_GAINS, "transparency_error": marks[1][0],
-                         "min_eta": marks[1][1], "absolutely_stable": bool(pas[1])},
+        "low_kc2_gains": {**PASSIVE_GAINS, "transparency_error": marks[1][0],
+                          "min_eta_grid": marks[1][1], "pass_grid": bool(pas[1]),
+                          "absolutely_stable_all_omega": pas_all.absolutely_stable,
+                          "violations_rad_s": [[a, _jf(b)] for a, b in pas_all.violations]},
+        "kc2_zero_family": fam,
     }
+    fb = fam["best"]
+    fam_txt = ("none passes" if fb is None else
+               f"the best has |kt/ke − 1| = {_fmt(fb['transparency_error'])} "
+               f"(kc1 = {fb['kc1']:.4g} N/m, kc3 = {fb['kc3']:.4g} N/m, "
+               f"kc4 = {fb['kc4']:.4g} N·s/m)")
+    verdict = ("**No gain set found in either family passes for all ω while keeping "
+               "|kt/ke − 1| < 10 %.**" if (best >= 0.1 and (fb is None or
+                                                               fb["transparency_error"] >= 0.1))
+               else "Gain sets that pass for all ω with |kt/ke − 1| < 10 % exist (above).")
     report = f"""## Gain trade-off: transparency vs absolute stability (proposed controller)
 
-{n} gain sets drawn log-uniformly (seed {config.seed}) in kc1 ∈ 10^[1,4] N/m,
+**Family 1:** {n} gain sets drawn log-uniformly (seed {config.seed}) in kc1 ∈ 10^[1,4] N/m,
 kc2 ∈ 10^[−2,4] N·s/m, kc3 ∈ 10^[1,5] N/m, kc4 ∈ 10^[−1,4] N·s/m; for each, the DC
-transparency error |kt/ke − 1| (ke = {KE:g} N/m) and min η over 200 frequencies.
-{100 * ok.mean():.1f} % are absolutely stable; the best of them has
-|kt/ke − 1| = {_fmt(best)}. Paper gains: error {_fmt(marks[0][0])}, min η
-{_fmt(marks[0][1])} (not absolutely stable). Chosen gains {PASSIVE_GAINS}: error
-{_fmt(marks[1][0])}, min η {_fmt(marks[1][1])}, absolutely stable {bool(pas[1])}.
-Absolute stability needs a small master damping gain kc2 (≲ the master's c = 3 N·s/m;
-cf. Colgate's passivity bound for sampled virtual couplings) and a stiff, heavily damped
-actuator loop; transparency then is limited by kc1 in series with ke.
+transparency error |kt/ke − 1| (ke = {KE:g} N/m) and min η over 200 frequencies
+(0.01–10⁴ rad/s, a screen: {100 * screen.mean():.1f} % pass it). Every set passing the
+screen is re-checked **for all ω** (exact asymptotes + refined grid, passivity figure):
+{100 * ok.mean():.2f} % ({int(ok.sum())} sets) are absolutely stable; best error among
+them {_fmt(best)}. Paper gains: error {_fmt(marks[0][0])}, min η {_fmt(marks[0][1])}.
+Low-kc2 gains {PASSIVE_GAINS}: error {_fmt(marks[1][0])}, pass the grid screen
+({bool(pas[1])}), absolutely stable for all ω: {pas_all.absolutely_stable} (η < 1 in
+{'; '.join(_band(a, b) for a, b in pas_all.violations) or 'none'} rad/s).
+
+**Why kc2 > 0 fails.** With the exact ḟm, kc2 reaches the actuator as an acceleration
+feedback (kc4·kc2/kl·s²), and η decays like 1/ω at high frequency: of the
+{int(screen.sum())} sets passing the screen, {n_high_fail} fail in a band reaching
+ω → ∞. **Family 2:** kc2 = 0, {fam['n_samples']} sets (same box for
+kc1, kc3, kc4): {fam['n_absolutely_stable']} are absolutely stable for all ω; {fam_txt}.
+Master stiffness kc1 is then limited to about {_fmt(fam['max_kc1_absolutely_stable'])} N/m,
+so transparency is limited by kc1 in series with ke. {verdict} The searches are random
+samples (not a proof over the whole box); each verdict in them is exact in ω.
 """
     table = {"transparency_error_1": err, "min_eta_1": me, "absolutely_stable_bool": ok,
+             "pass_grid_screen_bool": screen,
              **{f"{k}_{'N_per_m' if k in ('kc1', 'kc3') else 'Ns_per_m'}": v
                 for k, v in g.items()}}
     return FigureResult("gain-tradeoff", fig, table, summary, report)
+
+
+def _kc2_zero_family(p: TeleoperatorParams, rng: np.random.Generator, n: int) -> dict[str, Any]:
+    """Seeded search with kc2 = 0: absolutely stable for all ω, best DC transparency."""
+    from flexteleop.onedof.analysis._rational import (
+        asymptotic_verdict,
+        dyn_polynomials,
+        rational_twoport,
+    )
+
+    box = {"kc1": (1.0, 4.0), "kc3": (1.0, 5.0), "kc4": (-1.0, 4.0)}
+    best: dict[str, float] | None = None
+    n_ok = 0
+    kc1_max = 0.0
+    for _ in range(n):
+        g = {k: float(10.0 ** rng.uniform(lo, hi)) for k, (lo, hi) in box.items()}
+        pg = p.with_overrides({**g, "kc2": 0.0})
+        dyn = dyn_polynomials(pg, "proposed", "exact", 1e-3)
+        assert dyn is not None
+        v = asymptotic_verdict(rational_twoport(dyn))
+        if not (v.low_ok and v.high_ok):
+            continue
+        if not absolute_stability(pg, n_omega=200).absolutely_stable:
+            continue
+        n_ok += 1
+        kc1_max = max(kc1_max, g["kc1"])
+        e = abs(float(LINEAR_CONTROLLERS["proposed"].kt_formula(param_arrays(pg), KE)) / KE
+                - 1.0)
+        if best is None or e < best["transparency_error"]:
+            best = {**g, "kc2": 0.0, "transparency_error": e}
+    return {"n_samples": n, "log10_box": box, "n_absolutely_stable": n_ok,
+            "max_kc1_absolutely_stable": kc1_max, "best": best}
 
 
 @register("stability-map", "stable / absolutely stable regions over (kc3, kc4) and (kc1, kc2)")
@@ -396,7 +490,7 @@ contact, ∞ = stable up to 10⁸ N/m):
 {_fmt(slow['proposed'], 5)} Hz, conventional {_fmt(slow['conventional'], 5)} Hz,
 feed-forward {_fmt(slow['feedforward'], 5)} Hz. The paper's gains (kc2 = 5000 N·s/m on a
 0.5 kg master: kc2·T/m must stay small) are **unstable at the common 1 kHz servo rate**.
-With the absolutely-stable gains: proposed {_fmt(slow_passive['proposed'], 5)} Hz,
+With the low-kc2 gains {PASSIVE_GAINS}: proposed {_fmt(slow_passive['proposed'], 5)} Hz,
 feed-forward {_fmt(slow_passive['feedforward'], 5)} Hz. A 0.5 ms delay (whole
 samples at every rate shown) lowers the proposed loop's limit to
 {_fmt(lim1.ke_max_N_per_m['proposed'][-1])} N/m at {rates[-1]:g} Hz (from

@@ -78,8 +78,10 @@ def plot_eta(results: Sequence[Any], ax: Axes | None = None) -> list[Any]:
         (line,) = ax.semilogx(r.omega_rad_s, eta, label=_label(r)
                               + (" (abs. stable)" if r.absolutely_stable else ""))
         artists.append(line)
-        for lo, hi in r.violations:
-            artists.append(ax.axvspan(lo, hi, color=line.get_color(), alpha=0.08))
+        w0, w1 = float(r.omega_rad_s[0]), float(r.omega_rad_s[-1])
+        for lo, hi in r.violations:  # a band may start at 0 or end at ∞: clip to the axis
+            artists.append(ax.axvspan(max(lo, w0), min(hi, w1), color=line.get_color(),
+                                      alpha=0.08))
     ax.axhline(1.0, color="k", lw=0.8, ls="--")
     ax.set_ylim(-1.1, 3.0)
     ax.set_xlabel("frequency ω (rad/s)")
