@@ -16,11 +16,16 @@ import numpy as np
 from flexteleop.figures.registry import FigureConfig, FigureResult, register
 from flexteleop.onedof.analysis.crosscheck import diverges, steady_sine_response, steady_stiffness
 from flexteleop.onedof.analysis.palpation import palpation
-from flexteleop.onedof.analysis.passivity import absolute_stability, frequency_grid, min_eta_batch
+from flexteleop.onedof.analysis.passivity import (
+    absolute_stability,
+    frequency_grid,
+    min_eta_batch,
+    terminated_growth_rate,
+    worst_passive_termination,
+)
 from flexteleop.onedof.analysis.stability import (
     rate_stability_threshold,
     stability_map,
-    stable_batch,
     stiffness_limit_vs_rate,
 )
 from flexteleop.onedof.analysis.transparency import transparency
@@ -191,22 +196,56 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
     re_neg = rpro.omega_rad_s[rpro.re_y11 < 0]
     summary["proposed"]["re_y11_negative_band_rad_s"] = (
         [float(re_neg.min()), float(re_neg.max())] if re_neg.size else [])
-    # Independent evidence: a passive termination that destabilises the proposed loop.
-    # Operator = extra mass mh on the master; environment = spring ke (both passive).
-    mh = np.logspace(-1, 2, 61)
-    kes = np.logspace(0, 5, 61)
-    st_, _ = stable_batch(p, ke=kes[None, :], overrides={"m": p.master.m + mh[:, None]})
-    bad_rows = np.nonzero(~st_.all(axis=1))[0]
-    if bad_rows.size:
-        i = int(bad_rows[0])
-        j = int(np.nonzero(~st_[i])[0][0])
-        summary["proposed"]["destabilising_passive_termination"] = {
-            "operator_mass_kg": float(mh[i]), "ke_N_per_m": float(kes[j])}
-        destab = (f"A concrete passive termination confirms it: an operator adding "
-                  f"{mh[i]:.3g} kg to the master, pressing on a spring of {kes[j]:.3g} N/m, "
-                  f"gives an unstable closed loop (eigenvalues).")
-    else:  # pragma: no cover - not the case at the paper's gains
-        destab = "No destabilising operator mass up to 100 kg was found on this grid."
+    # Independent evidence: the most destabilising passive termination, by optimisation
+    # (operator mass-damper-spring on the master, spring-damper tissue on the tip).
+    worst = {}
+    for tag, bounds, starts in (("kh_max_1e4", None, 2), ("kh_0", {"kh": (0.0, 0.0)}, 1),
+                                ("kh_max_1e3", {"kh": (0.0, 1e3)}, 1),
+                                ("kh_max_1e5", {"kh": (0.0, 1e5)}, 1)):
+        wt = worst_passive_termination(p, bounds=bounds, n_starts=starts, seed=config.seed)
+        worst[tag] = {"termination": wt.termination,
+                      "growth_rate_1_per_s": wt.growth_rate_1_per_s,
+                      "frequency_rad_s": wt.frequency_rad_s,
+                      "hand_damping_to_stabilise_Ns_per_m":
+                          _jf(wt.damping_to_stabilise_Ns_per_m),
+                      "bounds": {k: list(v) for k, v in wt.bounds.items()},
+                      "growth_rate_per_start_1_per_s": wt.best_per_start_1_per_s}
+    wc = worst_passive_termination(p, controller="conventional", n_starts=1, seed=config.seed)
+    worst["conventional_kh_max_1e4"] = {"termination": wc.termination,
+                                        "growth_rate_1_per_s": wc.growth_rate_1_per_s}
+    summary["proposed"]["worst_passive_termination"] = worst
+    g_old, _ = terminated_growth_rate(p, {"mh": 7.08, "ke": 68.1})
+    w0 = worst["kh_max_1e4"]
+    t0 = w0["termination"]
+    rows_w = "\n".join(
+        f"| {tag} | {v['termination']['mh']:.3g} | {v['termination']['bh']:.3g} | "
+        f"{v['termination']['kh']:.4g} | {v['termination']['ke']:.4g} | "
+        f"{v['termination']['be']:.3g} | {v['growth_rate_1_per_s']:.4g} | "
+        f"{v['frequency_rad_s']:.4g} | "
+        f"{_fmt(v['hand_damping_to_stabilise_Ns_per_m'] or math.inf)} |"
+        for tag, v in worst.items() if tag.startswith("kh"))
+    destab = f"""A concrete passive termination confirms it. Optimisation over passive terminations
+(operator mass mh, damping bh and stiffness kh to ground on the master; tissue spring ke
+and damper be on the tip; all ≥ 0; box mh ≤ 10 kg, bh ≤ 50 N·s/m, ke ≤ 10⁵ N/m,
+be ≤ 100 N·s/m and the kh bound of each row; seeded differential evolution + L-BFGS-B,
+the growth rate is the largest real part of the closed-loop poles, and a lower bound of
+the worst case in the box):
+
+| box | mh kg | bh N·s/m | kh N/m | ke N/m | be N·s/m | growth 1/s | ω rad/s \
+| hand damping that removes it N·s/m |
+|---|---|---|---|---|---|---|---|---|
+{rows_w}
+
+The worst case with kh ≤ 10⁴ N/m grows at {w0['growth_rate_1_per_s']:.3g} 1/s
+(kh = {t0['kh']:.4g} N/m, tip practically free: ke = {t0['ke']:.2g} N/m), against
+{float(g_old):.2g} 1/s for the earlier grid counterexample (7.08 kg on 68.1 N/m). Every
+row's optimum lies on the bound of kh or mh, so the growth rate rises with the box
+(it is not a property of the loop alone); an operator damping of
+{_fmt(w0['hand_damping_to_stabilise_Ns_per_m'] or math.inf)} N·s/m (the other parameters
+kept) removes this case. The starts agree to
+{max(w0['growth_rate_per_start_1_per_s']) - min(w0['growth_rate_per_start_1_per_s']):.1g} 1/s.
+The same search finds no unstable termination of the conventional loop (largest growth
+{wc.growth_rate_1_per_s:.2g} 1/s, rounding level)."""
     bands = "; ".join(_band(a, b) for a, b in rpro.violations)
     lk = summary["proposed_passive_gains"]
     report = """## Passivity / absolute stability

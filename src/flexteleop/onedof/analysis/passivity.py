@@ -522,3 +522,192 @@ def min_eta_batch(
     ok = np.all(llewellyn_margins(Y) >= 0.0, axis=(0, -1))
     eta = np.where(eta_resolved(Y), eta, ETA_CAP)
     return eta.min(axis=-1), ok
+
+
+#: Default bounds of the passive terminations searched by
+#: :func:`worst_passive_termination` (SI): operator mass kg, damping N·s/m, stiffness N/m
+#: on the master; environment stiffness N/m and damping N·s/m on the tip.
+TERMINATION_BOUNDS: dict[str, tuple[float, float]] = {
+    "mh": (0.0, 10.0), "bh": (0.0, 50.0), "kh": (0.0, 1e4),
+    "ke": (0.0, 1e5), "be": (0.0, 100.0),
+}
+_TERM_NAMES = ("mh", "bh", "kh", "ke", "be")
+
+
+def terminated_growth_rate(
+    params: TeleoperatorParams,
+    termination: Mapping[str, ArrayLike],
+    *,
+    controller: str = "proposed",
+    derivative: Derivative = "exact",
+    tau_d_s: float = 1e-3,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Largest real part of the closed-loop poles with passive terminations, batched.
+
+    The operator (mass ``mh``, damping ``bh``, stiffness ``kh`` to ground) holds the master,
+    ``fh = −mh p̈ − bh ṗ − kh p``; the environment (``ke``, ``be``) closes the tip,
+    ``fe = −ke q2 − be q̇2``. The mass and damping are added to the master's ``m``, ``c``;
+    ``kh`` closes ``fh`` on ``p`` in the continuous state space (no delay).
+
+    Parameters
+    ----------
+    termination : mapping
+        ``mh, bh, kh, ke, be`` (kg, N·s/m, N/m, N/m, N·s/m; >= 0), arrays of one
+        broadcast shape ``G`` (missing names are 0).
+
+    Returns
+    -------
+    growth_rate : ndarray, shape G
+        ``max Re s``, 1/s (> 0: unstable).
+    frequency : ndarray, shape G
+        ``|Im s|`` of that pole, rad/s.
+    """
+    from flexteleop.onedof.linear import continuous_matrices
+
+    t = {k: np.asarray(termination.get(k, 0.0), dtype=np.float64) for k in _TERM_NAMES}
+    for k, v in t.items():
+        if not np.all(np.isfinite(v)) or np.any(v < 0.0):
+            raise ParameterError(k, "a passive termination needs finite values >= 0")
+    shape = np.broadcast_shapes(*(v.shape for v in t.values()))
+    t = {k: np.broadcast_to(v, shape) for k, v in t.items()}
+    A, B, _, _ = continuous_matrices(
+        params, controller=controller, derivative=derivative, tau_d_s=tau_d_s,
+        ke=t["ke"], be=t["be"],
+        overrides={"m": params.master.m + t["mh"], "c": params.master.c + t["bh"]})
+    A = np.array(np.broadcast_to(A, (*shape, *A.shape[-2:])))
+    B = np.broadcast_to(B, (*shape, *B.shape[-2:]))
+    A[..., :, 0] -= t["kh"][..., None] * B[..., :, 0]  # fh = −kh p (state 0 is p)
+    ev = np.linalg.eigvals(A)
+    k = np.argmax(ev.real, axis=-1)
+    top = np.take_along_axis(ev, k[..., None], axis=-1)[..., 0]
+    return top.real, np.abs(top.imag)
+
+
+@dataclass(frozen=True)
+class WorstTermination:
+    """The most destabilising passive termination found by optimisation.
+
+    Attributes
+    ----------
+    termination : dict
+        ``mh`` kg, ``bh`` N·s/m, ``kh`` N/m, ``ke`` N/m, ``be`` N·s/m (all >= 0).
+    growth_rate_1_per_s : float
+        Largest real part of the closed-loop poles, 1/s.
+    frequency_rad_s : float
+        Oscillation frequency of that pole, rad/s.
+    damping_to_stabilise_Ns_per_m : float
+        Smallest operator damping ``bh`` that makes this termination stable (the other
+        parameters kept), N·s/m (``inf`` if none up to 1e6 N·s/m).
+    bounds : dict
+        Search box, SI.
+    starts : int
+        Seeded differential-evolution runs, each polished by L-BFGS-B.
+    best_per_start_1_per_s : list of float
+        Growth rate found by each start (how consistent the optimum is), 1/s.
+    controller : str
+    """
+
+    termination: dict[str, float]
+    growth_rate_1_per_s: float
+    frequency_rad_s: float
+    damping_to_stabilise_Ns_per_m: float
+    bounds: dict[str, tuple[float, float]]
+    starts: int
+    best_per_start_1_per_s: list[float]
+    controller: str
+
+
+def worst_passive_termination(
+    params: TeleoperatorParams,
+    *,
+    controller: str = "proposed",
+    derivative: Derivative = "exact",
+    tau_d_s: float = 1e-3,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    n_starts: int = 4,
+    seed: int = 0,
+) -> WorstTermination:
+    """Maximise the closed-loop growth rate over passive terminations (bounded box).
+
+    The objective is :func:`terminated_growth_rate`; each of the ``n_starts`` starts is a
+    ``scipy.optimize.differential_evolution`` run (seed ``seed + i``, population
+    evaluated in one batched eigenvalue call) polished by L-BFGS-B, in the variables
+    ``x ∈ [0, 1]`` with ``value = lo + (hi − lo)(10^{3x} − 1)/999`` (zero is reachable,
+    small values are resolved). The best start is kept; the spread of the starts is
+    reported. A global optimiser gives no certificate: the growth rate found is a lower
+    bound of the worst case in the box.
+
+    Parameters
+    ----------
+    bounds : mapping, optional
+        ``name -> (lo, hi)`` for ``mh, bh, kh, ke, be`` (default
+        :data:`TERMINATION_BOUNDS`), ``0 <= lo <= hi``.
+
+    Returns
+    -------
+    WorstTermination
+    """
+    box = dict(TERMINATION_BOUNDS)
+    for k, v in (bounds or {}).items():
+        if k not in box:
+            raise ParameterError("bounds", f"unknown name {k!r}; expected {list(box)}")
+        lo_k, hi_k = float(v[0]), float(v[1])
+        if not (math.isfinite(lo_k) and math.isfinite(hi_k) and 0.0 <= lo_k <= hi_k):
+            raise ParameterError("bounds", f"{k}: need finite 0 <= lo <= hi, got {v}")
+        box[k] = (lo_k, hi_k)
+    if int(n_starts) < 1:
+        raise ParameterError("n_starts", f"must be >= 1, got {n_starts}")
+    lo = np.array([box[k][0] for k in _TERM_NAMES])
+    span = np.array([box[k][1] - box[k][0] for k in _TERM_NAMES])
+
+    def values(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        x = np.clip(x, 0.0, 1.0)
+        return lo + span * (10.0 ** (3.0 * x) - 1.0) / 999.0
+
+    def growth(x: NDArray[np.float64]) -> float:
+        v = values(np.asarray(x, dtype=np.float64))
+        g, _ = terminated_growth_rate(params, dict(zip(_TERM_NAMES, v, strict=True)),
+                                      controller=controller, derivative=derivative,
+                                      tau_d_s=tau_d_s)
+        return float(g)
+
+    def growth_batch(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        v = values(np.asarray(x, dtype=np.float64).T)  # (S, 5)
+        g, _ = terminated_growth_rate(params, dict(zip(_TERM_NAMES, v.T, strict=True)),
+                                      controller=controller, derivative=derivative,
+                                      tau_d_s=tau_d_s)
+        return np.asarray(g)
+
+    unit = [(0.0, 1.0)] * len(_TERM_NAMES)
+    best_x, best_g = np.zeros(5), -math.inf
+    per_start = []
+    for i in range(int(n_starts)):
+        de = scipy.optimize.differential_evolution(
+            lambda x: -growth_batch(x), unit, seed=seed + i, tol=1e-10, maxiter=300,
+            polish=False, vectorized=True, updating="deferred")
+        loc = scipy.optimize.minimize(lambda x: -growth(x), de.x, method="L-BFGS-B",
+                                      bounds=unit)
+        x_i, g_i = (loc.x, -float(loc.fun)) if -float(loc.fun) > -float(de.fun) else (
+            de.x, -float(de.fun))
+        per_start.append(g_i)
+        if g_i > best_g:
+            best_x, best_g = np.asarray(x_i), g_i
+    term = dict(zip(_TERM_NAMES, (float(v) for v in values(best_x)), strict=True))
+    g, f = terminated_growth_rate(params, term, controller=controller, derivative=derivative,
+                                  tau_d_s=tau_d_s)
+
+    def with_bh(b: float) -> float:
+        return float(terminated_growth_rate(params, {**term, "bh": b}, controller=controller,
+                                            derivative=derivative, tau_d_s=tau_d_s)[0])
+
+    b_stab = math.inf
+    if float(g) > 0.0:
+        hi_b = max(1.0, 2.0 * term["bh"])
+        while with_bh(hi_b) > 0.0 and hi_b < 1e6:
+            hi_b *= 2.0
+        if with_bh(hi_b) <= 0.0:
+            b_stab = float(scipy.optimize.brentq(with_bh, term["bh"], hi_b, xtol=1e-9))
+    else:
+        b_stab = term["bh"]
+    return WorstTermination(term, float(g), float(f), b_stab, box, int(n_starts), per_start,
+                            controller)

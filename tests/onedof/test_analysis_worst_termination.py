@@ -1,0 +1,92 @@
+"""The worst passive termination (issue 9, item 8).
+
+The optimiser's termination must be passive (every parameter >= 0, inside the box), and
+its growth rate must match computations that share none of its code: python-control's
+feedback interconnection of the open two-port with static terminations, and the growth
+of a time simulation (simulate_1dof, its own exact discretisation).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from flexteleop.errors import ParameterError
+from flexteleop.onedof import LinearSpring, TeleoperatorParams
+from flexteleop.onedof.analysis.passivity import (
+    TERMINATION_BOUNDS,
+    terminated_growth_rate,
+    worst_passive_termination,
+)
+from flexteleop.onedof.linear import continuous_model
+
+P = TeleoperatorParams.paper()
+
+
+def growth_by_control(params, term, controller="proposed"):
+    """max Re of the poles of control.feedback(two-port, static termination gain)."""
+    import control
+
+    pm = params.with_overrides({"m": params.master.m + term["mh"],
+                                "c": params.master.c + term["bh"]})
+    m = continuous_model(pm, controller=controller)  # tip port open: inputs [fh, fe]
+    sys = control.ss(m.A, m.B, m.C, m.D)
+    K = np.zeros((2, 8))  # u = -K y with y = [p, q1, q2, v, v1, v2, fm, fs]
+    K[0, 0] = term["kh"]
+    K[1, 2] = term["ke"]
+    K[1, 5] = term["be"]
+    cl = control.feedback(sys, K)
+    return float(np.max(control.poles(cl).real))
+
+
+def test_worst_termination_is_passive_and_matches_control():
+    w = worst_passive_termination(P, n_starts=1)
+    for k, v in w.termination.items():
+        lo, hi = TERMINATION_BOUNDS[k]
+        assert lo <= v <= hi and v >= 0.0
+    # far worse than the figure's grid counterexample (0.0029 1/s)
+    g_grid, _ = terminated_growth_rate(P, {"mh": 7.08, "ke": 68.1})
+    assert w.growth_rate_1_per_s > 100 * float(g_grid) > 0.0
+    assert w.growth_rate_1_per_s == pytest.approx(growth_by_control(P, w.termination),
+                                                  rel=1e-6)
+    # the hand damping that removes it: stable just above, unstable just below
+    b = w.damping_to_stabilise_Ns_per_m
+    assert math.isfinite(b) and b > 0.0
+    for f, sign in ((1.01, -1.0), (0.99, 1.0)):
+        g = growth_by_control(P, {**w.termination, "bh": f * b})
+        assert sign * g > 0.0
+
+
+def test_mass_spring_termination_grows_in_simulation():
+    """kh = 0 (operator mass and damping only): the simulator's growth rate agrees."""
+    from flexteleop.onedof import Step, simulate_1dof
+
+    w = worst_passive_termination(P, n_starts=1, bounds={"kh": (0.0, 0.0)})
+    t = w.termination
+    assert t["kh"] == 0.0 and w.growth_rate_1_per_s > 0.05
+    pm = P.with_overrides({"m": P.master.m + t["mh"], "c": P.master.c + t["bh"]})
+    assert t["be"] < 1e-6  # the optimum has no tissue damping; a spring suffices
+    r = simulate_1dof(pm, LinearSpring(ke=t["ke"]), Step(amplitude=0.01),
+                      duration_s=40.0, output_dt_s=0.002)
+    x = r.p_m - np.mean(r.p_m[r.t_s > 20.0])
+    late = r.t_s > 10.0
+    xs, ts = np.abs(x[late]), r.t_s[late]
+    pk = np.nonzero((xs[1:-1] > xs[:-2]) & (xs[1:-1] >= xs[2:]))[0] + 1
+    slope = np.polyfit(ts[pk], np.log(xs[pk]), 1)[0]
+    assert slope == pytest.approx(w.growth_rate_1_per_s, rel=0.05)
+
+
+def test_conventional_has_no_unstable_passive_termination():
+    w = worst_passive_termination(P, controller="conventional", n_starts=1)
+    assert w.growth_rate_1_per_s <= 1e-6
+
+
+def test_bad_bounds():
+    with pytest.raises(ParameterError, match="bounds"):
+        worst_passive_termination(P, bounds={"kh": (-1.0, 10.0)})
+    with pytest.raises(ParameterError, match="bounds"):
+        worst_passive_termination(P, bounds={"xx": (0.0, 1.0)})
+    with pytest.raises(ParameterError, match="ke"):
+        terminated_growth_rate(P, {"ke": -1.0})
