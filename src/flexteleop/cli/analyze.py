@@ -364,6 +364,9 @@ def palpation(controllers: tuple[str, ...], params: tuple[str, ...], background:
                    "radius_m": radius, "center_m": center, "profile": profile},
         "weber_fraction": r.weber_fraction, "tissue_contrast": r.tissue_contrast,
         "felt_contrast": r.felt_contrast, "detectable": r.detectable,
+        "felt_direction": r.felt_direction,
+        "detectable_rule": "|felt_contrast| >= weber_fraction",
+        "max_detectable_soft_ratio": r.max_detectable_soft_ratio,
         "kt_background_N_per_m": r.kt_background_N_per_m,
         "kt_inclusion_N_per_m": r.kt_inclusion_N_per_m,
         "min_detectable_ratio": {c: _finite(v) for c, v in r.min_detectable_ratio.items()},
@@ -373,6 +376,8 @@ def palpation(controllers: tuple[str, ...], params: tuple[str, ...], background:
         emit_json(data)
     else:
         for c in r.kt_N_per_m:
-            click.echo(f"{c}: felt contrast {r.felt_contrast[c]:.3f} (tissue "
-                       f"{r.tissue_contrast:.3f}, threshold {r.weber_fraction:g}) -> "
-                       f"{'detectable' if r.detectable[c] else 'NOT detectable'}")
+            verdict = (f"detectable ({r.felt_direction[c]})" if r.detectable[c]
+                       else "NOT detectable")
+            click.echo(f"{c}: felt contrast {r.felt_contrast[c]:+.3f} (tissue "
+                       f"{r.tissue_contrast:+.3f}, threshold |contrast| >= "
+                       f"{r.weber_fraction:g}) -> {verdict}")

@@ -17,7 +17,7 @@ Exp. Brain Res. 79:150–156 (the paper's ref. [10]), report a mean Weber fracti
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -34,6 +34,7 @@ __all__ = [
     "JONES_HUNTER_WEBER_FRACTION",
     "InclusionTissue",
     "PalpationResult",
+    "max_detectable_soft_ratio",
     "min_detectable_ratio",
     "palpation",
 ]
@@ -114,10 +115,16 @@ class PalpationResult:
     weber_fraction : float
         Discrimination threshold used.
     detectable : dict of str to bool
-        ``felt_contrast ≥ weber_fraction``.
+        ``|felt_contrast| ≥ weber_fraction``: a softer inclusion (negative contrast) is
+        felt as well as a harder one.
     min_detectable_ratio : dict of str to float
-        Smallest ``ki/kb`` whose felt contrast reaches the threshold (``inf`` if none).
+        Smallest ``ki/kb > 1`` whose felt contrast reaches ``+weber_fraction`` (``inf``
+        if none).
     tissue : InclusionTissue
+    felt_direction : dict of str to str
+        ``"harder"``, ``"softer"`` or ``"same"`` (sign of the felt contrast).
+    max_detectable_soft_ratio : dict of str to float
+        Largest ``ki/kb < 1`` whose felt contrast reaches ``−weber_fraction`` (0 if none).
     """
 
     sites_m: NDArray[np.float64]
@@ -131,6 +138,8 @@ class PalpationResult:
     detectable: dict[str, bool]
     min_detectable_ratio: dict[str, float]
     tissue: InclusionTissue
+    felt_direction: dict[str, str] = field(default_factory=dict)
+    max_detectable_soft_ratio: dict[str, float] = field(default_factory=dict)
 
 
 def min_detectable_ratio(
@@ -158,6 +167,33 @@ def min_detectable_ratio(
     if f(math.log(max_ratio)) < 0.0:
         return math.inf
     return math.exp(scipy.optimize.brentq(f, 0.0, math.log(max_ratio), xtol=1e-12))
+
+
+def max_detectable_soft_ratio(
+    params: TeleoperatorParams,
+    background: float,
+    *,
+    controller: str = "proposed",
+    weber_fraction: float = JONES_HUNTER_WEBER_FRACTION,
+    min_ratio: float = 1e-6,
+) -> float:
+    """Largest inclusion/background stiffness ratio below 1 that the operator can feel.
+
+    Solves ``kt(r kb)/kt(kb) − 1 = −weber_fraction`` for ``r < 1`` (``kt`` increases
+    with ``ke`` and tends to 0 with it). Returns 0 when no ``r ≥ min_ratio`` is enough
+    (``weber_fraction ≥ 1``, or a felt stiffness that does not fall far enough).
+    """
+    kb = check_positive("background", background)
+    wf = check_positive("weber_fraction", weber_fraction)
+    kt_b = float(transmitted_stiffness_dc(params, kb, controller=controller))
+
+    def f(logr: float) -> float:
+        kt = float(transmitted_stiffness_dc(params, kb * math.exp(logr), controller=controller))
+        return kt / kt_b - 1.0 + wf
+
+    if wf >= 1.0 or f(math.log(min_ratio)) > 0.0:
+        return 0.0
+    return math.exp(scipy.optimize.brentq(f, math.log(min_ratio), 0.0, xtol=1e-12))
 
 
 def palpation(
@@ -209,17 +245,25 @@ def palpation(
     contrast: dict[str, float] = {}
     det: dict[str, bool] = {}
     mdr: dict[str, float] = {}
+    msr: dict[str, float] = {}
+    direction: dict[str, str] = {}
     for c in controllers:
         kt[c] = np.asarray(transmitted_stiffness_dc(params, ke, controller=c))
         ktb[c] = float(transmitted_stiffness_dc(params, tissue.background, controller=c))
         kti[c] = float(transmitted_stiffness_dc(params, tissue.inclusion, controller=c))
         contrast[c] = kti[c] / ktb[c] - 1.0
-        det[c] = bool(contrast[c] >= wf)
+        # a change of either sign is felt (the Weber fraction bounds |Δk|/k)
+        det[c] = bool(abs(contrast[c]) >= wf)
+        direction[c] = ("harder" if contrast[c] > 0.0 else
+                        "softer" if contrast[c] < 0.0 else "same")
         mdr[c] = min_detectable_ratio(params, tissue.background, controller=c,
                                       weber_fraction=wf)
+        msr[c] = max_detectable_soft_ratio(params, tissue.background, controller=c,
+                                           weber_fraction=wf)
     return PalpationResult(
         sites_m=x, ke_N_per_m=ke, kt_N_per_m=kt, kt_background_N_per_m=ktb,
         kt_inclusion_N_per_m=kti, felt_contrast=contrast,
         tissue_contrast=tissue.inclusion / tissue.background - 1.0, weber_fraction=wf,
         detectable=det, min_detectable_ratio=mdr, tissue=tissue,
+        felt_direction=direction, max_detectable_soft_ratio=msr,
     )
