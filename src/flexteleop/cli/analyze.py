@@ -287,9 +287,13 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
     def tick(done: int, total: int) -> None:
         next(bar, None)
 
+    # A delay that is no whole number of periods at some rate acts as the next whole
+    # number (a sample arriving between ticks is used at the next one); reported below.
     lim = stiffness_limit_vs_rate(p, rates, controllers=tuple(names), delay_s=delay_s,
-                                  progress=tick)
-    slow = {c: rate_stability_threshold(p, ke=ke, be=be, controller=c) for c in names}
+                                  progress=tick, delay_rounding="up")
+    slow = {c: rate_stability_threshold(p, ke=ke, be=be, controller=c, delay_s=delay_s)
+            for c in names}
+    eff = lim.effective_delay_s if lim.effective_delay_s is not None else np.zeros(len(rates))
     if out is not None:
         from flexteleop.plotting.onedof_analysis import plot_stiffness_limit
 
@@ -302,18 +306,28 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
         "ke_max_N_per_m": {c: [_finite(x) for x in v] for c, v in lim.ke_max_N_per_m.items()},
         "continuous_ke_max_N_per_m": {c: _finite(v) for c, v in
                                       lim.continuous_ke_max_N_per_m.items()},
+        "effective_delay_s": [float(x) for x in eff],
         "slowest_stable_rate_hz": {c: _finite(v) for c, v in slow.items()},
         "slowest_stable_rate_ke_N_per_m": ke,
-        "note": "null: stable up to the top of ke_range (or unstable at every rate scanned)",
+        "slowest_stable_rate_method": (
+            "no delay: log scan 50 Hz-1 MHz + bisection" if delay_s == 0.0 else
+            "rates N/delay_s (delay a whole number N of periods, N <= 50): the smallest "
+            "from which all larger ones are stable"),
+        "note": "null: stable up to the top of ke_range (or unstable at every rate scanned); "
+                "effective_delay_s: delay_s rounded up to whole periods at each rate",
     }
     if as_json:
         emit_json(data)
     else:
+        if delay_s > 0.0:
+            click.echo("delay per rate (whole periods, rounded up): " + ", ".join(
+                f"{r:g} Hz: {d * 1e3:.4g} ms" for r, d in zip(lim.rate_hz, eff, strict=True)))
         for c in names:
             vals = ", ".join(f"{r:g} Hz: {v:.4g}" for r, v in
                              zip(lim.rate_hz, lim.ke_max_N_per_m[c], strict=True))
+            where = "" if delay_s == 0.0 else f" with a {delay_s:g} s delay"
             click.echo(f"{c}: largest stable ke (N/m) {vals}; slowest stable rate at ke = "
-                       f"{ke:g} N/m: {slow[c]:.5g} Hz")
+                       f"{ke:g} N/m{where}: {slow[c]:.5g} Hz")
 
 
 @analyze.command()

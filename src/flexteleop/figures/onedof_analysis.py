@@ -479,6 +479,8 @@ def figure_digital_stability(config: FigureConfig) -> FigureResult:
     lim1 = stiffness_limit_vs_rate(p, rates, delay_s=0.0005)
     fig = plot_stiffness_limit([lim0, lim1])[0].figure
     slow = {c: rate_stability_threshold(p, ke=KE, controller=c) for c in CONTROLLERS}
+    slow_delay = {c: rate_stability_threshold(p, ke=KE, controller=c, delay_s=0.0005)
+                  for c in CONTROLLERS}
     pp = p.with_overrides(PASSIVE_GAINS)
     slow_passive = {c: rate_stability_threshold(pp, ke=KE, controller=c)
                     for c in ("proposed", "feedforward")}
@@ -498,6 +500,7 @@ def figure_digital_stability(config: FigureConfig) -> FigureResult:
         "ke_max_N_per_m_delay0p5ms": {c: [x if math.isfinite(x) else None for x in v]
                                       for c, v in lim1.ke_max_N_per_m.items()},
         "slowest_stable_rate_hz_ke500": slow,
+        "slowest_stable_rate_hz_ke500_delay0p5ms": {c: _jf(v) for c, v in slow_delay.items()},
         "slowest_stable_rate_hz_ke500_passive_gains": slow_passive,
         "simulation_check": sim,
     }
@@ -536,6 +539,12 @@ samples at every rate shown) lowers the proposed loop's limit to
 {_fmt(lim0.ke_max_N_per_m['proposed'][-1])} N/m) and makes it unstable below
 {_fmt(_first_stable(rates, lim1.ke_max_N_per_m['proposed']))} Hz; the conventional loop
 needs {_fmt(_first_stable(rates, lim1.ke_max_N_per_m['conventional']))} Hz with it.
+With that delay and ke = {KE:g} N/m the slowest stable rate is proposed
+{_fmt(slow_delay['proposed'], 5)} Hz, conventional {_fmt(slow_delay['conventional'], 5)} Hz,
+feed-forward {_fmt(slow_delay['feedforward'], 5)} Hz (tested at the rates N/0.5 ms where
+the delay is a whole number N ≤ 50 of periods: the smallest from which all larger ones
+are stable; in between, rounding the delay up to whole periods destabilises a
+saw-tooth of rates).
 
 Simulation on both sides of the slowest stable rate (1 N push, 1 s,
 backend {sim['proposed']['backend']}): {simtxt}.

@@ -353,6 +353,9 @@ class StiffnessLimit:
         Scanned stiffness range, N/m.
     continuous_ke_max_N_per_m : dict of str to float
         The same limit with the continuous controller (no delay).
+    effective_delay_s : ndarray, shape (n,), optional
+        The delay used at each rate, s: ``delay_s`` itself, or with
+        ``delay_rounding="up"`` the next whole number of periods.
     """
 
     rate_hz: NDArray[np.float64]
@@ -360,6 +363,33 @@ class StiffnessLimit:
     delay_s: float
     ke_range: tuple[float, float]
     continuous_ke_max_N_per_m: dict[str, float]
+    effective_delay_s: NDArray[np.float64] | None = None
+
+
+#: Largest delay, in controller periods, that :func:`rate_stability_threshold` scans.
+MAX_DELAY_PERIODS = 50
+
+
+def delay_in_periods(delay_s: float, rate_hz: float, rounding: str = "exact") -> float:
+    """The delay a digital controller at ``rate_hz`` realises, s (whole periods).
+
+    ``rounding="exact"`` requires ``delay_s`` to be a whole number of periods (else
+    :class:`ParameterError`, as :func:`~flexteleop.onedof.linear.delay_samples`);
+    ``"up"`` uses ``ceil(delay_s·rate_hz)`` periods: a sample that arrives between two
+    ticks is used at the next one (a delay of 2.5 periods acts as 3).
+    """
+    from flexteleop.onedof.linear import delay_samples
+
+    d = check_nonnegative("delay_s", delay_s)
+    r = check_positive("rate_hz", rate_hz)
+    if rounding == "exact":
+        return delay_samples(d, r) / r
+    if rounding != "up":
+        raise ParameterError("delay_rounding", f"must be 'exact' or 'up', got {rounding!r}")
+    n = d * r
+    k = round(n)
+    n_up = k if abs(n - k) <= 1e-9 * max(1.0, n) else math.ceil(n)
+    return n_up / r
 
 
 def stiffness_limit_vs_rate(
@@ -370,15 +400,22 @@ def stiffness_limit_vs_rate(
     delay_s: float = 0.0,
     ke_range: tuple[float, float] = (1.0, 1e8),
     progress: Progress | None = None,
+    delay_rounding: str = "exact",
 ) -> StiffnessLimit:
     """:func:`max_stable_stiffness` for each rate and controller (digital, exact poles).
 
     Parameters
     ----------
     rates_hz : array_like, shape (n,)
-        Controller rates, Hz (each must make ``delay_s`` a whole number of periods).
+        Controller rates, Hz (> 0; with ``delay_rounding="exact"`` each must make
+        ``delay_s`` a whole number of periods).
+    delay_rounding : {"exact", "up"}
+        See :func:`delay_in_periods`; the delay used is ``effective_delay_s``.
     """
     rates = as_finite_array("rates_hz", rates_hz, (None,))
+    if rates.size == 0 or np.any(rates <= 0.0):
+        raise ParameterError("rates_hz", "needs at least one rate, all > 0 Hz")
+    eff = np.array([delay_in_periods(delay_s, float(r), delay_rounding) for r in rates])
     out: dict[str, NDArray[np.float64]] = {}
     total = len(controllers) * rates.size
     done = 0
@@ -386,14 +423,14 @@ def stiffness_limit_vs_rate(
         vals = np.empty(rates.size)
         for i, r in enumerate(rates):
             vals[i] = max_stable_stiffness(params, controller=c, rate_hz=float(r),
-                                           delay_s=delay_s, ke_range=ke_range)
+                                           delay_s=float(eff[i]), ke_range=ke_range)
             done += 1
             if progress is not None:
                 progress(done, total)
         out[c] = vals
     cont = {c: max_stable_stiffness(params, controller=c, ke_range=ke_range)
             for c in controllers}
-    return StiffnessLimit(rates, out, float(delay_s), ke_range, cont)
+    return StiffnessLimit(rates, out, float(delay_s), ke_range, cont, eff)
 
 
 def rate_stability_threshold(
@@ -405,8 +442,17 @@ def rate_stability_threshold(
     rate_range: tuple[float, float] = (50.0, 1e6),
     n_scan: int = 61,
     rtol: float = 1e-6,
+    delay_s: float = 0.0,
 ) -> float:
-    """Lowest controller rate from which the digital loop (no delay) stays stable, Hz.
+    """Lowest controller rate from which the digital loop stays stable, Hz.
+
+    With ``delay_s > 0`` only the rates at which the delay is a whole number of periods,
+    ``N/delay_s`` (``N = 1 … MAX_DELAY_PERIODS``, within ``rate_range``), are tested: the
+    answer is the smallest such rate from which every larger one of them is stable. In
+    between, a delay rounded up to whole periods (:func:`delay_in_periods`, ``"up"``)
+    is longer by up to one period, and stability has a saw-tooth pattern in the rate
+    (stable just below ``N/delay_s``, unstable just above). ``inf``: unstable at the
+    largest tested rate. The closed loop has ``≈ 6 (N + 1)`` states.
 
     A float from the batched closed-loop poles of :func:`stable_batch` (any controller
     the linear analysis knows). Not to be confused with
@@ -421,6 +467,21 @@ def rate_stability_threshold(
     """
     lo, hi = (check_positive("rate_range", v) for v in rate_range)
     rates = np.logspace(math.log10(hi), math.log10(lo), n_scan)
+
+    d = check_nonnegative("delay_s", delay_s)
+    if d > 0.0:
+        ns = [n for n in range(1, MAX_DELAY_PERIODS + 1) if lo <= n / d <= hi]
+        if not ns:
+            raise ParameterError("delay_s", f"no rate N/delay_s (N = 1..{MAX_DELAY_PERIODS})"
+                                 f" lies in rate_range {rate_range} Hz")
+        found = math.inf
+        for n in reversed(ns):
+            st, _ = stable_batch(params, controller=controller, rate_hz=n / d, ke=ke, be=be,
+                                 delay_s=d)
+            if not bool(st):
+                break
+            found = n / d
+        return found
 
     def ok(r: float) -> bool:
         st, _ = stable_batch(params, controller=controller, rate_hz=r, ke=ke, be=be)
