@@ -76,6 +76,12 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 @pytest.mark.parametrize("case", CASES, ids=["exact", "filtered", "digital", "digital-delay"])
 def test_bridged_K_equals_operator_form(controller: str, case: dict) -> None:
     p = TeleoperatorParams.paper()
+    if controller == "conventional" and case.get("derivative") == "filtered":
+        # the option has no effect there: both paths refuse it (issue 9)
+        for f in (controller_matrix, bridged_controller_matrix):
+            with pytest.raises(ParameterError, match="derivative"):
+                f(p, OMEGA, controller=controller, **case)
+        return
     a = controller_matrix(p, OMEGA, controller=controller, **case)
     b = bridged_controller_matrix(p, OMEGA, controller=controller, **case)
     # entrywise, relative to each frequency's largest entry; a digital K sums FIR terms
@@ -104,6 +110,10 @@ def test_bridged_K_broadcasts_over_overrides(controller: str) -> None:
 def test_bridged_continuous_closed_loop_matches(controller: str, derivative: str) -> None:
     # The bridged state space ([x, ẋ, ξ]) and the operator-form one have the same poles.
     p = TeleoperatorParams.paper()
+    if controller == "conventional" and derivative == "filtered":
+        with pytest.raises(ParameterError, match="derivative"):
+            continuous_matrices(p, controller=controller, derivative=derivative, ke=500.0)
+        return
     op = continuous_matrices(p, controller=controller, derivative=derivative, ke=500.0)[0]
     import dataclasses
 

@@ -27,6 +27,10 @@ W = np.array([0.3, 2.0, 17.0, 150.0, 900.0])
 def test_state_space_matches_dynamic_stiffness(controller, derivative):
     # Two implementations: python-control's frequency response of the hand-built state
     # space, and the 3x3 dynamic stiffness from the operator form.
+    if controller == "conventional" and derivative == "filtered":
+        with pytest.raises(ParameterError, match="derivative"):  # no effect: refused
+            continuous_model(P, controller=controller, derivative=derivative)
+        return
     m = continuous_model(P, controller=controller, derivative=derivative, ke=500.0, be=2.0)
     H = np.squeeze(m.to_control().frequency_response(W).complex)  # (8, n)
     dyn = dynamic_stiffness(P, W, controller=controller, derivative=derivative, ke=500.0, be=2.0)

@@ -50,6 +50,10 @@ def test_conventional_is_symmetric_pd_on_joint(y):
 @pytest.mark.parametrize("name", ["proposed", "conventional"])
 @pytest.mark.parametrize("derivative", ["exact", "filtered"])
 def test_continuous_linear_structure_reproduces_output(name, derivative):
+    if name == "conventional" and derivative == "filtered":
+        with pytest.raises(ParameterError, match="derivative"):  # no effect: refused
+            make_controller(name, PAPER, derivative=derivative)
+        return
     ctrl = make_controller(name, PAPER, derivative=derivative)
     lti = ctrl.linear_structure()
     rng = np.random.default_rng(1)

@@ -54,6 +54,16 @@ def _common(fn: Callable[..., Any]) -> Callable[..., Any]:
     return fn
 
 
+def _check_tau(derivative: str) -> None:
+    """``--tau-d-s`` given on the command line without ``--derivative filtered``: refused."""
+    from click.core import ParameterSource
+
+    ctx = click.get_current_context()
+    if derivative != "filtered" and \
+            ctx.get_parameter_source("tau_d_s") == ParameterSource.COMMANDLINE:
+        raise ParameterError("--tau-d-s", "applies only with --derivative filtered")
+
+
 def _write(out: Path | None, name: str, fig: Any, table: dict[str, Any]) -> None:
     if out is None:
         return
@@ -88,6 +98,7 @@ def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None
                  out: Path | None, omega_min: float | None, omega_max: float | None,
                  n_omega: int, tolerance_db: float) -> None:
     """Transmitted impedance |Zt| = |fh/p|, ratio Zt/Ze and the transparency bandwidth."""
+    _check_tau(derivative)
     from flexteleop.onedof.analysis.passivity import default_omega_range, frequency_grid
     from flexteleop.onedof.analysis.transparency import transparency as run
 
@@ -132,6 +143,7 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
               out: Path | None, omega_min: float | None, omega_max: float | None,
               n_omega: int) -> None:
     """Llewellyn's absolute stability criterion (eta) of the teleoperator two-port."""
+    _check_tau(derivative)
     from flexteleop.onedof.analysis.passivity import absolute_stability
 
     p, _, _ = _setup(params)
@@ -197,6 +209,7 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
                   out: Path | None, x_name: str, x_range: str, y_name: str, y_range: str,
                   n_points: int, no_absolute: bool, n_omega: int) -> None:
     """Stable / absolutely stable regions over two parameters (e.g. kc3, kc4 or kc1, ke)."""
+    _check_tau(derivative)
     from flexteleop.onedof.analysis.stability import stability_map as run
 
     if n_points < 2:

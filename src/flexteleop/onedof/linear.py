@@ -270,6 +270,26 @@ def _check_derivative(derivative: str) -> None:
         raise UnknownNameError("derivative", derivative, ["exact", "filtered"])
 
 
+def _check_derivative_applies(model: LinearControllerModel, rate_hz: float | None,
+                              derivative: str) -> None:
+    """Refuse ``derivative="filtered"`` where it has no effect (issue 9: no silent option).
+
+    It applies only to a continuous-time controller that differentiates ``fm``
+    (``fm_derivative_gain`` not identically 0); a bridged controller is checked by its
+    own class when built.
+    """
+    _check_derivative(derivative)
+    if derivative != "filtered" or model.derived_from is not None:
+        return
+    if rate_hz is not None:
+        raise ParameterError("derivative", "'filtered' has no effect on the digital "
+                             "controller (backward differences): use 'exact'")
+    one = SimpleNamespace(kc1=1.0, kc2=1.0, kc3=1.0, kc4=1.0, kl=1.0)
+    if np.all(np.asarray(model.fm_derivative_gain(one)) == 0.0):
+        raise ParameterError("derivative", f"'filtered' has no effect on controller "
+                             f"{model.name!r} (it does not differentiate fm): use 'exact'")
+
+
 def delay_samples(delay_s: float, rate_hz: float) -> int:
     """Number of whole controller periods in ``delay_s``.
 
@@ -730,6 +750,7 @@ def _response(
     delay_s: float, derivative: str, tau_d_s: float,
 ) -> NDArray[np.complex128]:
     """``K(jω)`` including the ZOH factor, either implementation: (*G, n, 2, 3)."""
+    _check_derivative_applies(model, rate_hz, derivative)
     d, e, dfm, zoh = _operators(w, rate_hz, delay_s, derivative, tau_d_s)
     if model.derived_from is None:
         K = _eval_K(model, pa, d, e, dfm)
@@ -918,7 +939,7 @@ def continuous_matrices(
 ) -> tuple[Any, Any, Any, Any]:
     """Batched ``A, B, C, D`` of :func:`continuous_model`, shapes (*G, n, n) etc."""
     model = get_linear_controller(controller)
-    _check_derivative(derivative)
+    _check_derivative_applies(model, None, derivative)
     pa = param_arrays(params, overrides, ke=ke, be=be)
     if model.derived_from is not None:
         return _bridged_continuous_matrices(model, pa, derivative, tau_d_s)
@@ -1366,6 +1387,7 @@ def closed_loop_eigenvalues(
         A = continuous_matrices(params, controller=controller, derivative=derivative,
                                 tau_d_s=tau_d_s, ke=ke, be=be, overrides=overrides)[0]
     else:
+        _check_derivative_applies(get_linear_controller(controller), rate_hz, derivative)
         A = digital_matrices(params, controller=controller, rate_hz=rate_hz,
                              delay_s=delay_s, ke=ke, be=be, overrides=overrides)[0]
     if deflate_translation:

@@ -191,6 +191,9 @@ class ControllerBase:
     """
 
     name: ClassVar[str] = "base"
+    #: Whether the continuous-time law reads ``derivative``/``tau_d_s`` (it forms
+    #: ``ḟm``); a subclass that does not sets False, and ``"filtered"`` is then refused.
+    uses_fm_derivative: ClassVar[bool] = True
 
     def __init__(
         self,
@@ -208,6 +211,13 @@ class ControllerBase:
         self.kl = check_positive("kl", kl)
         if derivative not in DERIVATIVES:
             raise UnknownNameError("derivative", str(derivative), DERIVATIVES)
+        if derivative == "filtered" and (rate_hz is not None or not self.uses_fm_derivative):
+            # an option without effect is refused rather than recorded (issue 9)
+            raise ParameterError(
+                "derivative", "'filtered' applies only to a continuous-time controller that "
+                f"differentiates fm (the proposed family); {self.name!r} "
+                + ("is digital (backward differences)" if rate_hz is not None
+                   else "has no fm derivative") + ": use 'exact'")
         self.derivative = derivative
         self.tau_d_s = check_positive("tau_d_s", tau_d_s)
         if isinstance(delay_samples, bool) or int(delay_samples) != delay_samples \

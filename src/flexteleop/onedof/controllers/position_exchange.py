@@ -148,6 +148,7 @@ class ConventionalController(ControllerBase):
     """
 
     name = "conventional"
+    uses_fm_derivative = False
 
     def _ct_n_states(self) -> int:
         return 0
