@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from flexteleop.onedof import TeleoperatorParams
+from flexteleop.onedof import LoopSpec, TeleoperatorParams
 from flexteleop.onedof.analysis.passivity import absolute_stability, llewellyn
 from flexteleop.onedof.linear import continuous_model
 
@@ -35,7 +35,7 @@ def eta_control(params: TeleoperatorParams, w: np.ndarray, controller: str = "pr
 
 def test_low_kc2_gains_fail_above_1e4_rad_s():
     p = TeleoperatorParams.paper().with_overrides(LOW_KC2)
-    r = absolute_stability(p, controller="proposed")
+    r = absolute_stability(LoopSpec.from_options(p))
     assert r.method == "exact-asymptotes+grid"
     assert r.verdict_range_rad_s == (0.0, math.inf)
     assert not r.absolutely_stable
@@ -53,7 +53,7 @@ def test_low_kc2_gains_fail_above_1e4_rad_s():
 
 def test_high_frequency_asymptote_matches_direct_evaluation():
     p = TeleoperatorParams.paper().with_overrides(LOW_KC2)
-    r = absolute_stability(p, controller="proposed")
+    r = absolute_stability(LoopSpec.from_options(p))
     w = 1e6
     asym = sum(c * w**k for c, k in r.eta_high_terms)
     assert asym == pytest.approx(float(eta_control(p, np.array([w]))[0]), rel=1e-3)
@@ -63,7 +63,7 @@ def test_high_frequency_asymptote_matches_direct_evaluation():
 def test_paper_gains_fail_down_to_zero_frequency():
     """η − 1 ≈ c ω² < 0 near DC: the band reaches ω = 0, not just the grid's end."""
     p = TeleoperatorParams.paper()
-    r = absolute_stability(p, controller="proposed")
+    r = absolute_stability(LoopSpec.from_options(p))
     assert not r.absolutely_stable
     assert r.violations[0][0] == 0.0
     c, k = r.eta_minus_one_low
@@ -73,7 +73,7 @@ def test_paper_gains_fail_down_to_zero_frequency():
 
 
 def test_conventional_passes_for_all_frequencies():
-    r = absolute_stability(TeleoperatorParams.paper(), controller="conventional")
+    r = absolute_stability(LoopSpec.from_options(controller="conventional"))
     assert r.absolutely_stable and r.verdict_range_rad_s == (0.0, math.inf)
     c, k = r.eta_minus_one_low
     assert c > 0.0 and k == 2.0
@@ -86,7 +86,7 @@ def test_conventional_passes_for_all_frequencies():
 def test_filtered_derivative_asymptote():
     """The filtered ḟm changes the asymptote to a constant η < 1 (independent check)."""
     p = TeleoperatorParams.paper().with_overrides(LOW_KC2)
-    r = absolute_stability(p, controller="proposed", derivative="filtered")
+    r = absolute_stability(LoopSpec.from_options(p, derivative="filtered"))
     assert not r.absolutely_stable and r.violations[-1][1] == math.inf
     w = 1e6
     asym = sum(c * w**k for c, k in r.eta_high_terms)
@@ -96,11 +96,12 @@ def test_filtered_derivative_asymptote():
 
 def test_user_range_and_digital_verdicts_state_their_range():
     p = TeleoperatorParams.paper().with_overrides(LOW_KC2)
-    r = absolute_stability(p, omega_min=1.0, omega_max=1e4, n_omega=100)
+    r = absolute_stability(LoopSpec.from_options(p), omega_min=1.0, omega_max=1e4,
+                           n_omega=100)
     assert r.method == "grid" and r.absolutely_stable
     assert r.verdict_range_rad_s == pytest.approx((1.0, 1e4))
     assert any("grid" in n for n in r.notes)
-    rd = absolute_stability(p, rate_hz=20000.0, n_omega=100)
+    rd = absolute_stability(LoopSpec.from_options(p, rate_hz=20000.0), n_omega=100)
     assert rd.method == "grid" and rd.verdict_range_rad_s[1] < math.pi * 20000.0
 
 
@@ -108,7 +109,7 @@ def test_kc2_zero_gains_pass_for_all_frequencies():
     """kc2 = 0 removes the 1/ω decay: a low-kc1 set passes for all ω (grid + exact)."""
     p = TeleoperatorParams.paper().with_overrides(
         {"kc1": 150.0, "kc2": 0.0, "kc3": 2200.0, "kc4": 58.0})
-    r = absolute_stability(p)
+    r = absolute_stability(LoopSpec.from_options(p))
     assert r.absolutely_stable, r.violations
     w = np.logspace(-2, 7, 400)
     eta = eta_control(p, w)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from flexteleop.errors import ParameterError
-from flexteleop.onedof import LinearSpring, TeleoperatorParams
+from flexteleop.onedof import LinearSpring, LoopSpec, TeleoperatorParams
 from flexteleop.onedof.analysis.passivity import (
     TERMINATION_BOUNDS,
     terminated_growth_rate,
@@ -68,8 +68,8 @@ def test_mass_spring_termination_grows_in_simulation():
     assert t["kh"] == 0.0 and w.growth_rate_1_per_s > 0.05
     pm = P.with_overrides({"m": P.master.m + t["mh"], "c": P.master.c + t["bh"]})
     assert t["be"] < 1e-6  # the optimum has no tissue damping; a spring suffices
-    r = simulate_1dof(pm, LinearSpring(ke=t["ke"]), Step(amplitude=0.01),
-                      duration_s=40.0, output_dt_s=0.002)
+    spec = LoopSpec.from_options(pm, environment=LinearSpring(ke=t["ke"]))
+    r = simulate_1dof(spec, Step(amplitude=0.01), duration_s=40.0, output_dt_s=0.002)
     x = r.p_m - np.mean(r.p_m[r.t_s > 20.0])
     late = r.t_s > 10.0
     xs, ts = np.abs(x[late]), r.t_s[late]

@@ -7,23 +7,36 @@ import pytest
 
 from flexteleop.cli.main import main
 from flexteleop.errors import ParameterError
-from flexteleop.onedof import Constant, LinearSpring, TeleoperatorParams, simulate_1dof
+from flexteleop.onedof import (
+    Constant,
+    LinearSpring,
+    LoopSpec,
+    TeleoperatorParams,
+    simulate_1dof,
+)
 from flexteleop.onedof.analysis import absolute_stability, closed_loop_poles, transparency
 from flexteleop.onedof.controllers.base import make_controller
+from flexteleop.onedof.linear import closed_loop_eigenvalues, dynamic_stiffness
 
 P = TeleoperatorParams.paper()
 
 
 @pytest.mark.parametrize("call", [
-    lambda: transparency(P, ke=500.0, rate_hz=20000.0, derivative="filtered"),
-    lambda: transparency(P, ke=500.0, controller="conventional", derivative="filtered"),
-    lambda: absolute_stability(P, rate_hz=20000.0, derivative="filtered", n_omega=50),
-    lambda: closed_loop_poles(P, ke=500.0, rate_hz=20000.0, derivative="filtered"),
-    lambda: closed_loop_poles(P, ke=500.0, controller="conventional", derivative="filtered"),
+    lambda: LoopSpec.from_options(P, rate_hz=20000.0, derivative="filtered"),
+    lambda: transparency(LoopSpec.from_options(P, controller="conventional",
+                                               derivative="filtered"), ke=500.0),
+    lambda: closed_loop_poles(LoopSpec.from_options(P, controller="conventional",
+                                                    derivative="filtered"), ke=500.0),
+    lambda: absolute_stability(LoopSpec.from_options(P, controller="conventional",
+                                                     derivative="filtered"), n_omega=50),
+    lambda: dynamic_stiffness(P, [1.0], rate_hz=20000.0, derivative="filtered"),
+    lambda: closed_loop_eigenvalues(P, rate_hz=20000.0, derivative="filtered"),
     lambda: make_controller("proposed", P, rate_hz=1000.0, derivative="filtered"),
     lambda: make_controller("conventional", P, derivative="filtered"),
-    lambda: simulate_1dof(P, LinearSpring(500.0), Constant(1.0), duration_s=0.01,
-                          rate_hz=20000.0, derivative="filtered"),
+    lambda: simulate_1dof(LoopSpec.from_options(P, controller="conventional",
+                                                derivative="filtered",
+                                                environment=LinearSpring(500.0)),
+                          Constant(1.0), duration_s=0.01),
 ])
 def test_filtered_where_it_has_no_effect_is_refused(call):
     with pytest.raises(ParameterError, match="derivative"):
@@ -31,9 +44,9 @@ def test_filtered_where_it_has_no_effect_is_refused(call):
 
 
 def test_filtered_still_works_where_it_applies():
-    a = transparency(P, ke=500.0, derivative="filtered", tau_d_s=1e-7,
+    a = transparency(LoopSpec.from_options(P, derivative="filtered", tau_d_s=1e-7), ke=500.0,
                      omega=np.array([1.0, 10.0]))
-    b = transparency(P, ke=500.0, omega=np.array([1.0, 10.0]))
+    b = transparency(LoopSpec.from_options(P), ke=500.0, omega=np.array([1.0, 10.0]))
     np.testing.assert_allclose(a.zt_N_per_m, b.zt_N_per_m, rtol=1e-4)
 
 

@@ -29,8 +29,9 @@ from flexteleop.onedof.analysis.stability import (
     stiffness_limit_vs_rate,
 )
 from flexteleop.onedof.analysis.transparency import transparency
-from flexteleop.onedof.linear import LINEAR_CONTROLLERS, param_arrays
+from flexteleop.onedof.linear import get_linear_controller, param_arrays
 from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 CONTROLLERS = ("proposed", "conventional", "feedforward")
 KE = 500.0  # the paper's environment, N/m
@@ -95,10 +96,21 @@ def figure_transparency(config: FigureConfig) -> FigureResult:
 
     p = TeleoperatorParams.paper()
     w = frequency_grid(1e-2, 1e3, 300)
-    res = [transparency(p, ke=KE, controller=c, omega=w) for c in CONTROLLERS]
-    res.append(transparency(p, ke=KE, controller="proposed", rate_hz=20000.0, omega=w))
-    res.append(transparency(p.with_overrides(PASSIVE_GAINS), ke=KE, controller="proposed",
-                            omega=w))
+    res = [
+        transparency(LoopSpec.from_options(p, controller=c), ke=KE, omega=w) for c in CONTROLLERS
+    ]
+    res.append(
+        transparency(
+            LoopSpec.from_options(p, controller="proposed", rate_hz=20000.0), ke=KE, omega=w
+        )
+    )
+    res.append(
+        transparency(
+            LoopSpec.from_options(p.with_overrides(PASSIVE_GAINS), controller="proposed"),
+            ke=KE,
+            omega=w,
+        )
+    )
     fig = plot_transparency(res)[0].figure
     ax = fig.axes[0]
     ax.get_lines()[-3].set_label("proposed, low-kc2 gains (not abs. stable)")
@@ -107,7 +119,7 @@ def figure_transparency(config: FigureConfig) -> FigureResult:
     for key, r in zip([*CONTROLLERS, "proposed_20kHz", "proposed_passive_gains"], res,
                       strict=True):
         i = int(np.argmin(np.abs(w - PAPER_OMEGA)))
-        formula = LINEAR_CONTROLLERS[r.controller].kt_formula(
+        formula = get_linear_controller(r.controller).kt_formula(
             param_arrays(p if key != "proposed_passive_gains"
                          else p.with_overrides(PASSIVE_GAINS)), KE)
         summary[key] = {
@@ -171,10 +183,10 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
     from flexteleop.plotting.onedof_analysis import plot_eta
 
     p = TeleoperatorParams.paper()
-    res = [absolute_stability(p, controller=c) for c in CONTROLLERS]
+    res = [absolute_stability(LoopSpec.from_options(p, controller=c)) for c in CONTROLLERS]
     pp = p.with_overrides(PASSIVE_GAINS)
-    res.append(absolute_stability(pp, controller="proposed"))
-    res.append(absolute_stability(p, controller="proposed", rate_hz=20000.0))
+    res.append(absolute_stability(LoopSpec.from_options(pp, controller="proposed")))
+    res.append(absolute_stability(LoopSpec.from_options(p, controller="proposed", rate_hz=20000.0)))
     fig = plot_eta(res)[0].figure
     ax = fig.axes[0]
     lines = [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
@@ -198,7 +210,7 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
         [float(re_neg.min()), float(re_neg.max())] if re_neg.size else [])
     # Independent evidence: the most destabilising passive termination, by optimisation
     # (operator mass-damper-spring on the master, spring-damper tissue on the tip).
-    worst = {}
+    worst: dict[str, Any] = {}
     for tag, bounds, starts in (("kh_max_1e4", None, 2), ("kh_0", {"kh": (0.0, 0.0)}, 1),
                                 ("kh_max_1e3", {"kh": (0.0, 1e3)}, 1),
                                 ("kh_max_1e5", {"kh": (0.0, 1e5)}, 1)):
@@ -310,21 +322,21 @@ def figure_gain_tradeoff(config: FigureConfig) -> FigureResult:
     for i in range(0, n, 500):
         sub = {k: v[i:i + 500] for k, v in g.items()}
         me[i:i + 500], ok[i:i + 500] = min_eta_batch(p, w, sub, controller="proposed")
-    kt = LINEAR_CONTROLLERS["proposed"].kt_formula(param_arrays(p, g), KE)
+    kt = get_linear_controller("proposed").kt_formula(param_arrays(p, g), KE)
     err = np.abs(kt / KE - 1.0)
     # The grid is a screen only: every set that passes it is re-checked for all ω.
     screen = ok.copy()
     n_high_fail = 0
-    for i in np.nonzero(screen)[0]:
-        ri = absolute_stability(p.with_overrides({k: float(v[i]) for k, v in g.items()}),
-                                n_omega=200)
+    for i in (int(j) for j in np.nonzero(screen)[0]):
+        ri = absolute_stability(LoopSpec.from_options(
+            p.with_overrides({k: float(v[i]) for k, v in g.items()})), n_omega=200)
         ok[i] = ri.absolutely_stable
-        n_high_fail += bool(ri.violations and ri.violations[-1][1] == math.inf)
+        n_high_fail += int(bool(ri.violations) and ri.violations[-1][1] == math.inf)
     ref = min_eta_batch(p, w, {}, controller="proposed")
     pas = min_eta_batch(p, w, PASSIVE_GAINS, controller="proposed")
-    pas_all = absolute_stability(p.with_overrides(PASSIVE_GAINS))
-    kt_p = float(LINEAR_CONTROLLERS["proposed"].kt_formula(param_arrays(p), KE))
-    kt_g = float(LINEAR_CONTROLLERS["proposed"].kt_formula(
+    pas_all = absolute_stability(LoopSpec.from_options(p.with_overrides(PASSIVE_GAINS)))
+    kt_p = float(get_linear_controller("proposed").kt_formula(param_arrays(p), KE))
+    kt_g = float(get_linear_controller("proposed").kt_formula(
         param_arrays(p.with_overrides(PASSIVE_GAINS)), KE))
     # Second family: kc2 = 0 (with kc2 > 0 the exact high-frequency asymptote fails in
     # every sample: η ~ C/ω).
@@ -406,11 +418,11 @@ def _kc2_zero_family(p: TeleoperatorParams, rng: np.random.Generator, n: int) ->
         v = asymptotic_verdict(rational_twoport(dyn))
         if not (v.low_ok and v.high_ok):
             continue
-        if not absolute_stability(pg, n_omega=200).absolutely_stable:
+        if not absolute_stability(LoopSpec.from_options(pg), n_omega=200).absolutely_stable:
             continue
         n_ok += 1
         kc1_max = max(kc1_max, g["kc1"])
-        e = abs(float(LINEAR_CONTROLLERS["proposed"].kt_formula(param_arrays(pg), KE)) / KE
+        e = abs(float(get_linear_controller("proposed").kt_formula(param_arrays(pg), KE)) / KE
                 - 1.0)
         if best is None or e < best["transparency_error"]:
             best = {**g, "kc2": 0.0, "transparency_error": e}
@@ -427,11 +439,21 @@ def figure_stability_map(config: FigureConfig) -> FigureResult:
 
     p = TeleoperatorParams.paper()
     n = 60
-    m1 = stability_map(p, ("kc3", np.logspace(1, 5, n)), ("kc4", np.logspace(0, 5, n)), ke=KE,
-                       n_omega=150)
+    m1 = stability_map(
+        LoopSpec.from_options(p),
+        ("kc3", np.logspace(1, 5, n)),
+        ("kc4", np.logspace(0, 5, n)),
+        ke=KE,
+        n_omega=150,
+    )
     p2 = p.with_overrides({"kc3": PASSIVE_GAINS["kc3"], "kc4": PASSIVE_GAINS["kc4"]})
-    m2 = stability_map(p2, ("kc1", np.logspace(1, 5, n)), ("kc2", np.logspace(-2, 4, n)),
-                       ke=KE, n_omega=150)
+    m2 = stability_map(
+        LoopSpec.from_options(p2),
+        ("kc1", np.logspace(1, 5, n)),
+        ("kc2", np.logspace(-2, 4, n)),
+        ke=KE,
+        n_omega=150,
+    )
     fig = Figure(figsize=(11.0, 4.5), layout="constrained")
     a1, a2 = fig.subplots(1, 2)
     plot_stability_map(m1, a1, [(300.0, 300.0, "paper")])
@@ -568,7 +590,7 @@ def figure_palpation(config: FigureConfig) -> FigureResult:
             checks.append({"site_m": float(x), "ke_N_per_m": ke, "controller": c,
                            "kt_sim_N_per_m": kt,
                            "kt_formula_N_per_m": float(
-                               LINEAR_CONTROLLERS[c].kt_formula(param_arrays(p), ke)),
+                               get_linear_controller(c).kt_formula(param_arrays(p), ke)),
                            "backend": be})
     summary = {
         "tissue": {"background_N_per_m": r.tissue.background,
@@ -622,7 +644,7 @@ def figure_force_scale_free(config: FigureConfig) -> FigureResult:
     artists = []
     table: dict[str, Any] = {"ke_N_per_m": kes}
     for c in CONTROLLERS:
-        kt = LINEAR_CONTROLLERS[c].kt_formula(pa, kes)
+        kt = get_linear_controller(c).kt_formula(pa, kes)
         table[f"kt_{c}_N_per_m"] = kt
         artists.append(ax.loglog(kes, kt, label=f"{c}: kt")[0])
     ax.loglog(kes, kes, "k:", label="kt = ke")
@@ -632,13 +654,21 @@ def figure_force_scale_free(config: FigureConfig) -> FigureResult:
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     sims = {c: steady_stiffness(p, KE, controller=c) for c in ("proposed", "feedforward")}
-    ab = {c: absolute_stability(p, controller=c) for c in ("proposed", "feedforward")}
-    abg = absolute_stability(p.with_overrides(PASSIVE_GAINS), controller="feedforward")
-    tr = {c: transparency(p, ke=KE, controller=c) for c in ("proposed", "feedforward")}
+    ab = {
+        c: absolute_stability(LoopSpec.from_options(p, controller=c))
+        for c in ("proposed", "feedforward")
+    }
+    abg = absolute_stability(
+        LoopSpec.from_options(p.with_overrides(PASSIVE_GAINS), controller="feedforward")
+    )
+    tr = {
+        c: transparency(LoopSpec.from_options(p, controller=c), ke=KE)
+        for c in ("proposed", "feedforward")
+    }
     summary: dict[str, Any] = {
-        c: {"kt_formula_N_per_m": float(LINEAR_CONTROLLERS[c].kt_formula(pa, KE)),
+        c: {"kt_formula_N_per_m": float(get_linear_controller(c).kt_formula(pa, KE)),
             "kt_sim_N_per_m": sims[c][0],
-            "force_ratio_formula": float(LINEAR_CONTROLLERS[c].force_ratio_formula(pa)),
+            "force_ratio_formula": float(get_linear_controller(c).force_ratio_formula(pa)),
             "force_ratio_sim": sims[c][1], "backend": sims[c][2],
             "bandwidth_rad_s": tr[c].bandwidth_rad_s,
             "absolutely_stable": ab[c].absolutely_stable, "min_eta": ab[c].min_eta}
