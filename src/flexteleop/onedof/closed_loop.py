@@ -43,6 +43,7 @@ from flexteleop.onedof.environment import ContactLaw
 from flexteleop.onedof.plant import DQ2, FE, FH, Q2, Plant1DOF
 
 __all__ = [
+    "MAX_SIMULATION_RATE_HZ",
     "ContinuousClosedLoop",
     "DigitalClosedLoop",
     "PiecewiseAffineMap",
@@ -54,6 +55,15 @@ __all__ = [
 _POS = (0, 2, 4)
 _VEL = (1, 3, 5)
 
+
+#: Highest controller rate the time simulation accepts, Hz. The simulated controller
+#: forms backward differences of float64 positions (first and, for the proposed family,
+#: second differences ~ Δ²p/T²), so rounding grows like ``T^{−2}`` per tick: the
+#: steady-state stiffness of the paper's proposed loop is off by 1.4e-5 at 2e5 Hz,
+#: 4e-4 at 1e6 Hz and −8 % at 1e7 Hz (tests/onedof/test_high_rate.py). The linear
+#: analysis (delta form, :func:`flexteleop.onedof.linear.digital_delta_pencil`) is
+#: accurate at any rate.
+MAX_SIMULATION_RATE_HZ = 2e5
 
 @dataclass(frozen=True)
 class PiecewiseAffineMap:

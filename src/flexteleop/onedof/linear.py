@@ -83,6 +83,7 @@ __all__ = [
     "controller_fir",
     "controller_matrix",
     "delay_samples",
+    "digital_delta_pencil",
     "digital_model",
     "dynamic_stiffness",
     "bridged_controller_matrix",
@@ -1148,6 +1149,255 @@ def digital_model(
 
 
 # --------------------------------------------------------------------------------------
+# Digital closed loop in delta form (accurate as T → 0)
+# --------------------------------------------------------------------------------------
+
+
+class _BatchPoly:
+    """Polynomial in ``(d, e)`` with coefficients batched over parameter sets.
+
+    Coefficients ``c[..., i, j]`` of ``d^i e^j``, shape (*G, nd, ne).
+    """
+
+    __array_ufunc__ = None  # numpy defers `array op _BatchPoly` to our reflected ops
+
+    def __init__(self, c: NDArray[np.float64]) -> None:
+        self.c = c
+
+    @staticmethod
+    def lift(o: Any, shape: tuple[int, ...]) -> _BatchPoly:
+        if isinstance(o, _BatchPoly):
+            return o
+        a = np.broadcast_to(np.asarray(o, dtype=np.float64), shape)
+        return _BatchPoly(a[..., None, None].copy())
+
+    def _lead(self) -> tuple[int, ...]:
+        return self.c.shape[:-2]
+
+    def __add__(self, o: Any) -> _BatchPoly:
+        b = _BatchPoly.lift(o, self._lead())
+        nd = max(self.c.shape[-2], b.c.shape[-2])
+        ne = max(self.c.shape[-1], b.c.shape[-1])
+        lead = np.broadcast_shapes(self._lead(), b._lead())
+        out = np.zeros((*lead, nd, ne))
+        out[..., : self.c.shape[-2], : self.c.shape[-1]] += self.c
+        out[..., : b.c.shape[-2], : b.c.shape[-1]] += b.c
+        return _BatchPoly(out)
+
+    __radd__ = __add__
+
+    def __neg__(self) -> _BatchPoly:
+        return _BatchPoly(-self.c)
+
+    def __sub__(self, o: Any) -> _BatchPoly:
+        return self + (-_BatchPoly.lift(o, self._lead()))
+
+    def __rsub__(self, o: Any) -> _BatchPoly:
+        return _BatchPoly.lift(o, self._lead()) - self
+
+    def __mul__(self, o: Any) -> _BatchPoly:
+        if not isinstance(o, _BatchPoly):
+            return _BatchPoly(self.c * np.asarray(o, dtype=np.float64)[..., None, None])
+        (ad, ae), (bd, be_) = self.c.shape[-2:], o.c.shape[-2:]
+        lead = np.broadcast_shapes(self._lead(), o._lead())
+        out = np.zeros((*lead, ad + bd - 1, ae + be_ - 1))
+        for i in range(ad):
+            for j in range(ae):
+                out[..., i : i + bd, j : j + be_] += self.c[..., i : i + 1, j : j + 1] * o.c
+        return _BatchPoly(out)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o: Any) -> _BatchPoly:
+        return _BatchPoly(self.c / np.asarray(o, dtype=np.float64)[..., None, None])
+
+
+def _delta_coefficients(model: LinearControllerModel, pa: SimpleNamespace) -> NDArray[
+        np.float64]:
+    """``K = Σ_{a,b} K_ab d^a e^b``: shape (*G, A+1, B+1, 2, 3).
+
+    The operator form evaluated on polynomials in the backward difference
+    ``d = (1 − z⁻¹)/T`` and the delay ``e = z^{−N}`` (``dfm = d``): the coefficients are
+    the continuous ones (``K_a0`` → ``K0, K1, K2``), free of the cancellations of the FIR
+    coefficients in ``z⁻¹`` (whose sizes grow like ``T^{−a}``).
+    """
+    shape = pa.shape
+    d = _BatchPoly(np.broadcast_to(np.array([[0.0], [1.0]]), (*shape, 2, 1)).copy())
+    e = _BatchPoly(np.broadcast_to(np.array([[0.0, 1.0]]), (*shape, 1, 2)).copy())
+    g = SimpleNamespace(**{k: np.asarray(getattr(pa, k)) for k in
+                           ("kc1", "kc2", "kc3", "kc4", "kl")})
+    rows = model.matrix(g, d, e, d)
+    polys = [[_BatchPoly.lift(x, shape) for x in row] for row in rows]
+    na = max(p_.c.shape[-2] for row in polys for p_ in row)
+    nb = max(p_.c.shape[-1] for row in polys for p_ in row)
+    K = np.zeros((*shape, na, nb, 2, 3))
+    for i, row in enumerate(polys):
+        for j, p_ in enumerate(row):
+            K[..., : p_.c.shape[-2], : p_.c.shape[-1], i, j] = p_.c
+    return K
+
+
+def digital_delta_pencil(
+    params: TeleoperatorParams,
+    *,
+    controller: str = "proposed",
+    rate_hz: float = 1000.0,
+    delay_s: float = 0.0,
+    ke: ArrayLike | None = None,
+    be: ArrayLike = 0.0,
+    overrides: Mapping[str, ArrayLike] | None = None,
+) -> tuple[Any, Any, NDArray[np.float64]]:
+    """The digital closed loop in delta form: ``F v = λ E v``, poles ``z = 1 + T λ``.
+
+    Same loop as :func:`digital_matrices` (ZOH plant, the digital controller of
+    docs/controllers-1dof.md), written so that no entry needs a cancellation as
+    ``T → 0`` (delta operator ``δ = (q − 1)/T``; Middleton & Goodwin, *Digital Control
+    and Estimation: A Unified Approach*, 1990):
+
+    * plant: ``δx = A_c φ1(A_c T) x + φ1(A_c T) B_u u``, ``φ1(X) = (e^X − I)/X`` from
+      one matrix exponential (``Φ − I = A_c ∫_0^T e^{A_c s} ds`` exactly);
+    * the measured differences are states: ``w_1 = d y_k``, ``w_2 = d² y_k``
+      (``d = (1 − z⁻¹)/T``), with ``T δw_1 − C_y δx = −w_1``, ``T δw_2 − δw_1 = −w_2``;
+    * a delay of ``N`` periods is a shift register of ``s_k = [y_k, w_1, w_2]``:
+      ``T δm_1 = s − m_1``, ``T δm_i = m_{i−1} − m_i`` (``m_i = s_{k−i}``);
+    * ``[fm, fs]_k = Σ_{a,b} K_ab (d^a y)_{k−bN}`` (:func:`_delta_coefficients`).
+
+    Every entry of ``F`` and ``E`` is O(1) or ``T``; QZ on ``(F, E)`` gives ``λ`` with a
+    backward error of ``eps`` relative to them, so the slow ``λ`` tend to the continuous
+    poles as ``T → 0`` (tested to 10⁸ Hz). The fast ones tend to ``−1/T`` (``z = 0``).
+
+    Returns
+    -------
+    F, E : ndarray, shape (*G, n, n)
+        State ``[p, q1, q2, ṗ, q̇1, q̇2, w_1, (w_2), m_1, …, m_{BN}]``.
+    translation : ndarray, shape (n,)
+        The rigid-translation vector (1 on positions and on stored positions).
+    """
+    model = get_linear_controller(controller)
+    if model.derived_from is not None:
+        raise ParameterError("controller", "the delta form needs an operator form")
+    rate_hz = check_positive("rate_hz", rate_hz)
+    N = delay_samples(delay_s, rate_hz)
+    T = 1.0 / rate_hz
+    pa = param_arrays(params, overrides, ke=ke, be=be)
+    K = _delta_coefficients(model, pa)  # (*G, A+1, B+1, 2, 3)
+    if N == 0:  # e = 1: fold the delay powers together
+        K = K.sum(axis=-3, keepdims=True)
+    A_ord, B_ord = K.shape[-4] - 1, K.shape[-3] - 1
+    M, Cd, Kl = _plant(pa)
+    Minv = np.linalg.inv(M)
+    G = pa.shape
+    Ac = np.zeros((*G, 6, 6))
+    Ac[..., :3, 3:] = np.eye(3)
+    Ac[..., 3:, :3] = -Minv @ Kl
+    Ac[..., 3:, 3:] = -Minv @ Cd
+    big = np.zeros((*G, 12, 12))
+    big[..., :6, :6] = Ac * T
+    big[..., :6, 6:] = np.eye(6) * T
+    psi = scipy.linalg.expm(big)[..., :6, 6:] / T  # φ1(Ac T)
+    Bu = np.zeros((*G, 6, 2))
+    Bu[..., 3:, :] = Minv @ _BU
+    Ad, Bd = Ac @ psi, psi @ Bu
+    nw = 3 * A_ord  # w_1..w_A
+    ns = 3 * (A_ord + 1)  # s = [y, w_1, .., w_A]
+    nm = ns * B_ord * N
+    n = 6 + nw + nm
+    F = np.zeros((*G, n, n))
+    E = np.zeros((*G, n, n))
+    Cy = np.zeros((3, 6))
+    Cy[:, :3] = np.eye(3)
+    E[..., :6, :6] = np.eye(6)
+
+    def s_cols(a: int) -> slice | None:  # columns of d^a y at time k (a >= 1: states w_a)
+        return None if a == 0 else slice(6 + 3 * (a - 1), 6 + 3 * a)
+
+    def m_cols(i: int, a: int) -> slice:  # component a of m_i = s_{k−i}
+        r = 6 + nw + ns * (i - 1) + 3 * a
+        return slice(r, r + 3)
+
+    for a in range(A_ord + 1):
+        for b in range(B_ord + 1):
+            Kab = K[..., a, b, :, :]
+            BK = Bd @ Kab
+            if b == 0 or N == 0:
+                if a == 0:
+                    F[..., :6, :6] += BK @ Cy
+                else:
+                    F[..., :6, s_cols(a)] += BK  # type: ignore[index]
+            else:
+                F[..., :6, m_cols(b * N, a)] += BK
+    F[..., :6, :6] += Ad
+    for a in range(1, A_ord + 1):
+        r = s_cols(a)
+        F[..., r, r] = -np.eye(3)  # type: ignore[index]
+        E[..., r, r] = T * np.eye(3)  # type: ignore[index]
+        if a == 1:
+            E[..., r, :6] = -Cy  # type: ignore[index]
+        else:
+            E[..., r, s_cols(a - 1)] = -np.eye(3)  # type: ignore[index]
+    for i in range(1, B_ord * N + 1):
+        for a in range(A_ord + 1):
+            r = m_cols(i, a)
+            E[..., r, r] = T * np.eye(3)
+            F[..., r, r] = -np.eye(3)
+            if i == 1:
+                if a == 0:
+                    F[..., r, :6] += Cy
+                else:
+                    F[..., r, s_cols(a)] += np.eye(3)  # type: ignore[index]
+            else:
+                F[..., r, m_cols(i - 1, a)] += np.eye(3)
+    t = np.zeros(n)
+    t[:3] = 1.0
+    for i in range(1, B_ord * N + 1):
+        t[m_cols(i, 0)] = 1.0
+    return F, E, t
+
+
+def _pencil_translation_deflated(F: NDArray[np.float64], E: NDArray[np.float64],
+                                 t: NDArray[np.float64]) -> tuple[
+        NDArray[np.float64], NDArray[np.float64]]:
+    """Remove the rigid translation (``λ = 0``, vector ``t``) exactly.
+
+    In coordinates relative to ``q2``, column ``q2`` of ``F`` is ``F t = 0``; a left
+    transformation makes column ``q2`` of ``E`` a multiple of ``e_q2`` too, so row and
+    column ``q2`` can be removed without changing the other eigenvalues.
+    """
+    n = F.shape[-1]
+    resid = F @ t
+    if np.any(np.max(np.abs(resid), axis=-1) > 1e-9 * (np.max(np.abs(F), axis=(-2, -1))
+                                                       + 1e-300)):
+        raise ParameterError(
+            "controller", "the open-port analysis assumes a controller of position "
+            "differences; this controller's closed loop does not have the translation mode")
+    i = 2
+    ei = np.eye(n)[i]
+    P = np.eye(n) - np.outer(t, ei) + np.outer(ei, ei)
+    Pinv = np.eye(n) + np.outer(t, ei) - np.outer(ei, ei)
+    Ft, Et = P @ F @ Pinv, P @ E @ Pinv
+    u = Et[..., :, i]  # E' e_i
+    alpha = u[..., i]
+    Q = np.broadcast_to(np.eye(n), Et.shape).copy()
+    Q[..., :, i] -= (u - alpha[..., None] * ei) / alpha[..., None]
+    Ft, Et = Q @ Ft, Q @ Et
+    keep = [k for k in range(n) if k != i]
+    return Ft[..., keep, :][..., :, keep], Et[..., keep, :][..., :, keep]
+
+
+def _pencil_eigenvalues(F: NDArray[np.float64], E: NDArray[np.float64]) -> NDArray[
+        np.complex128]:
+    """Generalized eigenvalues (QZ), batched by a loop over the leading axes."""
+    lead = F.shape[:-2]
+    n = F.shape[-1]
+    Ff = F.reshape(-1, n, n)
+    Ef = E.reshape(-1, n, n)
+    out = np.empty((Ff.shape[0], n), dtype=np.complex128)
+    for k in range(Ff.shape[0]):
+        out[k] = scipy.linalg.eigvals(Ff[k], Ef[k], check_finite=False)
+    return out.reshape(*lead, n)
+
+
+# --------------------------------------------------------------------------------------
 # Stability helpers
 # --------------------------------------------------------------------------------------
 
@@ -1202,7 +1452,7 @@ def translation_deflated(A: NDArray[np.float64], discrete: bool) -> NDArray[np.f
 
 
 def is_stable(
-    poles: NDArray[Any], discrete: bool, tol: float = 1e-9
+    poles: NDArray[Any], discrete: bool, tol: float = 1e-9, period_s: float | None = None
 ) -> NDArray[np.bool_]:
     """No pole in the open right half-plane (outside the unit circle), per row.
 
@@ -1217,11 +1467,25 @@ def is_stable(
     discrete : bool
     tol : float
         ``|z| <= 1 + tol``, or ``Re s <= tol · max(1, max|s|)``.
+    period_s : float, optional
+        Discrete poles only: the period ``T``, s. The test is then made on the growth
+        rate ``(|z|² − 1)/(2T)`` (1/s; ``= Re λ + T|λ|²/2`` with ``z = 1 + Tλ``, which
+        tends to ``Re s``) against ``tol · max(1, max|λ|)`` over the slow poles
+        (``|z − 1| < 1/2``), as in continuous time, so that the tolerance does not widen
+        as ``T → 0``.
 
     Returns
     -------
     ndarray of bool, shape (...)
     """
+    if discrete and period_s is not None:
+        T = float(period_s)
+        lam = (poles - 1.0) / T
+        growth = (np.abs(poles) ** 2 - 1.0) / (2.0 * T)
+        slow = np.abs(poles - 1.0) < 0.5
+        scale = np.maximum(1.0, np.max(np.where(slow, np.abs(lam), 0.0), axis=-1,
+                                       keepdims=True))
+        return np.all(growth <= tol * scale, axis=-1)
     if discrete:
         return np.all(np.abs(poles) <= 1.0 + tol, axis=-1)
     scale = np.maximum(1.0, np.max(np.abs(poles), axis=-1, keepdims=True))
@@ -1266,7 +1530,17 @@ def closed_loop_eigenvalues(
         A = continuous_matrices(params, controller=controller, derivative=derivative,
                                 tau_d_s=tau_d_s, ke=ke, be=be, overrides=overrides)[0]
     else:
-        _check_derivative_applies(get_linear_controller(controller), rate_hz, derivative)
+        model = get_linear_controller(controller)
+        _check_derivative_applies(model, rate_hz, derivative)
+        if model.derived_from is None:
+            # delta form: accurate for every rate (docs/analysis-1dof.md)
+            F, E, t = digital_delta_pencil(params, controller=controller, rate_hz=rate_hz,
+                                           delay_s=delay_s, ke=ke, be=be,
+                                           overrides=overrides)
+            if deflate_translation:
+                F, E = _pencil_translation_deflated(F, E, t)
+            lam = _pencil_eigenvalues(F, E)
+            return np.asarray(1.0 + lam / rate_hz, dtype=np.complex128), discrete
         A = digital_matrices(params, controller=controller, rate_hz=rate_hz,
                              delay_s=delay_s, ke=ke, be=be, overrides=overrides)[0]
     if deflate_translation:

@@ -40,6 +40,7 @@ from flexteleop.errors import (
 )
 from flexteleop.files import write_csv, write_npz
 from flexteleop.onedof.closed_loop import (
+    MAX_SIMULATION_RATE_HZ,
     PiecewiseAffineMap,
     continuous_closed_loop,
     digital_closed_loop,
@@ -300,6 +301,11 @@ def simulate_1dof(
         raise ParameterError("environment", "the spec has no environment; give "
                              "LoopSpec(..., environment=LinearSpring(500.0)) or FreeSpace1DOF()")
     params, rate_hz = spec.params, spec.rate_hz
+    if rate_hz is not None and rate_hz > MAX_SIMULATION_RATE_HZ:
+        raise ParameterError(
+            "rate_hz", f"the time simulation is accurate up to {MAX_SIMULATION_RATE_HZ:g} Hz "
+            f"(rounding of backward differences of positions), got {rate_hz:g} Hz; the "
+            "linear analysis (flexteleop analyze digital-stability) holds at any rate")
     law = _check_inputs(params, spec.environment, operator)
     duration = check_positive("duration_s", duration_s)
     plant = Plant1DOF(params)

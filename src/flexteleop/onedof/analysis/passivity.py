@@ -259,7 +259,7 @@ def open_port_stable(
     ev, discrete = closed_loop_eigenvalues(
         params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
         derivative=derivative, tau_d_s=tau_d_s, deflate_translation=True)
-    return bool(is_stable(ev, discrete))
+    return bool(is_stable(ev, discrete, period_s=_period(rate_hz)))
 
 
 @dataclass(frozen=True)
@@ -700,3 +700,8 @@ def worst_passive_termination(
         b_stab = term["bh"]
     return WorstTermination(term, float(g), float(f), b_stab, box, int(n_starts), per_start,
                             controller)
+
+
+def _period(rate_hz: float | None) -> float | None:
+    """Controller period, s (None in continuous time)."""
+    return None if rate_hz is None else 1.0 / rate_hz

@@ -101,7 +101,8 @@ def stable_batch(
     ev, discrete = closed_loop_eigenvalues(
         params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
         derivative=derivative, tau_d_s=tau_d_s, ke=ke, be=be, overrides=overrides)
-    return is_stable(ev, discrete), stability_margin(ev, discrete)
+    stable = is_stable(ev, discrete, period_s=_period(rate_hz))
+    return stable, stability_margin(ev, discrete)
 
 
 def closed_loop_poles(
@@ -126,7 +127,8 @@ def closed_loop_poles(
     ev, discrete = closed_loop_eigenvalues(
         params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
         derivative=derivative, tau_d_s=tau_d_s, ke=ke, be=be)
-    return PoleResult(ev, discrete, bool(is_stable(ev, discrete)),
+    stable = bool(is_stable(ev, discrete, period_s=_period(rate_hz)))
+    return PoleResult(ev, discrete, stable,
                       float(stability_margin(ev, discrete)))
 
 
@@ -284,7 +286,7 @@ def _open_port_batch(
     ev, discrete = closed_loop_eigenvalues(
         params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
         derivative=derivative, tau_d_s=tau_d_s, overrides=ov, deflate_translation=True)
-    return is_stable(ev, discrete)
+    return is_stable(ev, discrete, period_s=_period(rate_hz))
 
 
 def max_stable_stiffness(
@@ -499,3 +501,7 @@ def rate_stability_threshold(
         prev = float(r)
     return lo
 
+
+def _period(rate_hz: float | None) -> float | None:
+    """Controller period, s (None in continuous time)."""
+    return None if rate_hz is None else 1.0 / rate_hz

@@ -127,7 +127,7 @@ def closed_loop_stable(
     ev, discrete = closed_loop_eigenvalues(
         params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
         derivative=derivative, tau_d_s=tau_d_s, ke=ke, be=be)
-    return bool(is_stable(ev, discrete))
+    return bool(is_stable(ev, discrete, period_s=_period(rate_hz)))
 
 
 @dataclass(frozen=True)
@@ -271,3 +271,8 @@ def transparency(
         ke_N_per_m=ke, be_Ns_per_m=be, controller=controller, rate_hz=rate_hz,
         delay_s=float(delay_s),
     )
+
+
+def _period(rate_hz: float | None) -> float | None:
+    """Controller period, s (None in continuous time)."""
+    return None if rate_hz is None else 1.0 / rate_hz
