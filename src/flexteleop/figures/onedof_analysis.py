@@ -15,7 +15,7 @@ import numpy as np
 
 from flexteleop.figures.registry import FigureConfig, FigureResult, register
 from flexteleop.onedof.analysis.crosscheck import diverges, steady_sine_response, steady_stiffness
-from flexteleop.onedof.analysis.palpation import palpation
+from flexteleop.onedof.analysis.palpation import InclusionTissue, palpation
 from flexteleop.onedof.analysis.passivity import (
     absolute_stability,
     frequency_grid,
@@ -592,7 +592,13 @@ def figure_palpation(config: FigureConfig) -> FigureResult:
                            "kt_formula_N_per_m": float(
                                get_linear_controller(c).kt_formula(param_arrays(p), ke)),
                            "backend": be})
+    soft = palpation(p, InclusionTissue(r.tissue.background, 0.4 * r.tissue.background),
+                     sites=[0.0])
     summary = {
+        "softer_inclusion": {"inclusion_N_per_m": soft.tissue.inclusion,
+                             "felt_contrast": soft.felt_contrast,
+                             "detectable": soft.detectable,
+                             "max_detectable_soft_ratio": soft.max_detectable_soft_ratio},
         "tissue": {"background_N_per_m": r.tissue.background,
                    "inclusion_N_per_m": r.tissue.inclusion, "radius_m": r.tissue.radius},
         "weber_fraction": r.weber_fraction, "tissue_contrast": r.tissue_contrast,
@@ -616,7 +622,13 @@ def figure_palpation(config: FigureConfig) -> FigureResult:
 Tissue: background {r.tissue.background:g} N/m (the paper's ke), Gaussian inclusion
 peaking at {r.tissue.inclusion:g} N/m (σ = {r.tissue.radius * 1e3:g} mm), 41 sites.
 Threshold: Weber fraction {r.weber_fraction:g} for stiffness (Jones & Hunter 1990, the
-paper's ref. [10]).
+paper's ref. [10]). Method: felt stiffness kt from the linear model at steady state
+(exact, equal to the closed forms); detectable when |kt(ki)/kt(kb) − 1| reaches the
+threshold, for a harder or a softer inclusion. A softer inclusion of
+{soft.tissue.inclusion:g} N/m is felt at """ + ", ".join(
+    f"{c} {soft.felt_contrast[c]:+.3f} ({'detectable' if soft.detectable[c] else 'not detectable'})"
+    for c in soft.felt_contrast) + f""". The threshold itself is the one
+uncertain number (Jones & Hunter's 23 %; 19–34 % in the companion viscosity study).
 
 {_HDR_P}{rows}
 
