@@ -477,14 +477,17 @@ def figure_stability_map(config: FigureConfig) -> FigureResult:
                          "absolutely_stable_bool": m2.absolutely_stable.ravel()}}  # type: ignore[union-attr]
     report = f"""## Stability maps (proposed controller, ke = {KE:g} N/m, continuous time)
 
-Batched closed-loop eigenvalues ({n}×{n} grids) and Llewellyn's criterion (150
-frequencies per point). Over (kc3, kc4) with the paper's kc1 = kc2 = 5000:
-stable fraction {m1.stable_fraction:.3f}, absolutely stable fraction
+Batched closed-loop eigenvalues ({n}×{n} grids) and Llewellyn's criterion on 150
+frequencies per point (0.01–10⁴ rad/s, no refinement, no asymptote): the "absolutely
+stable" fractions below are a **grid screen**, an upper bound of the all-ω verdict
+(the passivity and gain-tradeoff figures: with kc2 > 0 every set failed above the
+grid). Over (kc3, kc4) with the paper's kc1 = kc2 = 5000:
+stable fraction {m1.stable_fraction:.3f}, screen-passing fraction
 {summary['kc3_kc4']['absolutely_stable_fraction']:.3f} — no choice of the slave gains alone
-makes the paper's design absolutely stable (kc2 = 5000 N·s/m is the obstacle). The
+passes even the screen at the paper's kc2 = 5000 N·s/m. The
 spring-loaded loop is unstable only for a stiff, underdamped actuator loop (large kc3,
 small kc4). Over (kc1, kc2) with kc3 = {PASSIVE_GAINS['kc3']:g}, kc4 = {PASSIVE_GAINS['kc4']:g}:
-absolutely stable fraction {summary['kc1_kc2']['absolutely_stable_fraction']:.3f},
+screen-passing fraction {summary['kc1_kc2']['absolutely_stable_fraction']:.3f},
 all of it at small kc2.
 """
     return FigureResult("stability-map", fig, table, summary, report, extra)
