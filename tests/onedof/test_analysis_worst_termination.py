@@ -23,6 +23,7 @@ from flexteleop.onedof.analysis.passivity import (
 from flexteleop.onedof.linear import continuous_model
 
 P = TeleoperatorParams.paper()
+S = LoopSpec.from_options(P)
 
 
 def growth_by_control(params, term, controller="proposed"):
@@ -42,12 +43,12 @@ def growth_by_control(params, term, controller="proposed"):
 
 
 def test_worst_termination_is_passive_and_matches_control():
-    w = worst_passive_termination(P, n_starts=1)
+    w = worst_passive_termination(S, n_starts=1)
     for k, v in w.termination.items():
         lo, hi = TERMINATION_BOUNDS[k]
         assert lo <= v <= hi and v >= 0.0
     # far worse than the figure's grid counterexample (0.0029 1/s)
-    g_grid, _ = terminated_growth_rate(P, {"mh": 7.08, "ke": 68.1})
+    g_grid, _ = terminated_growth_rate(S, {"mh": 7.08, "ke": 68.1})
     assert w.growth_rate_1_per_s > 100 * float(g_grid) > 0.0
     assert w.growth_rate_1_per_s == pytest.approx(growth_by_control(P, w.termination),
                                                   rel=1e-6)
@@ -63,7 +64,7 @@ def test_mass_spring_termination_grows_in_simulation():
     """kh = 0 (operator mass and damping only): the simulator's growth rate agrees."""
     from flexteleop.onedof import Step, simulate_1dof
 
-    w = worst_passive_termination(P, n_starts=1, bounds={"kh": (0.0, 0.0)})
+    w = worst_passive_termination(S, n_starts=1, bounds={"kh": (0.0, 0.0)})
     t = w.termination
     assert t["kh"] == 0.0 and w.growth_rate_1_per_s > 0.05
     pm = P.with_overrides({"m": P.master.m + t["mh"], "c": P.master.c + t["bh"]})
@@ -79,14 +80,17 @@ def test_mass_spring_termination_grows_in_simulation():
 
 
 def test_conventional_has_no_unstable_passive_termination():
-    w = worst_passive_termination(P, controller="conventional", n_starts=1)
+    w = worst_passive_termination(LoopSpec.from_options(P, controller="conventional"),
+                                  n_starts=1)
     assert w.growth_rate_1_per_s <= 1e-6
 
 
 def test_bad_bounds():
     with pytest.raises(ParameterError, match="bounds"):
-        worst_passive_termination(P, bounds={"kh": (-1.0, 10.0)})
+        worst_passive_termination(S, bounds={"kh": (-1.0, 10.0)})
     with pytest.raises(ParameterError, match="bounds"):
-        worst_passive_termination(P, bounds={"xx": (0.0, 1.0)})
+        worst_passive_termination(S, bounds={"xx": (0.0, 1.0)})
     with pytest.raises(ParameterError, match="ke"):
-        terminated_growth_rate(P, {"ke": -1.0})
+        terminated_growth_rate(S, {"ke": -1.0})
+    with pytest.raises(ParameterError, match="spec"):
+        terminated_growth_rate(LoopSpec.from_options(P, rate_hz=1000.0), {"ke": 1.0})

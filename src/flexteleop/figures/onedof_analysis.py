@@ -214,7 +214,8 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
     for tag, bounds, starts in (("kh_max_1e4", None, 2), ("kh_0", {"kh": (0.0, 0.0)}, 1),
                                 ("kh_max_1e3", {"kh": (0.0, 1e3)}, 1),
                                 ("kh_max_1e5", {"kh": (0.0, 1e5)}, 1)):
-        wt = worst_passive_termination(p, bounds=bounds, n_starts=starts, seed=config.seed)
+        wt = worst_passive_termination(LoopSpec.from_options(p), bounds=bounds,
+                                       n_starts=starts, seed=config.seed)
         worst[tag] = {"termination": wt.termination,
                       "growth_rate_1_per_s": wt.growth_rate_1_per_s,
                       "frequency_rad_s": wt.frequency_rad_s,
@@ -222,11 +223,12 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
                           _jf(wt.damping_to_stabilise_Ns_per_m),
                       "bounds": {k: list(v) for k, v in wt.bounds.items()},
                       "growth_rate_per_start_1_per_s": wt.best_per_start_1_per_s}
-    wc = worst_passive_termination(p, controller="conventional", n_starts=1, seed=config.seed)
+    wc = worst_passive_termination(LoopSpec.from_options(p, controller="conventional"),
+                                   n_starts=1, seed=config.seed)
     worst["conventional_kh_max_1e4"] = {"termination": wc.termination,
                                         "growth_rate_1_per_s": wc.growth_rate_1_per_s}
     summary["proposed"]["worst_passive_termination"] = worst
-    g_old, _ = terminated_growth_rate(p, {"mh": 7.08, "ke": 68.1})
+    g_old, _ = terminated_growth_rate(LoopSpec.from_options(p), {"mh": 7.08, "ke": 68.1})
     w0 = worst["kh_max_1e4"]
     t0 = w0["termination"]
     rows_w = "\n".join(

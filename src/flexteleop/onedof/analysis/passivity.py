@@ -524,12 +524,8 @@ _TERM_NAMES = ("mh", "bh", "kh", "ke", "be")
 
 
 def terminated_growth_rate(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     termination: Mapping[str, ArrayLike],
-    *,
-    controller: str = "proposed",
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Largest real part of the closed-loop poles with passive terminations, batched.
 
@@ -540,6 +536,8 @@ def terminated_growth_rate(
 
     Parameters
     ----------
+    spec : LoopSpec
+        A continuous-time loop (its environment, if any, is not used).
     termination : mapping
         ``mh, bh, kh, ke, be`` (kg, N·s/m, N/m, N/m, N·s/m; >= 0), arrays of one
         broadcast shape ``G`` (missing names are 0).
@@ -553,6 +551,12 @@ def terminated_growth_rate(
     """
     from flexteleop.onedof.linear import continuous_matrices
 
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, _, derivative, tau_d_s = spec.unpack()
+    if rate_hz is not None:
+        raise ParameterError("spec", "passive terminations are searched for a "
+                             "continuous-time loop (poles of the digital loop with an "
+                             "operator mass are not built here)")
     t = {k: np.asarray(termination.get(k, 0.0), dtype=np.float64) for k in _TERM_NAMES}
     for k, v in t.items():
         if not np.all(np.isfinite(v)) or np.any(v < 0.0):
@@ -607,11 +611,8 @@ class WorstTermination:
 
 
 def worst_passive_termination(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
-    controller: str = "proposed",
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     bounds: Mapping[str, tuple[float, float]] | None = None,
     n_starts: int = 4,
     seed: int = 0,
@@ -628,13 +629,26 @@ def worst_passive_termination(
 
     Parameters
     ----------
+    spec : LoopSpec
+        A continuous-time loop.
     bounds : mapping, optional
         ``name -> (lo, hi)`` for ``mh, bh, kh, ke, be`` (default
         :data:`TERMINATION_BOUNDS`), ``0 <= lo <= hi``.
+    n_starts : int
+        Differential-evolution starts (>= 1).
+    seed : int
+        Seed of the first start.
 
     Returns
     -------
     WorstTermination
+
+    Examples
+    --------
+    >>> w = worst_passive_termination(LoopSpec(controller="proposed"), n_starts=1,
+    ...                               bounds={"kh": (0.0, 0.0)})
+    >>> w.growth_rate_1_per_s > 0.05, w.termination["kh"]
+    (True, 0.0)
     """
     box = dict(TERMINATION_BOUNDS)
     for k, v in (bounds or {}).items():
@@ -655,16 +669,12 @@ def worst_passive_termination(
 
     def growth(x: NDArray[np.float64]) -> float:
         v = values(np.asarray(x, dtype=np.float64))
-        g, _ = terminated_growth_rate(params, dict(zip(_TERM_NAMES, v, strict=True)),
-                                      controller=controller, derivative=derivative,
-                                      tau_d_s=tau_d_s)
+        g, _ = terminated_growth_rate(spec, dict(zip(_TERM_NAMES, v, strict=True)))
         return float(g)
 
     def growth_batch(x: NDArray[np.float64]) -> NDArray[np.float64]:
         v = values(np.asarray(x, dtype=np.float64).T)  # (S, 5)
-        g, _ = terminated_growth_rate(params, dict(zip(_TERM_NAMES, v.T, strict=True)),
-                                      controller=controller, derivative=derivative,
-                                      tau_d_s=tau_d_s)
+        g, _ = terminated_growth_rate(spec, dict(zip(_TERM_NAMES, v.T, strict=True)))
         return np.asarray(g)
 
     unit = [(0.0, 1.0)] * len(_TERM_NAMES)
@@ -682,12 +692,10 @@ def worst_passive_termination(
         if g_i > best_g:
             best_x, best_g = np.asarray(x_i), g_i
     term = dict(zip(_TERM_NAMES, (float(v) for v in values(best_x)), strict=True))
-    g, f = terminated_growth_rate(params, term, controller=controller, derivative=derivative,
-                                  tau_d_s=tau_d_s)
+    g, f = terminated_growth_rate(spec, term)
 
     def with_bh(b: float) -> float:
-        return float(terminated_growth_rate(params, {**term, "bh": b}, controller=controller,
-                                            derivative=derivative, tau_d_s=tau_d_s)[0])
+        return float(terminated_growth_rate(spec, {**term, "bh": b})[0])
 
     b_stab = math.inf
     if float(g) > 0.0:
@@ -699,7 +707,7 @@ def worst_passive_termination(
     else:
         b_stab = term["bh"]
     return WorstTermination(term, float(g), float(f), b_stab, box, int(n_starts), per_start,
-                            controller)
+                            LoopSpec.check(spec).controller_name)
 
 
 def _period(rate_hz: float | None) -> float | None:
