@@ -24,15 +24,16 @@ from flexteleop.ctr.controllers.position_exchange import (
     CtrGains,
     PositionExchangeCtrController,
 )
-from flexteleop.ctr.environment import FreeSpace, InclusionStiffness, PlaneTissue, SphereTissue
+from flexteleop.ctr.environment import CtrFreeSpace, InclusionStiffness, PlaneTissue, SphereTissue
 from flexteleop.ctr.interfaces import Array, CtrController, Environment, Master
 from flexteleop.ctr.master import DynamicMaster, PositionSourceMaster, step_trajectory
 from flexteleop.ctr.plant import CtrSlave, JointDynamics, MasslessJoints, RodMethod
 from flexteleop.ctr.sensor import MIN_STATIONS, BackboneShapeSensor
 from flexteleop.ctr.simulate import CtrSimulationResult, settling_time, simulate_ctr_teleop
 from flexteleop.errors import ParameterError
-from flexteleop.mechanics.tubes.pair import JointLimits, Tube, TubePair
-from flexteleop.onedof.operator import OperatorForce
+from flexteleop.mechanics.tubes.pair import JointLimits, PairTube, TubePair
+from flexteleop.operators import OperatorForce
+from flexteleop.scenarios import SCENARIO_KINDS
 from flexteleop.scenarios._reader import ScenarioReader, read_operator, scenario_kind
 
 __all__ = [
@@ -244,7 +245,7 @@ class CtrScenario:
     rate_hz: float = 1000.0
     controller_options: Mapping[str, Any] = field(default_factory=dict)
     sensor: SensorSpec = field(default_factory=SensorSpec)
-    environment: Environment = field(default_factory=FreeSpace)
+    environment: Environment = field(default_factory=CtrFreeSpace)
     duration_s: float = 1.0
     snapshot_times_s: tuple[float, ...] = ()
     settling_fraction: float = 0.02
@@ -393,7 +394,7 @@ def _tubes(rd: _CtrReader, data: Mapping[str, Any]) -> TubePair:
         for key in ("tube1", "tube2"):
             fields = rd.table(f"tubes.{key}", rd.required(
                 "tubes", sec, key, "a table EI, GJ, precurvature, length, or preset"), None)
-            tubes_list.append(rd.build(f"tubes.{key}", Tube, fields, also_known=()))
+            tubes_list.append(rd.build(f"tubes.{key}", PairTube, fields, also_known=()))
         tubes = (tubes_list[0], tubes_list[1])
     limits = limits if limits is not None else JointLimits()
     try:
@@ -526,11 +527,11 @@ def _master(rd: _CtrReader, data: Mapping[str, Any],
 
 def _environment(rd: _CtrReader, data: Mapping[str, Any]) -> Environment:
     if "environment" not in data:
-        return FreeSpace()
+        return CtrFreeSpace()
     fields = rd.table("environment", data["environment"], None)
     kind = rd.typed("environment", fields, ("free", "plane", "sphere"))
     if kind == "free":
-        return cast(FreeSpace, rd.build("environment", FreeSpace, fields))
+        return cast(CtrFreeSpace, rd.build("environment", CtrFreeSpace, fields))
     inclusion = fields.pop("inclusion", None)
     k = rd.positive("environment", "stiffness", fields.pop("stiffness", 50.0))
     stiffness: float | InclusionStiffness = k
@@ -585,3 +586,5 @@ def parse_ctr_scenario(data: Mapping[str, Any], source: str = "<string>",
         source=source,
     )
 
+
+SCENARIO_KINDS.add("ctr", parse_ctr_scenario)
