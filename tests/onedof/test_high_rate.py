@@ -81,3 +81,13 @@ def test_simulation_refuses_rates_above_its_accurate_range(capsys):
         main(["stiffness", "--rate-hz", "1e7"])
     assert exc.value.code == 1
     assert "error: rate_hz" in capsys.readouterr().err
+
+
+def test_sample_form_spectral_radius_is_bounded_to_its_accurate_range():
+    from flexteleop.onedof.analysis.digital_rate import closed_loop_spectral_radius
+
+    z, _ = closed_loop_eigenvalues(P, rate_hz=1e6, ke=500.0)
+    assert closed_loop_spectral_radius(P, 500.0, "proposed", 1e6) == pytest.approx(
+        float(np.max(np.abs(z))), abs=1e-10)
+    with pytest.raises(ParameterError, match="rate_hz"):
+        closed_loop_spectral_radius(P, 500.0, "proposed", 1e7)

@@ -15,11 +15,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexteleop._validation import check_positive
-from flexteleop.errors import ConvergenceError
+from flexteleop.errors import ConvergenceError, ParameterError
 from flexteleop.onedof.environment import LinearSpring
 from flexteleop.onedof.params import TeleoperatorParams
 
-__all__ = ["DigitalRateResult", "closed_loop_spectral_radius", "slowest_stable_rate"]
+__all__ = ["MAX_RATE_HZ", "DigitalRateResult", "closed_loop_spectral_radius",
+           "slowest_stable_rate"]
+
+#: Highest rate this module accepts, Hz. It works on the simulator's sample-form tick map
+#: ``Φ + Γ K`` whose entries grow like ``T^{−2}`` and cancel, so ``1 − ρ`` (which is
+#: O(T)) is lost above a few MHz: at 1 MHz it agrees with the delta form of
+#: :func:`flexteleop.onedof.linear.digital_delta_pencil` to 1e-12, at 10 MHz it reports
+#: ρ > 1 for a stable loop. Use the linear analysis (delta form) above this rate.
+MAX_RATE_HZ = 1e6
 
 
 def closed_loop_spectral_radius(
@@ -38,6 +46,10 @@ def closed_loop_spectral_radius(
     >>> rho > 1.0    # the paper's kc2 = 5000 N·s/m is unstable at 1 kHz
     True
     """
+    if check_positive("rate_hz", rate_hz) > MAX_RATE_HZ:
+        raise ParameterError(
+            "rate_hz", f"the sample-form spectral radius is accurate up to {MAX_RATE_HZ:g} "
+            f"Hz, got {rate_hz:g} Hz; use flexteleop.onedof.analysis.stability (delta form)")
     from flexteleop.onedof.closed_loop import digital_closed_loop
     from flexteleop.onedof.controllers.base import make_controller
     from flexteleop.onedof.plant import Plant1DOF
