@@ -269,7 +269,8 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
     else:
         abs_f = "n/a" if m.absolutely_stable is None else f"{m.absolutely_stable.mean():.3f}"
         click.echo(f"{controller}: stable fraction {m.stable_fraction:.3f}, absolutely "
-                   f"stable fraction {abs_f} over {x_name} x {y_name} "
+                   f"stable fraction {abs_f} (grid screen of eta, not an all-frequency "
+                   f"verdict: use 'analyze passivity') over {x_name} x {y_name} "
                    f"({n_points}x{n_points})")
 
 
