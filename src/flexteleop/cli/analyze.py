@@ -75,6 +75,16 @@ def _common(fn: Callable[..., Any]) -> Callable[..., Any]:
     return fn
 
 
+def _check_tau(derivative: str) -> None:
+    """``--tau-d-s`` given on the command line without ``--derivative filtered``: refused."""
+    from click.core import ParameterSource
+
+    ctx = click.get_current_context()
+    if derivative != "filtered" and \
+            ctx.get_parameter_source("tau_d_s") == ParameterSource.COMMANDLINE:
+        raise ParameterError("--tau-d-s", "applies only with --derivative filtered")
+
+
 def _write(out: Path | None, name: str, fig: Any, table: dict[str, Any]) -> None:
     if out is None:
         return
@@ -109,6 +119,7 @@ def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None
                  out: Path | None, omega_min: float | None, omega_max: float | None,
                  n_omega: int, tolerance_db: float) -> None:
     """Transmitted impedance |Zt| = |fh/p|, ratio Zt/Ze and the transparency bandwidth."""
+    _check_tau(derivative)
     from flexteleop.onedof.analysis.passivity import default_omega_range, frequency_grid
     from flexteleop.onedof.analysis.transparency import transparency as run
 
@@ -152,6 +163,7 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
               out: Path | None, omega_min: float | None, omega_max: float | None,
               n_omega: int) -> None:
     """Llewellyn's absolute stability criterion (eta) of the teleoperator two-port."""
+    _check_tau(derivative)
     from flexteleop.onedof.analysis.passivity import absolute_stability
 
     p, _, _ = _setup(params)
@@ -171,8 +183,12 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
         "immittance": "admittance Y: [dp/dt, dq2/dt] = Y [fh, fe]",
         "absolutely_stable": r.absolutely_stable, "open_port_stable": r.open_port_stable,
         "passive": r.passive, "min_eta": r.min_eta,
-        "omega_min_eta_rad_s": r.omega_min_eta_rad_s,
-        "violations": [list(b) for b in r.violations], "notes": r.notes,
+        "omega_min_eta_rad_s": _finite(r.omega_min_eta_rad_s),
+        "violations": [[a, _finite(b)] for a, b in r.violations], "notes": r.notes,
+        "method": r.method,
+        "verdict_range_rad_s": [r.verdict_range_rad_s[0], _finite(r.verdict_range_rad_s[1])],
+        "note_null": "null frequency: infinity (a band open to the top, or the infimum of "
+                     "eta reached as w -> inf)",
         "omega_rad_s": r.omega_rad_s, "eta": r.eta, "eta_resolved": r.eta_resolved,
         "re_y11_m_per_Ns": r.re_y11, "re_y22_m_per_Ns": r.re_y22,
     }
@@ -180,9 +196,11 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
         emit_json(data)
     else:
         bands = ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in r.violations) or "none"
+        lo_v, hi_v = r.verdict_range_rad_s
         click.echo(f"{controller}: absolutely stable: {r.absolutely_stable} (open-port "
                    f"stable: {r.open_port_stable}); min eta = {r.min_eta:.4g} at "
-                   f"{r.omega_min_eta_rad_s:.4g} rad/s; violations (rad/s): {bands}")
+                   f"{r.omega_min_eta_rad_s:.4g} rad/s; violations (rad/s): {bands}; "
+                   f"verdict for w in [{lo_v:.4g}, {hi_v:.4g}] rad/s ({r.method})")
 
 
 def _range(text: str, name: str) -> tuple[float, float]:
@@ -210,6 +228,7 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
                   out: Path | None, x_name: str, x_range: str, y_name: str, y_range: str,
                   n_points: int, no_absolute: bool, n_omega: int) -> None:
     """Stable / absolutely stable regions over two parameters (e.g. kc3, kc4 or kc1, ke)."""
+    _check_tau(derivative)
     from flexteleop.onedof.analysis.stability import stability_map as run
 
     if n_points < 2:
@@ -250,7 +269,8 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
     else:
         abs_f = "n/a" if m.absolutely_stable is None else f"{m.absolutely_stable.mean():.3f}"
         click.echo(f"{controller}: stable fraction {m.stable_fraction:.3f}, absolutely "
-                   f"stable fraction {abs_f} over {x_name} x {y_name} "
+                   f"stable fraction {abs_f} (grid screen of eta, not an all-frequency "
+                   f"verdict: use 'analyze passivity') over {x_name} x {y_name} "
                    f"({n_points}x{n_points})")
 
 
@@ -288,10 +308,14 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
     except ValueError:
         raise ParameterError("--rates-hz", f"expected numbers, got {rates_hz!r}") from None
     names = controllers or _builtin_controllers()
+    # A delay that is no whole number of periods at some rate acts as the next whole
+    # number (a sample arriving between ticks is used at the next one); reported below.
     with callback_progress("stiffness limits") as cb:
         lim = stiffness_limit_vs_rate(p, rates, controllers=tuple(names), delay_s=delay_s,
-                                      progress=cb)
-    slow = {c: rate_stability_threshold(p, ke=ke, be=be, controller=c) for c in names}
+                                      progress=cb, delay_rounding="up")
+    slow = {c: rate_stability_threshold(p, ke=ke, be=be, controller=c, delay_s=delay_s)
+            for c in names}
+    eff = lim.effective_delay_s if lim.effective_delay_s is not None else np.zeros(len(rates))
     if out is not None:
         from flexteleop.plotting.onedof_analysis import plot_stiffness_limit
 
@@ -304,18 +328,28 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
         "ke_max_N_per_m": {c: [_finite(x) for x in v] for c, v in lim.ke_max_N_per_m.items()},
         "continuous_ke_max_N_per_m": {c: _finite(v) for c, v in
                                       lim.continuous_ke_max_N_per_m.items()},
+        "effective_delay_s": [float(x) for x in eff],
         "slowest_stable_rate_hz": {c: _finite(v) for c, v in slow.items()},
         "slowest_stable_rate_ke_N_per_m": ke,
-        "note": "null: stable up to the top of ke_range (or unstable at every rate scanned)",
+        "slowest_stable_rate_method": (
+            "no delay: log scan 50 Hz-1 MHz + bisection" if delay_s == 0.0 else
+            "rates N/delay_s (delay a whole number N of periods, N <= 50): the smallest "
+            "from which all larger ones are stable"),
+        "note": "null: stable up to the top of ke_range (or unstable at every rate scanned); "
+                "effective_delay_s: delay_s rounded up to whole periods at each rate",
     }
     if as_json:
         emit_json(data)
     else:
+        if delay_s > 0.0:
+            click.echo("delay per rate (whole periods, rounded up): " + ", ".join(
+                f"{r:g} Hz: {d * 1e3:.4g} ms" for r, d in zip(lim.rate_hz, eff, strict=True)))
         for c in names:
             vals = ", ".join(f"{r:g} Hz: {v:.4g}" for r, v in
                              zip(lim.rate_hz, lim.ke_max_N_per_m[c], strict=True))
+            where = "" if delay_s == 0.0 else f" with a {delay_s:g} s delay"
             click.echo(f"{c}: largest stable ke (N/m) {vals}; slowest stable rate at ke = "
-                       f"{ke:g} N/m: {slow[c]:.5g} Hz")
+                       f"{ke:g} N/m{where}: {slow[c]:.5g} Hz")
 
 
 @analyze.command()
@@ -366,6 +400,9 @@ def palpation(controllers: tuple[str, ...], params: tuple[str, ...], background:
                    "radius_m": radius, "center_m": center, "profile": profile},
         "weber_fraction": r.weber_fraction, "tissue_contrast": r.tissue_contrast,
         "felt_contrast": r.felt_contrast, "detectable": r.detectable,
+        "felt_direction": r.felt_direction,
+        "detectable_rule": "|felt_contrast| >= weber_fraction",
+        "max_detectable_soft_ratio": r.max_detectable_soft_ratio,
         "kt_background_N_per_m": r.kt_background_N_per_m,
         "kt_inclusion_N_per_m": r.kt_inclusion_N_per_m,
         "min_detectable_ratio": {c: _finite(v) for c, v in r.min_detectable_ratio.items()},
@@ -375,6 +412,8 @@ def palpation(controllers: tuple[str, ...], params: tuple[str, ...], background:
         emit_json(data)
     else:
         for c in r.kt_N_per_m:
-            click.echo(f"{c}: felt contrast {r.felt_contrast[c]:.3f} (tissue "
-                       f"{r.tissue_contrast:.3f}, threshold {r.weber_fraction:g}) -> "
-                       f"{'detectable' if r.detectable[c] else 'NOT detectable'}")
+            verdict = (f"detectable ({r.felt_direction[c]})" if r.detectable[c]
+                       else "NOT detectable")
+            click.echo(f"{c}: felt contrast {r.felt_contrast[c]:+.3f} (tissue "
+                       f"{r.tissue_contrast:+.3f}, threshold |contrast| >= "
+                       f"{r.weber_fraction:g}) -> {verdict}")

@@ -215,6 +215,7 @@ class ConventionalController(ControllerBase):
     """
 
     name = "conventional"
+    uses_fm_derivative = False
     description = "symmetric PD between p and q1 (paper ref. [8])"
     max_degree_s = 1
     operator_form = staticmethod(_conventional_form)
