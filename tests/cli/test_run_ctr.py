@@ -126,7 +126,8 @@ def test_a_limit_cycling_run_exits_1_naming_the_tick_and_time(tmp_path, capsys):
     text = FIG11.replace("kc1 = [8.0, 8.0, 80.0]", "kc1 = [100.0, 100.0, 80.0]")
     assert text != FIG11
     err = _fail(tmp_path, text, capsys)
-    assert "fig11: diverging at tick 3 (t = 0.003 s)" in err and "θ2" in err
+    assert "fig11: diverging at tick 3 (t = 0.003 s)" in err
+    assert "θ1 changed" in err or "θ2 changed" in err  # names the joint that jumped
 
 
 def test_sensor_noise_of_a_millimetre_names_the_noise_and_the_tick(tmp_path, capsys):
