@@ -15,11 +15,17 @@ from numpy.typing import ArrayLike, NDArray
 from flexteleop.errors import ParameterError
 
 __all__ = [
+    "MAX_ALLOCATION_BYTES",
+    "MAX_SEED",
+    "PHYSICAL_RANGE",
     "as_finite_array",
     "as_vector",
+    "check_allocation",
     "check_finite",
     "check_nonnegative",
+    "check_physical",
     "check_positive",
+    "check_seed",
 ]
 
 
@@ -73,3 +79,99 @@ def as_finite_array(
 def as_vector(name: str, value: ArrayLike, length: int) -> NDArray[np.float64]:
     """Coerce to a finite 1-D float64 vector of the given length."""
     return as_finite_array(name, value, (length,))
+
+
+#: Largest seed accepted (numpy's legacy and SeedSequence-friendly 32-bit range).
+MAX_SEED: int = 2**32 - 1
+
+#: Largest memory one run may allocate for its recorded arrays, bytes (4 GiB). A run that
+#: would need more is refused before anything is allocated (see :func:`check_allocation`).
+MAX_ALLOCATION_BYTES: int = 4 * 2**30
+
+
+def check_seed(name: str, value: object) -> int:
+    """Return ``value`` as an int seed in ``[0, 2**32 - 1]``, or raise naming ``name``.
+
+    Examples
+    --------
+    >>> check_seed("seed", 7)
+    7
+    >>> check_seed("seed", -1)
+    Traceback (most recent call last):
+    ...
+    flexteleop.errors.ParameterError: seed: must be an integer in [0, 4294967295], got -1
+    """
+    ok = isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+    if not ok or not 0 <= int(value) <= MAX_SEED:  # type: ignore[call-overload]
+        raise ParameterError(name, f"must be an integer in [0, {MAX_SEED}], got {value!r}")
+    return int(value)  # type: ignore[call-overload]
+
+
+def _gib(n_bytes: float) -> str:
+    return f"{n_bytes / 2**30:.3g} GiB"
+
+
+def check_allocation(
+    name: str, n_rows: float, n_columns: int, *, hint: str = "", limit: int | None = None
+) -> None:
+    """Refuse a run whose recorded arrays (``n_rows × n_columns`` float64) would not fit.
+
+    Parameters
+    ----------
+    name : str
+        The parameter that sets the size (e.g. ``"duration_s"``), named in the error.
+    n_rows : float
+        Number of samples (may be huge; a float so that it never overflows).
+    n_columns : int
+        Float64 values stored per sample.
+    hint : str
+        What to change, appended to the message.
+    limit : int or None
+        Byte limit; default :data:`MAX_ALLOCATION_BYTES`.
+
+    Raises
+    ------
+    ParameterError
+        If ``8 × n_rows × n_columns`` exceeds the limit.
+
+    Examples
+    --------
+    >>> check_allocation("duration_s", 1e6, 11)
+    >>> check_allocation("duration_s", 1e12, 11)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    flexteleop.errors.ParameterError: duration_s: the run needs 1e+12 samples x 11 ...
+    """
+    cap = MAX_ALLOCATION_BYTES if limit is None else int(limit)
+    need = 8.0 * float(n_rows) * float(n_columns)
+    if not need <= cap:
+        msg = (f"the run needs {float(n_rows):.4g} samples x {n_columns} values = {_gib(need)},"
+               f" more than the limit of {_gib(cap)} (flexteleop MAX_ALLOCATION_BYTES)")
+        raise ParameterError(name, msg + (f"; {hint}" if hint else ""))
+
+
+#: Magnitude band of a physical model parameter in SI (kg, N/m, N·s/m): values outside
+#: it are refused because the closed-loop matrices overflow or lose all precision there.
+PHYSICAL_RANGE: tuple[float, float] = (1e-9, 1e9)
+
+
+def check_physical(name: str, value: object, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float in :data:`PHYSICAL_RANGE` (or 0 if ``allow_zero``).
+
+    Examples
+    --------
+    >>> check_physical("kl", 200)
+    200.0
+    >>> check_physical("kl", 1e-300)
+    Traceback (most recent call last):
+    ...
+    flexteleop.errors.ParameterError: kl: must be between 1e-09 and 1e+09 (SI), got 1e-300
+    """
+    x = check_nonnegative(name, value) if allow_zero else check_positive(name, value)
+    lo, hi = PHYSICAL_RANGE
+    if allow_zero and x == 0.0:
+        return x
+    if not lo <= x <= hi:
+        zero = "0 or " if allow_zero else ""
+        raise ParameterError(name, f"must be {zero}between {lo:g} and {hi:g} (SI), got {x:g}")
+    return x

@@ -1,8 +1,12 @@
-"""Helpers shared by the CLI subcommands: JSON output, argument parsing, progress."""
+"""Helpers shared by the CLI subcommands: JSON output, argument parsing, progress, output
+folders and provenance."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
+import io
+import os
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from pathlib import Path
 from typing import Any, TypeVar
 
 import click
@@ -10,13 +14,17 @@ import numpy as np
 
 from flexteleop._validation import as_vector, check_finite
 from flexteleop.errors import ParameterError
-from flexteleop.files import dumps_json
+from flexteleop.files import check_output_dir, dumps_json, provenance
 
 __all__ = [
+    "check_out",
+    "cli_parameters",
+    "cli_provenance",
     "emit_json",
     "is_quiet",
     "parse_assignments",
     "parse_vector",
+    "png_bytes",
     "progress",
 ]
 
@@ -84,3 +92,50 @@ def progress(
         for item in items:
             yield item
             bar.advance(task)
+
+
+def check_out(out: Path | None) -> Path | None:
+    """Check the ``--out`` folder before any computing (see files.check_output_dir)."""
+    return None if out is None else check_output_dir(out, "--out")
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    return value
+
+
+def cli_parameters() -> dict[str, Any]:
+    """The parsed parameters of the running command, by option name (``{"rate_hz": ..}``).
+
+    The global options (``quiet``) are left out; paths become strings.
+    """
+    ctx = click.get_current_context(silent=True)
+    if ctx is None:
+        return {}
+    return {k: _plain(v) for k, v in ctx.params.items()}
+
+
+def cli_provenance(*, seed: int | None = None, scenario: Mapping[str, Any] | None = None,
+                   files: Sequence[str] = (), parameters: Mapping[str, Any] | None = None
+                   ) -> dict[str, Any]:
+    """The provenance block (flexteleop.files.provenance) of the running command."""
+    ctx = click.get_current_context(silent=True)
+    command = ctx.command_path if ctx is not None else None
+    params = cli_parameters() if parameters is None else dict(parameters)
+    return provenance(command=command, parameters=params, seed=seed, scenario=scenario,
+                      files=files)
+
+
+def png_bytes(fig: Any, prov: Mapping[str, Any] | None = None, dpi: int = 130) -> bytes:
+    """PNG bytes of a matplotlib figure; ``prov`` goes into its text chunks as JSON."""
+    from flexteleop import __version__
+
+    meta = {"Software": f"flexteleop {__version__}"}
+    if prov is not None:
+        meta["Description"] = dumps_json(prov)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, metadata=meta)
+    return buf.getvalue()

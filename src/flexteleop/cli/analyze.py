@@ -16,7 +16,15 @@ from typing import Any
 import click
 import numpy as np
 
-from flexteleop.cli._common import emit_json, is_quiet, parse_assignments, progress
+from flexteleop.cli._common import (
+    check_out,
+    cli_provenance,
+    emit_json,
+    is_quiet,
+    parse_assignments,
+    png_bytes,
+    progress,
+)
 from flexteleop.errors import ParameterError
 
 _CONTROLLERS = ("proposed", "conventional", "feedforward")
@@ -54,17 +62,34 @@ def _common(fn: Callable[..., Any]) -> Callable[..., Any]:
     return fn
 
 
-def _write(out: Path | None, name: str, fig: Any, table: dict[str, Any]) -> None:
-    if out is None:
-        return
-    from flexteleop.cli.reproduce import _save_png
-    from flexteleop.files import write_csv
+class _Pending:
+    """A plot and its table, staged until the JSON data of the sidecar is known."""
 
-    out.mkdir(parents=True, exist_ok=True)
-    _save_png(out / f"{name}.png", fig)
-    write_csv(out / f"{name}.csv", table)
+    def __init__(self, out: Path, name: str, fig: Any, table: dict[str, Any]) -> None:
+        self.out, self.name, self.fig, self.table = out, name, fig, table
+
+
+def _write(out: Path | None, name: str, fig: Any, table: dict[str, Any]) -> _Pending | None:
+    return None if out is None else _Pending(out, name, fig, table)
+
+
+def _commit(pending: _Pending | None, data: dict[str, Any]) -> None:
+    """Write ``<name>.png``, ``<name>.csv`` and last the sidecar ``<name>.json`` (the data
+    and the provenance block) as one group."""
+    if pending is None:
+        return
+    from flexteleop.files import FileSet, csv_text, dumps_json
+
+    stem = pending.out / pending.name
+    names = [f"{pending.name}{sfx}" for sfx in (".png", ".csv", ".json")]
+    prov = cli_provenance(files=names)
+    files = FileSet()
+    files.add_bytes(stem.with_suffix(".png"), png_bytes(pending.fig, prov))
+    files.add_text(stem.with_suffix(".csv"), csv_text(pending.table))
+    files.add_text(stem.with_suffix(".json"), dumps_json({**data, "provenance": prov}))
+    files.commit()
     if not is_quiet():
-        click.echo(f"wrote {out / name}.png and .csv", err=True)
+        click.echo(f"wrote {stem}.png, .csv and .json", err=True)
 
 
 def _finite(x: float) -> float | None:
@@ -91,6 +116,8 @@ def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None
     from flexteleop.onedof.analysis.passivity import default_omega_range, frequency_grid
     from flexteleop.onedof.analysis.transparency import transparency as run
 
+    check_out(out)
+    pending: _Pending | None = None
     p, ke, be = _setup(params)
     lo, hi = default_omega_range(rate_hz)
     w = frequency_grid(omega_min or lo, omega_max or hi, n_omega)
@@ -101,7 +128,7 @@ def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None
         from flexteleop.plotting.onedof_analysis import plot_transparency
 
         fig = plot_transparency([r])[0].figure
-        _write(out, "transparency", fig, {
+        pending = _write(out, "transparency", fig, {
             "omega_rad_s": r.omega_rad_s, "zt_magnitude_N_per_m": np.abs(r.zt_N_per_m),
             "ratio_magnitude_dB": r.ratio_db, "ratio_phase_deg": r.phase_deg})
     data = {
@@ -114,6 +141,7 @@ def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None
         "zt_phase_deg": np.degrees(np.unwrap(np.angle(r.zt_N_per_m))),
         "ratio_magnitude_dB": r.ratio_db, "ratio_phase_deg": r.phase_deg,
     }
+    _commit(pending, data)
     if as_json:
         emit_json(data)
     else:
@@ -134,6 +162,8 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
     """Llewellyn's absolute stability criterion (eta) of the teleoperator two-port."""
     from flexteleop.onedof.analysis.passivity import absolute_stability
 
+    check_out(out)
+    pending: _Pending | None = None
     p, _, _ = _setup(params)
     r = absolute_stability(p, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
                            derivative=derivative, tau_d_s=tau_d_s,  # type: ignore[arg-type]
@@ -142,7 +172,7 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
         from flexteleop.plotting.onedof_analysis import plot_eta
 
         fig = plot_eta([r])[0].figure
-        _write(out, "passivity", fig, {
+        pending = _write(out, "passivity", fig, {
             "omega_rad_s": r.omega_rad_s, "eta_1": r.eta,
             "re_y11_over_abs_1": r.re_y11 / np.abs(r.y11),
             "re_y22_over_abs_1": r.re_y22 / np.abs(r.y22),
@@ -157,6 +187,7 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
         "omega_rad_s": r.omega_rad_s, "eta": r.eta, "eta_resolved": r.eta_resolved,
         "re_y11_m_per_Ns": r.re_y11, "re_y22_m_per_Ns": r.re_y22,
     }
+    _commit(pending, data)
     if as_json:
         emit_json(data)
     else:
@@ -195,6 +226,8 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
 
     if n_points < 2:
         raise ParameterError("--n", f"must be >= 2, got {n_points}")
+    check_out(out)
+    pending: _Pending | None = None
     p, ke, be = _setup(params)
     xlo, xhi = _range(x_range, "--x-range")
     ylo, yhi = _range(y_range, "--y-range")
@@ -222,7 +255,7 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
     if out is not None:
         from flexteleop.plotting.onedof_analysis import plot_stability_map
 
-        _write(out, "stability_map", plot_stability_map(m)[0].figure, table)
+        pending = _write(out, "stability_map", plot_stability_map(m)[0].figure, table)
     data = {
         "controller": controller, "rate_hz": rate_hz, "delay_s": delay_s,
         "ke_N_per_m": ke, "x_name": x_name, "x_values": m.x_values, "y_name": y_name,
@@ -233,6 +266,7 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
         "absolutely_stable_fraction": None if m.absolutely_stable is None
         else float(m.absolutely_stable.mean()),
     }
+    _commit(pending, data)
     if as_json:
         emit_json(data)
     else:
@@ -270,6 +304,8 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
         stiffness_limit_vs_rate,
     )
 
+    check_out(out)
+    pending: _Pending | None = None
     p, ke, be = _setup(params)
     try:
         rates = [float(v) for v in rates_hz.split(",")]
@@ -290,7 +326,7 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
         table = {"rate_Hz": lim.rate_hz}
         for c, v in lim.ke_max_N_per_m.items():
             table[f"ke_max_{c}_N_per_m"] = np.where(np.isfinite(v), v, lim.ke_range[1])
-        _write(out, "digital_stability", plot_stiffness_limit([lim])[0].figure, table)
+        pending = _write(out, "digital_stability", plot_stiffness_limit([lim])[0].figure, table)
     data = {
         "rate_hz": lim.rate_hz, "delay_s": delay_s, "ke_range_N_per_m": list(lim.ke_range),
         "ke_max_N_per_m": {c: [_finite(x) for x in v] for c, v in lim.ke_max_N_per_m.items()},
@@ -300,6 +336,7 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
         "slowest_stable_rate_ke_N_per_m": ke,
         "note": "null: stable up to the top of ke_range (or unstable at every rate scanned)",
     }
+    _commit(pending, data)
     if as_json:
         emit_json(data)
     else:
@@ -339,6 +376,8 @@ def palpation(controllers: tuple[str, ...], params: tuple[str, ...], background:
     from flexteleop.onedof.analysis.palpation import InclusionTissue
     from flexteleop.onedof.analysis.palpation import palpation as run
 
+    check_out(out)
+    pending: _Pending | None = None
     p, _, _ = _setup(params)
     if n_sites < 1:
         raise ParameterError("--n-sites", f"must be >= 1, got {n_sites}")
@@ -352,7 +391,7 @@ def palpation(controllers: tuple[str, ...], params: tuple[str, ...], background:
         table = {"site_m": r.sites_m, "ke_N_per_m": r.ke_N_per_m}
         for c, v in r.kt_N_per_m.items():
             table[f"kt_{c}_N_per_m"] = v
-        _write(out, "palpation", plot_palpation(r)[0].figure, table)
+        pending = _write(out, "palpation", plot_palpation(r)[0].figure, table)
     data = {
         "tissue": {"background_N_per_m": background, "inclusion_N_per_m": inclusion,
                    "radius_m": radius, "center_m": center, "profile": profile},
@@ -363,6 +402,7 @@ def palpation(controllers: tuple[str, ...], params: tuple[str, ...], background:
         "min_detectable_ratio": {c: _finite(v) for c, v in r.min_detectable_ratio.items()},
         "sites_m": r.sites_m, "ke_N_per_m": r.ke_N_per_m, "kt_N_per_m": r.kt_N_per_m,
     }
+    _commit(pending, data)
     if as_json:
         emit_json(data)
     else:

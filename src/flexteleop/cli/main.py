@@ -1,19 +1,41 @@
 """Entry point of the ``flexteleop`` command.
 
 Subcommands live in their own modules and are imported only when called, so that
-``flexteleop --help`` does not pay for numba or matplotlib. Errors the library raises on
-purpose (:class:`~flexteleop.errors.FlexTeleopError`) become one ``error: ...`` line on
-stderr and exit status 1; usage errors exit 2 (click's convention).
+``flexteleop --help`` does not pay for numba or matplotlib.
+
+Every failure ends the same way (README, "Using it"): one line ``error: ...`` on stderr
+and an exit status of
+
+* 1 for every error: a bad value, an unknown name, a usage error (unknown option,
+  missing argument, a value click cannot convert), a simulation that diverged, a file
+  that cannot be written;
+* 130 when interrupted by SIGINT (Ctrl-C), 143 when terminated by SIGTERM. Both unwind
+  normally, so temporary files are removed and no half-written output is left.
+
+Set ``FLEXTELEOP_TRACEBACK=1`` to see the Python traceback of an unexpected error.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import os
+import signal
 import sys
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
 
 import click
 
 from flexteleop.errors import FlexTeleopError
+
+__all__ = ["EXIT_ERROR", "EXIT_SIGINT", "EXIT_SIGTERM", "cli", "main"]
+
+#: Exit status of every error (usage errors included).
+EXIT_ERROR = 1
+#: Exit status after SIGINT (128 + 2) and SIGTERM (128 + 15), the shell's convention.
+EXIT_SIGINT = 130
+EXIT_SIGTERM = 143
 
 # name -> (module, attribute, one-line help). Keep in sync with README's CLI table.
 _COMMANDS: dict[str, tuple[str, str, str]] = {
@@ -25,6 +47,67 @@ _COMMANDS: dict[str, tuple[str, str, str]] = {
     "ctr": ("flexteleop.cli.ctr", "ctr", "Concentric tube robot kinematics."),
     "bench": ("flexteleop.cli.bench", "bench", "Benchmarks against reference solvers."),
 }
+
+
+class _Terminated(KeyboardInterrupt):
+    """Raised in the main thread when SIGTERM arrives: unwinds like Ctrl-C."""
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Turn SIGTERM into an exception for the duration, so ``finally`` blocks run."""
+    def handler(signum: int, frame: object) -> None:
+        raise _Terminated()
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave the default disposition
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _error(message: str, status: int = EXIT_ERROR) -> int:
+    click.echo(f"error: {_one_line(message)}", err=True)
+    return status
+
+
+def _run_reporting_errors(call: Callable[[], Any]) -> int:
+    """Call ``call``; turn every way it can fail into one ``error:`` line and a status."""
+    try:
+        rv = call()
+    except click.exceptions.Exit as exc:
+        return int(exc.exit_code)
+    except click.UsageError as exc:
+        hint = ""
+        if exc.ctx is not None:
+            hint = f" (see '{exc.ctx.command_path} --help')"
+        return _error(exc.format_message() + hint)
+    except click.ClickException as exc:
+        return _error(exc.format_message())
+    except (click.exceptions.Abort, KeyboardInterrupt) as exc:
+        cause = exc if isinstance(exc, _Terminated) else exc.__cause__ or exc.__context__
+        if isinstance(cause, _Terminated):
+            return _error("terminated (SIGTERM); no partial output was written", EXIT_SIGTERM)
+        return _error("interrupted; no partial output was written", EXIT_SIGINT)
+    except FlexTeleopError as exc:
+        return _error(str(exc))
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        return _error(f"{where}{exc.strerror or exc}")
+    except Exception as exc:
+        if os.environ.get("FLEXTELEOP_TRACEBACK"):
+            raise
+        return _error(f"internal error ({type(exc).__name__}: {exc}); please report it, "
+                      "with FLEXTELEOP_TRACEBACK=1 for the traceback")
+    return rv if isinstance(rv, int) else 0
 
 
 class _LazyGroup(click.Group):
@@ -45,6 +128,23 @@ class _LazyGroup(click.Group):
         with formatter.section("Commands"):
             formatter.write_dl([(name, h) for name, (_, _, h) in _COMMANDS.items()])
 
+    def main(  # type: ignore[override]
+        self,
+        args: Sequence[str] | None = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        **extra: Any,
+    ) -> Any:
+        """click's ``main``, but every error is one ``error:`` line (module docstring)."""
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, False, **extra)
+        with _sigterm_as_interrupt():
+            status = _run_reporting_errors(
+                lambda: super(_LazyGroup, self).main(
+                    args, prog_name or "flexteleop", complete_var, False, **extra))
+        sys.exit(status)
+
 
 @click.group(cls=_LazyGroup)
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars.")
@@ -53,27 +153,22 @@ class _LazyGroup(click.Group):
 def cli(ctx: click.Context, quiet: bool) -> None:
     """Simulate, analyse and run force-feedback teleoperation of flexible surgical robots.
 
-    All quantities are SI (m, N, s, rad) unless a flag's name says otherwise.
+    All quantities are SI (m, N, s, rad) unless a flag's name says otherwise. Errors print
+    one line 'error: ...' on stderr and exit with status 1 (130 after Ctrl-C, 143 after
+    SIGTERM).
     """
     ctx.ensure_object(dict)
     ctx.obj["quiet"] = quiet
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Run the CLI; library errors become a message on stderr and exit status 1."""
-    try:
-        cli.main(args=argv, prog_name="flexteleop", standalone_mode=False)
-    except click.exceptions.Abort:
-        click.echo("aborted", err=True)
-        sys.exit(130)
-    except click.ClickException as exc:
-        exc.show()
-        sys.exit(exc.exit_code)
-    except click.exceptions.Exit as exc:
-        sys.exit(exc.exit_code)
-    except FlexTeleopError as exc:
-        click.echo(f"error: {exc}", err=True)
-        sys.exit(1)
+    """Run the CLI. Returns on success; on any error prints ``error: ...`` and raises
+    ``SystemExit`` with the status of the module docstring."""
+    with _sigterm_as_interrupt():
+        status = _run_reporting_errors(
+            lambda: cli.main(args=argv, prog_name="flexteleop", standalone_mode=False))
+    if status:
+        sys.exit(status)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,12 +1,15 @@
 """``flexteleop run``: run a TOML scenario (1-DOF or CTR) and write its data, plot, summary.
 
-Everything is computed (simulation, PNG bytes, summary) before the first file is
-written, and each file is written atomically, so a failure leaves no partial output.
+The output folder is checked before the simulation starts. Everything is computed
+(simulation, PNG bytes, summary) before the first file is written, and the four files
+are committed as one group, the JSON last (flexteleop.files.FileSet), so a failure or a
+signal leaves either all of them or none. The JSON and the NPZ carry the provenance
+block (docs/outputs.md); the CSV and PNG are described by the JSON beside them.
 """
 
 from __future__ import annotations
 
-import io
+import importlib.resources
 import math
 import time
 from collections.abc import Mapping
@@ -18,8 +21,8 @@ import numpy as np
 
 from flexteleop._validation import check_positive
 from flexteleop.cli._callback_progress import callback_progress
-from flexteleop.cli._common import emit_json, is_quiet
-from flexteleop.files import write_bytes_atomic, write_csv, write_json, write_npz
+from flexteleop.cli._common import check_out, cli_provenance, emit_json, is_quiet, png_bytes
+from flexteleop.files import FileSet, csv_text, dumps_json, npz_bytes
 from flexteleop.onedof.scenario import Scenario, load_scenario
 
 
@@ -94,14 +97,17 @@ def _summary_ctr(sc: Any, res: Any, wall_time_s: float) -> dict[str, Any]:
     }
 
 
-def _png(fig: Any) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    return buf.getvalue()
+def _scenario_text(arg: str) -> str:
+    """The text of the scenario file ``arg`` (a path, or a shipped scenario's name)."""
+    path = Path(arg)
+    if path.exists():
+        return path.read_text(encoding="utf-8")
+    res = importlib.resources.files("flexteleop.scenarios") / f"{arg}.toml"
+    return res.read_text(encoding="utf-8")
 
 
-def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
-    """Simulate and build (columns, summary, png bytes, one-line message); writes nothing."""
+def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], Any, str]:
+    """Simulate and build (columns, summary, figure, one-line message); writes nothing."""
     title = f"{sc.name}: {sc.description}" if sc.description else sc.name
     if isinstance(sc, Scenario):
         from flexteleop.plotting.onedof_teleop import plot_run
@@ -109,7 +115,7 @@ def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
         with callback_progress(f"simulating {sc.name}") as cb:
             res = sc.run(progress=cb)
         msg = f"{res.message}; {res.n_steps} steps in {res.wall_time_s:.3g} s"
-        return res.to_columns(), _summary_1dof(sc, res), _png(plot_run(res, title=title)), msg
+        return res.to_columns(), _summary_1dof(sc, res), plot_run(res, title=title), msg
     from flexteleop.ctr.scenario import ctr_result_columns
     from flexteleop.plotting.ctr_run import plot_ctr_run
 
@@ -119,7 +125,7 @@ def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
     wall = time.perf_counter() - t0
     summary = _summary_ctr(sc, res, wall)
     msg = f"{res.message}; {wall:.3g} s"
-    return ctr_result_columns(res), summary, _png(plot_ctr_run(res, title=title)), msg
+    return ctr_result_columns(res), summary, plot_ctr_run(res, title=title), msg
 
 
 @click.command()
@@ -133,15 +139,24 @@ def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
 def run(scenario_file: str, out: Path, duration_s: float | None, as_json: bool) -> None:
     """Run a scenario FILE.toml, or a shipped one by NAME (fig3, fig4, palpation: 1-DOF;
     fig11, ctr_press: concentric tube robot)."""
+    check_out(out)
     sc = load_scenario(scenario_file)
     if duration_s is not None:
         sc = sc.with_duration(check_positive("--duration-s", duration_s))
-    columns, summary, png, msg = _compute(sc)
+    columns, summary, fig, msg = _compute(sc)
     stem = out / sc.name
-    write_csv(stem.with_suffix(".csv"), columns)
-    write_npz(stem.with_suffix(".npz"), columns)
-    write_bytes_atomic(stem.with_suffix(".png"), png)
-    write_json(stem.with_suffix(".json"), summary)
+    paths = [stem.with_suffix(sfx) for sfx in (".csv", ".npz", ".png", ".json")]
+    sensor = getattr(sc, "sensor", None)
+    prov = cli_provenance(seed=getattr(sensor, "seed", None),
+                          scenario={"source": sc.source, "toml": _scenario_text(scenario_file)},
+                          files=[p.name for p in paths])
+    summary["provenance"] = prov
+    files = FileSet()
+    files.add_text(paths[0], csv_text(columns))
+    files.add_bytes(paths[1], npz_bytes(columns, prov))
+    files.add_bytes(paths[2], png_bytes(fig, prov, dpi=120))
+    files.add_text(paths[3], dumps_json(summary))
+    files.commit()
     if as_json:
         emit_json(summary)
     elif not is_quiet():

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexteleop._validation import check_positive
+from flexteleop._validation import check_allocation, check_positive
 from flexteleop.ctr.interfaces import Array, CtrController, Master, ShapeSensor
 from flexteleop.ctr.plant import CtrSlave
 from flexteleop.errors import SimulationDivergedError
@@ -174,6 +174,7 @@ def simulate_ctr_teleop(
     """
     duration = check_positive("duration", duration)
     h = 1.0 / check_positive("rate_hz", controller.rate_hz)
+    check_allocation("duration", duration / h + 1, 25, hint="shorten the duration")
     n = int(round(duration / h)) + 1
     snap_idx = {min(n - 1, max(0, int(round(ts / h)))): ts for ts in snapshot_times}
     rec = {k: np.zeros((n, 3)) for k in ("p", "q", "qm", "th", "thd", "qd", "fs", "fe")}

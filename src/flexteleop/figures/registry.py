@@ -11,6 +11,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from flexteleop._validation import check_seed
 from flexteleop.errors import UnknownNameError
 
 __all__ = ["FIGURES", "FigureConfig", "FigureResult", "figure_names", "get_figure", "register"]
@@ -33,11 +34,19 @@ class FigureConfig:
     progress : bool
         Show progress bars for long computations.
     seed : int
-        Seed for every random number used (sensor noise, sampling).
+        Seed for every random number used (sensor noise, sampling), in [0, 2**32 - 1].
+
+    Raises
+    ------
+    ParameterError
+        A seed outside that range or not an integer.
     """
 
     progress: bool = True
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "seed", check_seed("seed", self.seed))
 
 
 @dataclass

@@ -2,17 +2,53 @@
 
 A crash or an exception half-way never leaves a truncated output file behind, and a
 reader never sees a partial file (``os.replace`` is atomic on POSIX and Windows).
+
+* Temporary files are named ``.<name>.<random>.tmp`` beside the target and are removed
+  on any exception, ``KeyboardInterrupt`` included (the CLI turns SIGTERM into one).
+* Files are created with mode ``0o666`` minus the process umask, like ``open()`` does
+  (``tempfile.mkstemp`` would make them ``0o600``).
+* :class:`FileSet` writes a group of files that belong together (a CSV and the JSON
+  that describes it) so that a reader can trust them: every file is first written to
+  its temporary name; then all are renamed with SIGINT and SIGTERM held back, the JSON
+  sidecars last. Either the whole group appears, or none of it.
+* :func:`check_output_dir` tells, before any computing, whether a folder can receive
+  output (see docs/outputs.md).
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
-import tempfile
+import secrets
+import signal
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path", "write_bytes_atomic", "write_text_atomic"]
+from flexteleop.errors import ParameterError
+
+__all__ = [
+    "FileSet",
+    "atomic_path",
+    "check_output_dir",
+    "write_bytes_atomic",
+    "write_text_atomic",
+]
+
+_FILE_MODE = 0o666  # minus the umask, applied by os.open
+
+
+def _create_temp(target: Path) -> Path:
+    """Create an empty, unique temporary file beside ``target`` (mode 0o666 & ~umask)."""
+    for _ in range(100):
+        tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, _FILE_MODE)
+        except FileExistsError:
+            continue
+        os.close(fd)
+        return tmp
+    raise FileExistsError(errno.EEXIST, "no free temporary name", str(target))  # pragma: no cover
 
 
 @contextlib.contextmanager
@@ -32,9 +68,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
+    tmp = _create_temp(target)
     try:
         yield tmp
         os.replace(tmp, target)
@@ -55,3 +89,117 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
     return Path(path)
+
+
+_HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT/SIGTERM back (POSIX); they are delivered when the block ends."""
+    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - Windows
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+class FileSet:
+    """Files that belong together, committed all at once (module docstring).
+
+    Add contents with :meth:`add_text` / :meth:`add_bytes`, then :meth:`commit`. Nothing
+    touches the disk before :meth:`commit`. ``.json`` files are renamed last, so a JSON
+    sidecar present on disk means that every file it describes is complete.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> fs = FileSet()
+    >>> fs.add_text(d / "a.csv", "x_m\\n1\\n")
+    >>> fs.add_text(d / "a.json", "{}\\n")
+    >>> [p.name for p in fs.commit()]
+    ['a.csv', 'a.json']
+    """
+
+    def __init__(self) -> None:
+        self._items: dict[Path, bytes] = {}
+
+    def add_bytes(self, path: str | os.PathLike[str], data: bytes) -> None:
+        """Stage ``data`` for ``path`` (replacing what was staged for it)."""
+        self._items[Path(path)] = bytes(data)
+
+    def add_text(self, path: str | os.PathLike[str], text: str) -> None:
+        """Stage UTF-8 ``text`` for ``path``."""
+        self.add_bytes(path, text.encode("utf-8"))
+
+    @property
+    def paths(self) -> list[Path]:
+        """The staged paths, in commit order (JSON files last)."""
+        return sorted(self._items, key=lambda p: p.suffix == ".json")
+
+    def commit(self) -> list[Path]:
+        """Write every staged file; on any failure none of them is changed on disk.
+
+        Returns
+        -------
+        list of Path
+            The files written, in the order they were renamed into place.
+        """
+        order = self.paths
+        temps: dict[Path, Path] = {}
+        try:
+            for target in order:
+                target.parent.mkdir(parents=True, exist_ok=True)
+                tmp = _create_temp(target)
+                temps[target] = tmp
+                tmp.write_bytes(self._items[target])
+            with _signals_held():
+                for target in order:
+                    os.replace(temps.pop(target), target)
+        except BaseException:
+            for tmp in temps.values():
+                tmp.unlink(missing_ok=True)
+            raise
+        return order
+
+
+def check_output_dir(path: str | os.PathLike[str], name: str = "--out") -> Path:
+    """Check, before any computing, that ``path`` is (or can become) a writable folder.
+
+    The folder itself is not created (a failed run leaves nothing behind). A probe file
+    is created and removed in the folder, or in its nearest existing parent.
+
+    Parameters
+    ----------
+    path : path-like
+        The output folder.
+    name : str
+        The option or argument named in the error.
+
+    Raises
+    ------
+    ParameterError
+        ``path`` is a file, lies under a file, or cannot be written (read-only, a
+        virtual file system such as ``/proc``, no permission).
+    """
+    target = Path(path)
+    probe_dir = target
+    while not probe_dir.exists():
+        if probe_dir.parent == probe_dir:
+            break
+        probe_dir = probe_dir.parent
+    if probe_dir.exists() and not probe_dir.is_dir():
+        what = "is a file" if probe_dir == target else f"lies under the file {probe_dir}"
+        raise ParameterError(name, f"{target} {what}; give a folder")
+    try:
+        tmp = _create_temp(probe_dir / "probe")
+        tmp.unlink()
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise ParameterError(name, f"cannot write into {probe_dir} ({reason}); "
+                                   "give a writable folder") from None
+    return target

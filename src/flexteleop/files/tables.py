@@ -21,7 +21,20 @@ from numpy.typing import ArrayLike
 
 from flexteleop.files.atomic import atomic_path, write_text_atomic
 
-__all__ = ["UNIT_SUFFIXES", "dumps_json", "write_csv", "write_json", "write_npz"]
+__all__ = [
+    "NPZ_PROVENANCE_KEY",
+    "UNIT_SUFFIXES",
+    "csv_text",
+    "dumps_json",
+    "npz_bytes",
+    "write_csv",
+    "write_json",
+    "write_npz",
+]
+
+#: Name of the one NPZ entry without a unit suffix: a 0-d string array holding the JSON
+#: provenance block (docs/outputs.md). Read it with ``json.loads(str(npz[KEY]))``.
+NPZ_PROVENANCE_KEY = "provenance"
 
 #: Allowed column-name unit suffixes, longest first so that ``_N_per_m`` wins over ``_m``.
 UNIT_SUFFIXES: tuple[str, ...] = tuple(
@@ -61,6 +74,25 @@ def _columns(columns: Mapping[str, ArrayLike]) -> tuple[list[str], np.ndarray]:
     return names, np.column_stack(arrays)
 
 
+def csv_text(columns: Mapping[str, ArrayLike]) -> str:
+    """The CSV text of equal-length 1-D columns (header line of names, 12 digits).
+
+    Parameters
+    ----------
+    columns : mapping of str to array_like, each shape (n_rows,)
+        Column name (with unit suffix, see :data:`UNIT_SUFFIXES`) to values.
+
+    Raises
+    ------
+    ValueError
+        A name without unit suffix, a column that is not 1-D, unequal lengths, NaN/inf.
+    """
+    names, data = _columns(columns)
+    buf = io.StringIO()
+    np.savetxt(buf, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
+    return buf.getvalue()
+
+
 def write_csv(path: str | os.PathLike[str], columns: Mapping[str, ArrayLike]) -> Path:
     """Write equal-length 1-D columns to a CSV file atomically.
 
@@ -71,14 +103,20 @@ def write_csv(path: str | os.PathLike[str], columns: Mapping[str, ArrayLike]) ->
     columns : mapping of str to array_like, each shape (n_rows,)
         Column name (with unit suffix, see :data:`UNIT_SUFFIXES`) to values.
     """
-    names, data = _columns(columns)
-    buf = io.StringIO()
-    np.savetxt(buf, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
-    return write_text_atomic(path, buf.getvalue())
+    return write_text_atomic(path, csv_text(columns))
 
 
-def write_npz(path: str | os.PathLike[str], columns: Mapping[str, ArrayLike]) -> Path:
-    """Write arrays (any shape, unit-suffixed names, finite) to a compressed NPZ atomically."""
+def npz_bytes(columns: Mapping[str, ArrayLike], provenance: Mapping[str, Any] | None = None
+              ) -> bytes:
+    """A compressed NPZ of arrays (any shape, unit-suffixed names, finite).
+
+    Parameters
+    ----------
+    columns : mapping of str to array_like
+        Unit-suffixed name to array.
+    provenance : mapping or None
+        Stored as JSON text under :data:`NPZ_PROVENANCE_KEY` (docs/outputs.md).
+    """
     arrays = {}
     for n, v in columns.items():
         _check_column_name(n)
@@ -86,10 +124,23 @@ def write_npz(path: str | os.PathLike[str], columns: Mapping[str, ArrayLike]) ->
         if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
             raise ValueError(f"array {n!r} contains NaN or inf")
         arrays[n] = a
+    if provenance is not None:
+        arrays[NPZ_PROVENANCE_KEY] = np.array(dumps_json(provenance))
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
+    return buf.getvalue()
+
+
+def write_npz(path: str | os.PathLike[str], columns: Mapping[str, ArrayLike],
+              provenance: Mapping[str, Any] | None = None) -> Path:
+    """Write arrays (any shape, unit-suffixed names, finite) to a compressed NPZ atomically.
+
+    ``provenance`` (optional) is stored as in :func:`npz_bytes`.
+    """
     target = Path(path)
+    data = npz_bytes(columns, provenance)
     with atomic_path(target) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]
+        tmp.write_bytes(data)
     return target
 
 

@@ -12,7 +12,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from flexteleop._validation import check_nonnegative, check_positive
+from flexteleop._validation import check_physical
 from flexteleop.errors import UnknownNameError
 
 __all__ = [
@@ -27,9 +27,9 @@ __all__ = [
 def _validate(obj: object, positive: tuple[str, ...], nonnegative: tuple[str, ...]) -> None:
     # Frozen dataclass: store the coerced float back through object.__setattr__.
     for name in positive:
-        object.__setattr__(obj, name, check_positive(name, getattr(obj, name)))
+        object.__setattr__(obj, name, check_physical(name, getattr(obj, name)))
     for name in nonnegative:
-        object.__setattr__(obj, name, check_nonnegative(name, getattr(obj, name)))
+        object.__setattr__(obj, name, check_physical(name, getattr(obj, name), allow_zero=True))
 
 
 @dataclass(frozen=True)

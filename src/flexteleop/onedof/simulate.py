@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from flexteleop._validation import check_nonnegative, check_positive
+from flexteleop._validation import check_allocation, check_nonnegative, check_positive
 from flexteleop.errors import (
     ConvergenceError,
     ParameterError,
@@ -353,6 +353,8 @@ def simulate_1dof(
         n = int(math.floor(duration / h + 1e-9))
         if n < 1:
             raise ParameterError("duration_s", f"shorter than one output step ({h} s)")
+        check_allocation("duration_s", n + 1, 2 * len(_COLUMNS),
+                         hint="shorten duration_s or raise output_dt_s")
         cl = continuous_closed_loop(plant, ctrl)
         pam = cl.discretize(law, h)
         t = np.arange(n + 1, dtype=np.float64) * np.float64(h)
@@ -384,6 +386,8 @@ def simulate_1dof(
         n = int(math.floor(duration * rate_hz + 1e-9))
         if n < 1:
             raise ParameterError("duration_s", f"shorter than one period ({period} s)")
+        check_allocation("rate_hz", n + 1, 2 + math.ceil(2 * len(_COLUMNS) / stride),
+                         hint="lower rate_hz, shorten duration_s or raise output_dt_s")
         dcl = digital_closed_loop(plant, ctrl)
         pam = dcl.discretize(law)
         lti = dcl.controller
