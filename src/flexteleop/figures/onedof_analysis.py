@@ -175,7 +175,7 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
     rpro = res[0]
     re_neg = rpro.omega_rad_s[rpro.re_y11 < 0]
     summary["proposed"]["re_y11_negative_band_rad_s"] = (
-        [float(re_neg.min()), float(re_neg.max())] if re_neg.size else [])
+        [float(np.min(re_neg)), float(np.max(re_neg))] if re_neg.size else [])
     # Independent evidence: a passive termination that destabilises the proposed loop.
     # Operator = extra mass mh on the master; environment = spring ke (both passive).
     mh = np.logspace(-1, 2, 61)

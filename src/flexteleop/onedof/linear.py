@@ -371,9 +371,9 @@ def _check_array(name: str, a: NDArray[np.float64], positive: bool) -> None:
     if not np.all(np.isfinite(a)):
         raise ParameterError(name, "must be finite")
     if positive and np.any(a <= 0.0):
-        raise ParameterError(name, f"must be > 0, got {a.min():g}")
+        raise ParameterError(name, f"must be > 0, got {np.min(a):g}")
     if not positive and np.any(a < 0.0):
-        raise ParameterError(name, f"must be >= 0, got {a.min():g}")
+        raise ParameterError(name, f"must be >= 0, got {np.min(a):g}")
 
 
 def _plant(pa: SimpleNamespace) -> tuple[Any, Any, Any]:

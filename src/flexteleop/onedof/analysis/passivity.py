@@ -210,7 +210,7 @@ def violation_bands(
         # sign change of worst between w[i] and w[i+1]
         if not refine:
             return float(math.sqrt(w[i] * w[i + 1]))
-        f = lambda x: float(margin(np.array([math.exp(x)])).min())  # noqa: E731
+        f = lambda x: float(np.min(margin(np.array([math.exp(x)]))))  # noqa: E731
         return float(math.exp(scipy.optimize.brentq(f, math.log(w[i]), math.log(w[i + 1]),
                                                     xtol=1e-10)))
 
