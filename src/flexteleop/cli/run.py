@@ -10,6 +10,7 @@ block (docs/outputs.md); the CSV and PNG are described by the JSON beside them.
 from __future__ import annotations
 
 import importlib.resources
+import io
 import math
 import time
 from collections.abc import Mapping
@@ -21,7 +22,7 @@ import numpy as np
 
 from flexteleop._validation import check_positive
 from flexteleop.cli._callback_progress import callback_progress
-from flexteleop.cli._common import check_out, cli_provenance, emit_json, is_quiet, png_bytes
+from flexteleop.cli._common import check_out, cli_provenance, emit_json, is_quiet
 from flexteleop.files import FileSet, csv_text, dumps_json, npz_bytes
 from flexteleop.onedof.scenario import Scenario, load_scenario
 
@@ -97,6 +98,12 @@ def _summary_ctr(sc: Any, res: Any, wall_time_s: float) -> dict[str, Any]:
     }
 
 
+def _png(fig: Any) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    return buf.getvalue()
+
+
 def _scenario_text(arg: str) -> str:
     """The text of the scenario file ``arg`` (a path, or a shipped scenario's name)."""
     path = Path(arg)
@@ -106,8 +113,8 @@ def _scenario_text(arg: str) -> str:
     return res.read_text(encoding="utf-8")
 
 
-def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], Any, str]:
-    """Simulate and build (columns, summary, figure, one-line message); writes nothing."""
+def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
+    """Simulate and build (columns, summary, png bytes, one-line message); writes nothing."""
     title = f"{sc.name}: {sc.description}" if sc.description else sc.name
     if isinstance(sc, Scenario):
         from flexteleop.plotting.onedof_teleop import plot_run
@@ -115,7 +122,7 @@ def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], Any, str]:
         with callback_progress(f"simulating {sc.name}") as cb:
             res = sc.run(progress=cb)
         msg = f"{res.message}; {res.n_steps} steps in {res.wall_time_s:.3g} s"
-        return res.to_columns(), _summary_1dof(sc, res), plot_run(res, title=title), msg
+        return res.to_columns(), _summary_1dof(sc, res), _png(plot_run(res, title=title)), msg
     from flexteleop.ctr.scenario import ctr_result_columns
     from flexteleop.plotting.ctr_run import plot_ctr_run
 
@@ -125,7 +132,7 @@ def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], Any, str]:
     wall = time.perf_counter() - t0
     summary = _summary_ctr(sc, res, wall)
     msg = f"{res.message}; {wall:.3g} s"
-    return ctr_result_columns(res), summary, plot_ctr_run(res, title=title), msg
+    return ctr_result_columns(res), summary, _png(plot_ctr_run(res, title=title)), msg
 
 
 @click.command()
@@ -143,7 +150,7 @@ def run(scenario_file: str, out: Path, duration_s: float | None, as_json: bool) 
     sc = load_scenario(scenario_file)
     if duration_s is not None:
         sc = sc.with_duration(check_positive("--duration-s", duration_s))
-    columns, summary, fig, msg = _compute(sc)
+    columns, summary, png, msg = _compute(sc)
     stem = out / sc.name
     paths = [stem.with_suffix(sfx) for sfx in (".csv", ".npz", ".png", ".json")]
     sensor = getattr(sc, "sensor", None)
@@ -154,7 +161,7 @@ def run(scenario_file: str, out: Path, duration_s: float | None, as_json: bool) 
     files = FileSet()
     files.add_text(paths[0], csv_text(columns))
     files.add_bytes(paths[1], npz_bytes(columns, prov))
-    files.add_bytes(paths[2], png_bytes(fig, prov, dpi=120))
+    files.add_bytes(paths[2], png)
     files.add_text(paths[3], dumps_json(summary))
     files.commit()
     if as_json:

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from flexteleop._validation import as_vector, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.interfaces import Array, Contact
 from flexteleop.errors import ParameterError
 
@@ -45,6 +46,7 @@ class UniformStiffness:
         return float(self.k)
 
 
+@short_repr
 @dataclass(frozen=True)
 class InclusionStiffness:
     """Soft background with a hard, roughly circular inclusion under the surface.
@@ -101,6 +103,7 @@ def _as_map(stiffness: StiffnessMap | float) -> StiffnessMap:
     return stiffness
 
 
+@short_repr
 @dataclass(frozen=True)
 class PlaneTissue:
     """Tissue filling the half-space behind a plane.
@@ -137,6 +140,7 @@ class PlaneTissue:
         return Contact(max(depth, 0.0), n, float(self._map(foot)))
 
 
+@short_repr
 @dataclass(frozen=True)
 class SphereTissue:
     """A spherical organ: tissue inside a sphere.

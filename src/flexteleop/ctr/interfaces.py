@@ -15,6 +15,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from flexteleop.core.reprs import short_repr
+
 __all__ = [
     "Contact",
     "CtrCommand",
@@ -32,6 +34,7 @@ __all__ = [
 Array = NDArray[np.float64]
 
 
+@short_repr
 @dataclass(frozen=True)
 class ShapeReading:
     """What the slave's sensors deliver at one controller tick.
@@ -65,6 +68,7 @@ class ShapeReading:
         return self.positions[-1]
 
 
+@short_repr
 @dataclass(frozen=True)
 class MasterReading:
     """Master encoder reading: time ``t`` (s) and tip position ``position`` (3,), m."""
@@ -73,6 +77,7 @@ class MasterReading:
     position: Array
 
 
+@short_repr
 @dataclass(frozen=True)
 class JointCommand:
     """Affine joint-drive law held over one controller period.
@@ -105,6 +110,7 @@ class JointCommand:
         )
 
 
+@short_repr
 @dataclass(frozen=True)
 class CtrCommand:
     """A controller's output at one tick, with its diagnostics.
@@ -138,6 +144,7 @@ class CtrCommand:
     rod_failed: bool = False
 
 
+@short_repr
 @dataclass(frozen=True)
 class Contact:
     """Contact state of a point against a tissue surface.
@@ -169,6 +176,7 @@ class Environment(Protocol):
     def contact(self, position: Array) -> Contact: ...
 
 
+@short_repr
 @dataclass(frozen=True)
 class SlaveBackbone:
     """The physical backbone of the slave (ground truth, read only by sensors).

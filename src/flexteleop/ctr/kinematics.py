@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.interfaces import Array
 from flexteleop.errors import UnreachableTargetError
 from flexteleop.mechanics.tubes.pair import TubePair, ik_core, inverse_kinematics, tip_position_fast
@@ -21,6 +22,7 @@ __all__ = ["IKChoice", "kinematic_tip", "solve_ik_nearest", "tip_jacobian"]
 _TWO_PI = 2.0 * np.pi
 
 
+@short_repr
 @dataclass(frozen=True)
 class IKChoice:
     """Joints chosen for a target tip.

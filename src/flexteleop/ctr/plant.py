@@ -34,6 +34,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from flexteleop._validation import as_vector, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.environment import FreeSpace
 from flexteleop.ctr.interfaces import Array, Environment, JointCommand, SlaveBackbone
 from flexteleop.ctr.kinematics import tip_jacobian
@@ -55,6 +56,7 @@ class MasslessJoints:
     """Massless, frictionless joints: the drive's PD balances the load at every instant."""
 
 
+@short_repr
 @dataclass(frozen=True)
 class JointDynamics:
     """Joint inertia and viscous friction, ``J θ̈ + b θ̇ = τ + τ_load``.
@@ -81,6 +83,7 @@ class JointDynamics:
         object.__setattr__(self, "damping", b)
 
 
+@short_repr
 @dataclass(frozen=True)
 class SlaveState:
     """Snapshot of the simulated slave (ground truth, never given to the controller).

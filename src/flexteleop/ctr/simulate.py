@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from flexteleop._validation import check_allocation, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.interfaces import Array, CtrController, Master, ShapeSensor
 from flexteleop.ctr.plant import CtrSlave
 from flexteleop.errors import SimulationDivergedError
@@ -24,6 +25,7 @@ from flexteleop.files import write_csv, write_npz
 __all__ = ["CtrSimulationResult", "settling_time", "simulate_ctr_teleop"]
 
 
+@short_repr
 @dataclass(frozen=True)
 class CtrSimulationResult:
     """Time series of a CTR teleoperation run (time first).

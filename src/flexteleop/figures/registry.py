@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from flexteleop._validation import check_seed
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import UnknownNameError
 
 __all__ = ["FIGURES", "FigureConfig", "FigureResult", "figure_names", "get_figure", "register"]
@@ -49,6 +50,7 @@ class FigureConfig:
         object.__setattr__(self, "seed", check_seed("seed", self.seed))
 
 
+@short_repr
 @dataclass
 class FigureResult:
     """What one figure produces.

@@ -33,6 +33,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.controllers.base import (
     ContinuousControllerLTI,
@@ -55,6 +56,7 @@ _POS = (0, 2, 4)
 _VEL = (1, 3, 5)
 
 
+@short_repr
 @dataclass(frozen=True)
 class PiecewiseAffineMap:
     """``z_{k+1} = Φ[r] z_k + G0[r] fh_k + G1[r] fh_{k+1} + g[r]`` for regime r = 0, 1.
@@ -130,6 +132,7 @@ def _fe_row(n: int, ke: float, be: float, surface: float) -> tuple[NDArray[np.fl
     return row, ke * surface
 
 
+@short_repr
 @dataclass(frozen=True)
 class ContinuousClosedLoop:
     """``ż = Az z + bh fh + be fe`` and ``u = Ku z + kuh fh + kue fe`` (u = [fm, fs]).
@@ -210,6 +213,7 @@ def continuous_closed_loop(plant: Plant1DOF, controller: ControllerBase) -> Cont
     return ContinuousClosedLoop(az, bh, be, ku, kuh, kue)
 
 
+@short_repr
 @dataclass(frozen=True)
 class DigitalClosedLoop:
     """Plant (exactly discretised, ZOH on u, FOH on fh) closed with a digital controller.

@@ -61,6 +61,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import check_nonnegative, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof.controllers.base import (
     CONTROLLERS,
@@ -860,6 +861,7 @@ def _s_coefficients(model: LinearControllerModel, pa: SimpleNamespace, filtered:
     return coef[..., :-1, :, :]
 
 
+@short_repr
 @dataclass(frozen=True)
 class ContinuousModel:
     """Continuous-time closed-loop state-space model (state order: module docstring).
@@ -1089,6 +1091,7 @@ def controller_fir(
     return _fir(model, param_arrays(params), float(rate_hz), n)
 
 
+@short_repr
 @dataclass(frozen=True)
 class DigitalModel:
     """Discrete-time closed loop of the ZOH-discretised plant and the digital controller.

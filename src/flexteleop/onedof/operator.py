@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import check_finite, check_nonnegative, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError, ScenarioError, UnknownNameError
 
 __all__ = [
@@ -158,6 +159,7 @@ class Constant:
         return np.full_like(ta, self.value)
 
 
+@short_repr
 @dataclass(frozen=True)
 class SampledForce:
     """Recorded operator force, linearly interpolated (held at the ends).

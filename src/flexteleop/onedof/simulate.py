@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from flexteleop._validation import check_allocation, check_nonnegative, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import (
     ConvergenceError,
     ParameterError,
@@ -63,6 +64,7 @@ _COLUMNS: tuple[str, ...] = (
 )
 
 
+@short_repr
 @dataclass
 class SimulationResult:
     """Time series of one run (time first, all arrays shape (n_samples,), SI).

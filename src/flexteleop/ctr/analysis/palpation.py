@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_finite_array, as_vector, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.analysis.steady_state import StiffnessResult, transmitted_stiffness
 from flexteleop.ctr.interfaces import Array, Environment
 from flexteleop.ctr.kinematics import solve_ik_nearest
@@ -28,6 +29,7 @@ __all__ = ["JONES_HUNTER_THRESHOLD", "PalpationSurvey", "palpation_survey"]
 JONES_HUNTER_THRESHOLD = 0.23
 
 
+@short_repr
 @dataclass(frozen=True)
 class PalpationSurvey:
     """Felt stiffness at each site, per controller.

@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike
 from scipy.optimize import root
 
 from flexteleop._validation import as_vector, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.interfaces import Array, CtrCommand, Environment, ShapeReading
 from flexteleop.ctr.plant import CtrSlave
 from flexteleop.ctr.sensor import BackboneShapeSensor
@@ -35,6 +36,7 @@ class _StaticController(Protocol):
     def static_command(self, reading: ShapeReading, master_position: ArrayLike) -> CtrCommand: ...
 
 
+@short_repr
 @dataclass(frozen=True)
 class SteadyState:
     """Rest configuration of the teleoperator for a fixed master position.
@@ -148,6 +150,7 @@ def steady_state(
                        cmd.master_force, res, int(sol.nfev), bool(cmd.saturated))
 
 
+@short_repr
 @dataclass(frozen=True)
 class StiffnessResult:
     """Stiffness felt by the operator at one site.

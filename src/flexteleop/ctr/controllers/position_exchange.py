@@ -18,6 +18,7 @@ from numba import njit
 from numpy.typing import ArrayLike
 
 from flexteleop._validation import as_vector, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.interfaces import Array, CtrCommand, JointCommand, MasterReading, ShapeReading
 from flexteleop.ctr.kinematics import (
     _ik_nearest_core,
@@ -55,6 +56,7 @@ def _diag3(name: str, value: ArrayLike, *, positive: bool) -> Array:
     return v
 
 
+@short_repr
 @dataclass(frozen=True)
 class CtrGains:
     """Diagonal gain matrices of the CTR position-exchange controller (SI units).

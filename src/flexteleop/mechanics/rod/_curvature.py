@@ -26,6 +26,7 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError, SensorError
 from flexteleop.mechanics.rod._kernels import _FM, log_so3
 from flexteleop.mechanics.rod._rod import Rod
@@ -33,6 +34,7 @@ from flexteleop.mechanics.rod._rod import Rod
 __all__ = ["CurvatureEstimate", "CurvatureEstimator", "estimate_curvature"]
 
 
+@short_repr
 @dataclass(frozen=True, eq=False)
 class CurvatureEstimate:
     """Curvature estimated from a measured shape.

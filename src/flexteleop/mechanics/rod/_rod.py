@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_finite_array, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.mechanics.rod._kernels import refine_nodes
 
@@ -20,6 +21,7 @@ __all__ = ["PiecewiseConstantCurvature", "Precurvature", "Rod", "tube_stiffness"
 Precurvature = ArrayLike | Callable[[float], ArrayLike]
 
 
+@short_repr
 @dataclass(frozen=True)
 class PiecewiseConstantCurvature:
     """Piecewise-constant û(s): ``curvatures[k]`` on ``[breaks[k], breaks[k+1])``.
@@ -95,6 +97,7 @@ def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
     return a
 
 
+@short_repr
 @dataclass(frozen=True, eq=False)
 class Rod:
     """A static Cosserat rod without shear or extension (paper Sec. IV-C).

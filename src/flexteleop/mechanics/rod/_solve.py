@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_finite_array, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ConvergenceError, ParameterError, UnknownNameError
 from flexteleop.mechanics.rod import _kernels as K
 from flexteleop.mechanics.rod._rod import Rod
@@ -37,6 +38,7 @@ _STATUS_TEXT = {
 }
 
 
+@short_repr
 @dataclass(frozen=True, eq=False)
 class RodSolution:
     """Shape and internal loads of a solved rod.
@@ -487,6 +489,7 @@ def _continuation(uf, kinv, h, n, F, M, ff, has_f, R0, p0, guess, tol, max_iter,
     return (total_it, out[1], total_int, out[3], out[4])
 
 
+@short_repr
 @dataclass(frozen=True)
 class OnePassComparison:
     """How far the paper's one-pass solution is from the exact one, per load magnitude.

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexteleop._validation import check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ConvergenceError
 from flexteleop.onedof.environment import LinearSpring
 from flexteleop.onedof.params import TeleoperatorParams
@@ -49,6 +50,7 @@ def closed_loop_spectral_radius(
     return float(np.max(np.abs(np.linalg.eigvals(phi))))
 
 
+@short_repr
 @dataclass(frozen=True)
 class DigitalRateResult:
     """Outcome of :func:`slowest_stable_rate`.

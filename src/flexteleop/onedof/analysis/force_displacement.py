@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.params import TeleoperatorParams
 
@@ -44,6 +45,7 @@ def least_squares_slope(x: NDArray[np.float64], y: NDArray[np.float64]) -> tuple
     return float(a), float(b)
 
 
+@short_repr
 @dataclass(frozen=True)
 class ForceDisplacement:
     """Operator and environment force–displacement data of one run.

@@ -25,6 +25,7 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_finite_array, check_finite, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof.analysis.transparency import transmitted_stiffness_dc
 from flexteleop.onedof.linear import get_linear_controller
@@ -93,6 +94,7 @@ class InclusionTissue:
         return self.background + (self.inclusion - self.background) * self.shape(x)
 
 
+@short_repr
 @dataclass(frozen=True)
 class PalpationResult:
     """What the operator feels at each palpation site, per controller.

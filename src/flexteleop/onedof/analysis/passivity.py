@@ -28,6 +28,7 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.twoport import twoport_admittance
 from flexteleop.onedof.linear import (
@@ -252,6 +253,7 @@ def open_port_stable(
     return bool(is_stable(ev, discrete))
 
 
+@short_repr
 @dataclass(frozen=True)
 class AbsoluteStabilityResult:
     """Llewellyn's criterion for the teleoperator two-port.

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_finite_array, check_nonnegative, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.passivity import default_omega_range, frequency_grid, min_eta_batch
 from flexteleop.onedof.linear import (
@@ -45,6 +46,7 @@ __all__ = [
 Progress = Callable[[int, int], None]
 
 
+@short_repr
 @dataclass(frozen=True)
 class PoleResult:
     """Closed-loop poles with a linear environment.
@@ -132,6 +134,7 @@ def closed_loop_poles(
                       float(stability_margin(ev, discrete)))
 
 
+@short_repr
 @dataclass(frozen=True)
 class StabilityMap:
     """Stability over a grid of two parameters.
@@ -338,6 +341,7 @@ def max_stable_stiffness(
     return math.exp(a)
 
 
+@short_repr
 @dataclass(frozen=True)
 class StiffnessLimit:
     """Largest stable environment stiffness against controller rate.

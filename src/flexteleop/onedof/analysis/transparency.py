@@ -24,6 +24,7 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import check_nonnegative, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.passivity import (
     check_below_nyquist,
@@ -130,6 +131,7 @@ def closed_loop_stable(
     return bool(is_stable(ev, discrete))
 
 
+@short_repr
 @dataclass(frozen=True)
 class TransparencyResult:
     """Transparency of the teleoperator against one linear environment.

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from flexteleop.core.reprs import short_repr
 from flexteleop.onedof.linear import Derivative, _omega, dynamic_stiffness, inv3_entries
 from flexteleop.onedof.params import TeleoperatorParams
 
@@ -91,6 +92,7 @@ def terminated_stiffness(
     return s * (1.0 + y22 * zv) / (y11 + det * zv)
 
 
+@short_repr
 @dataclass(frozen=True)
 class TwoPortResponse:
     """Frequency response of the teleoperator two-port.

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexteleop._validation import check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof.params import ControllerGains, TeleoperatorParams
 
@@ -101,6 +102,7 @@ class Measurement:
         return tuple(out)
 
 
+@short_repr
 @dataclass(frozen=True)
 class ContinuousControllerLTI:
     """``ξ̇ = A ξ + B y``, ``[fm, fs] = C ξ + D y``, y ordered as CONTINUOUS_MEASUREMENT_NAMES.
@@ -114,6 +116,7 @@ class ContinuousControllerLTI:
     D: NDArray[np.float64]
 
 
+@short_repr
 @dataclass(frozen=True)
 class DigitalControllerLTI:
     """``ξ_{k+1} = A ξ_k + B y_k``, ``[fm_k, fs_k] = C ξ_k + D y_k``, ``ξ_0 = E y_0``.

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_finite_array, as_vector, check_finite
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.mechanics.tubes.pair import _kernels as K
 from flexteleop.mechanics.tubes.pair._params import TubePair
@@ -60,6 +61,7 @@ def _check_joints(pair: TubePair, joints: ArrayLike, check_limits: bool) -> NDAr
     return q
 
 
+@short_repr
 @dataclass(frozen=True)
 class TipPose:
     """Tip pose of a tube pair.
@@ -77,6 +79,7 @@ class TipPose:
     rotation: NDArray[np.float64]
 
 
+@short_repr
 @dataclass(frozen=True)
 class Backbone:
     """Points and frames along the tube pair, base (node 0) to tip (node n−1).

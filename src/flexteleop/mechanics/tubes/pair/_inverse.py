@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_vector
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError, UnreachableTargetError
 from flexteleop.mechanics.tubes.pair import _kernels as K
 from flexteleop.mechanics.tubes.pair._forward import _check_pair
@@ -32,6 +33,7 @@ __all__ = [
 ]
 
 
+@short_repr
 @dataclass(frozen=True)
 class IKResult:
     """Result of :func:`inverse_kinematics`.
