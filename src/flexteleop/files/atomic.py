@@ -151,6 +151,7 @@ class FileSet:
         """
         order = self.paths
         temps: dict[Path, Path] = {}
+        renamed: list[Path] = []
         try:
             for target in order:
                 target.parent.mkdir(parents=True, exist_ok=True)
@@ -159,10 +160,15 @@ class FileSet:
                 tmp.write_bytes(self._items[target])
             with _signals_held():
                 for target in order:
-                    os.replace(temps.pop(target), target)
+                    os.replace(temps[target], target)
+                    del temps[target]
+                    renamed.append(target)
         except BaseException:
             for tmp in temps.values():
                 tmp.unlink(missing_ok=True)
+            if temps:  # a rename failed: drop this group's files already in place
+                for target in renamed:
+                    target.unlink(missing_ok=True)
             raise
         return order
 

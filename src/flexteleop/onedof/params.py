@@ -2,7 +2,7 @@
 
 Field names are the paper's symbols so that users can read the code beside the
 equations. All values are SI. The defaults are the paper's Sec. III values, with the
-gain units read as READING-NOTES item 2 says: kc1, kc3 multiply positions (N/m);
+gain units read as reading note 2 (docs/reading-notes.md) says: kc1, kc3 multiply positions (N/m);
 kc2, kc4, c1, c multiply velocities (N·s/m).
 """
 
@@ -99,7 +99,7 @@ class ControllerGains:
     Notes
     -----
     The conventional controller uses (kc1, kc2) on both sides of its symmetric
-    coupling (READING-NOTES item 5); kc3 and kc4 belong to the proposed one.
+    coupling (reading note 5 (docs/reading-notes.md)); kc3 and kc4 belong to the proposed one.
     """
 
     kc1: float = 5000.0
