@@ -53,6 +53,14 @@ class _Terminated(KeyboardInterrupt):
     """Raised in the main thread when SIGTERM arrives: unwinds like Ctrl-C."""
 
 
+class _Interrupted(Exception):
+    """A KeyboardInterrupt that has unwound the command (click would print a blank line)."""
+
+    def __init__(self, terminated: bool) -> None:
+        super().__init__("terminated" if terminated else "interrupted")
+        self.terminated = terminated
+
+
 @contextlib.contextmanager
 def _sigterm_as_interrupt() -> Iterator[None]:
     """Turn SIGTERM into an exception for the duration, so ``finally`` blocks run."""
@@ -92,9 +100,10 @@ def _run_reporting_errors(call: Callable[[], Any]) -> int:
         return _error(exc.format_message() + hint)
     except click.ClickException as exc:
         return _error(exc.format_message())
-    except (click.exceptions.Abort, KeyboardInterrupt) as exc:
-        cause = exc if isinstance(exc, _Terminated) else exc.__cause__ or exc.__context__
-        if isinstance(cause, _Terminated):
+    except (_Interrupted, click.exceptions.Abort, KeyboardInterrupt) as exc:
+        cause = exc.__cause__ or exc.__context__
+        if (isinstance(exc, _Interrupted) and exc.terminated) or isinstance(
+                exc, _Terminated) or isinstance(cause, _Terminated):
             return _error("terminated (SIGTERM); no partial output was written", EXIT_SIGTERM)
         return _error("interrupted; no partial output was written", EXIT_SIGINT)
     except FlexTeleopError as exc:
@@ -128,6 +137,12 @@ class _LazyGroup(click.Group):
         with formatter.section("Commands"):
             formatter.write_dl([(name, h) for name, (_, _, h) in _COMMANDS.items()])
 
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt as exc:
+            raise _Interrupted(isinstance(exc, _Terminated)) from None
+
     def main(  # type: ignore[override]
         self,
         args: Sequence[str] | None = None,
@@ -136,13 +151,16 @@ class _LazyGroup(click.Group):
         standalone_mode: bool = True,
         **extra: Any,
     ) -> Any:
-        """click's ``main``, but every error is one ``error:`` line (module docstring)."""
+        """click's ``main``, but every error is one ``error:`` line (module docstring).
+
+        The program name is always ``flexteleop`` (``CliRunner`` would pass ``cli``).
+        """
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, False, **extra)
         with _sigterm_as_interrupt():
             status = _run_reporting_errors(
                 lambda: super(_LazyGroup, self).main(
-                    args, prog_name or "flexteleop", complete_var, False, **extra))
+                    args, "flexteleop", complete_var, False, **extra))
         sys.exit(status)
 
 

@@ -22,6 +22,7 @@ import errno
 import os
 import secrets
 import signal
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -68,12 +69,15 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _create_temp(target)
+    tmp: Path | None = None
     try:
+        with _signals_held():  # a signal cannot fall between creating and recording it
+            tmp = _create_temp(target)
         yield tmp
         os.replace(tmp, target)
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
         raise
 
 
@@ -91,20 +95,37 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
     return Path(path)
 
 
-_HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+_HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
-    """Hold SIGINT/SIGTERM back (POSIX); they are delivered when the block ends."""
-    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - Windows
+    """Hold SIGINT/SIGTERM back until the block ends, then deliver them.
+
+    Python runs signal handlers in the main thread only, whichever thread the signal
+    reached (numpy's BLAS threads included), so swapping the handlers for a recorder is
+    enough; outside the main thread the block runs as is.
+    """
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
+    pending: list[int] = []
+
+    def record(signum: int, frame: object) -> None:
+        pending.append(signum)
+
+    previous = {sig: signal.signal(sig, record) for sig in _HELD_SIGNALS}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for sig, handler in previous.items():
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+        for signum in dict.fromkeys(pending):
+            signal.raise_signal(signum)
+
+
+def _write_temp(tmp: Path, data: bytes) -> None:
+    tmp.write_bytes(data)
 
 
 class FileSet:
@@ -155,9 +176,9 @@ class FileSet:
         try:
             for target in order:
                 target.parent.mkdir(parents=True, exist_ok=True)
-                tmp = _create_temp(target)
-                temps[target] = tmp
-                tmp.write_bytes(self._items[target])
+                with _signals_held():
+                    temps[target] = _create_temp(target)
+                _write_temp(temps[target], self._items[target])
             with _signals_held():
                 for target in order:
                     os.replace(temps[target], target)
