@@ -85,7 +85,7 @@ def short_repr(cls: T) -> T:
     def __repr__(self: Any) -> str:
         parts = [f"{f.name}={brief(getattr(self, f.name, None))}"
                  for f in dataclasses.fields(self) if f.repr]
-        return f"{type(self).__qualname__}({', '.join(parts)})"
+        return f"{type(self).__name__}({', '.join(parts)})"
 
     __repr__.__short_repr__ = True  # type: ignore[attr-defined]
     cls.__repr__ = __repr__  # type: ignore[assignment]
