@@ -16,6 +16,7 @@ from typing import Any
 import click
 import numpy as np
 
+from flexteleop._validation import check_nonnegative, check_positive
 from flexteleop.cli._common import (
     check_out,
     cli_provenance,
@@ -28,6 +29,13 @@ from flexteleop.cli._common import (
 from flexteleop.errors import ParameterError
 
 _CONTROLLERS = ("proposed", "conventional", "feedforward")
+
+
+def _timing(rate_hz: float | None, delay_s: float) -> None:
+    """Check --rate-hz and --delay-s before they are used to pick defaults."""
+    if rate_hz is not None:
+        check_positive("--rate-hz", rate_hz)
+    check_nonnegative("--delay-s", delay_s)
 
 
 def _setup(params: tuple[str, ...]) -> tuple[Any, float, float]:
@@ -54,7 +62,7 @@ def _common(fn: Callable[..., Any]) -> Callable[..., Any]:
         click.option("--tau-d-s", type=float, default=1e-3, show_default=True,
                      help="Filtered-derivative time constant, s."),
         click.option("--json", "as_json", is_flag=True, help="Print the result as JSON."),
-        click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+        click.option("--out", type=click.Path(path_type=Path), default=None,
                      help="Folder for the PNG plot and CSV data."),
     ]
     for o in reversed(opts):
@@ -116,6 +124,7 @@ def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None
     from flexteleop.onedof.analysis.passivity import default_omega_range, frequency_grid
     from flexteleop.onedof.analysis.transparency import transparency as run
 
+    _timing(rate_hz, delay_s)
     check_out(out)
     pending: _Pending | None = None
     p, ke, be = _setup(params)
@@ -162,6 +171,7 @@ def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
     """Llewellyn's absolute stability criterion (eta) of the teleoperator two-port."""
     from flexteleop.onedof.analysis.passivity import absolute_stability
 
+    _timing(rate_hz, delay_s)
     check_out(out)
     pending: _Pending | None = None
     p, _, _ = _setup(params)
@@ -226,6 +236,7 @@ def stability_map(controller: str, params: tuple[str, ...], rate_hz: float | Non
 
     if n_points < 2:
         raise ParameterError("--n", f"must be >= 2, got {n_points}")
+    _timing(rate_hz, delay_s)
     check_out(out)
     pending: _Pending | None = None
     p, ke, be = _setup(params)
@@ -294,7 +305,7 @@ def _unit(name: str) -> str:
 @click.option("--delay-s", type=float, default=0.0, show_default=True,
               help="Communication delay, s (whole periods at every rate).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+@click.option("--out", type=click.Path(path_type=Path), default=None,
               help="Folder for the PNG plot and CSV data.")
 def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rates_hz: str,
                       delay_s: float, as_json: bool, out: Path | None) -> None:
@@ -310,7 +321,10 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
     try:
         rates = [float(v) for v in rates_hz.split(",")]
     except ValueError:
-        raise ParameterError("--rates-hz", f"expected numbers, got {rates_hz!r}") from None
+        raise ParameterError("--rates-hz", f"expected comma-separated numbers, got {rates_hz!r}"
+                             ) from None
+    rates = [check_positive("--rates-hz", r) for r in rates]
+    check_nonnegative("--delay-s", delay_s)
     names = controllers or _CONTROLLERS
     total = len(names) * len(rates)
     bar = iter(progress(range(total), total=total, description="stiffness limits"))
@@ -367,7 +381,7 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
 @click.option("--weber-fraction", type=float, default=0.23, show_default=True,
               help="Stiffness discrimination threshold (Jones & Hunter 1990: 0.23).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+@click.option("--out", type=click.Path(path_type=Path), default=None,
               help="Folder for the PNG plot and CSV data.")
 def palpation(controllers: tuple[str, ...], params: tuple[str, ...], background: float,
               inclusion: float, radius: float, center: float, profile: str, n_sites: int,

@@ -16,7 +16,7 @@ import numpy as np
 
 from flexteleop._validation import check_nonnegative, check_positive
 from flexteleop.cli._common import emit_json, parse_vector
-from flexteleop.errors import ParameterError
+from flexteleop.errors import ParameterError, UnreachableTargetError
 
 if TYPE_CHECKING:
     from flexteleop.mechanics.tubes.pair import TubePair
@@ -97,6 +97,9 @@ def fk(bending, precurvature, torsional, tube_length, theta, length, nodes, as_j
     if tube_length is None:
         tube_length = max(DEFAULT_TUBE_LENGTH_M, ext)
     pair = _pair(bending, precurvature, torsional, tube_length)
+    if ext > tube_length:
+        raise ParameterError("--length", f"must be <= the tube length {tube_length:g} m "
+                                         f"(--tube-length), got {ext:g} m")
     th = parse_vector("--theta", theta, 2)
     joints = np.array([th[0], th[1], ext])
     pose = forward_kinematics(pair, joints)
@@ -150,7 +153,12 @@ def ik(bending, precurvature, torsional, tube_length, tip, length_max, length_mi
     pair = _pair(bending, precurvature, torsional, tube_length, length_min, length_max)
     target = parse_vector("--tip", tip, 3)
     ref = None if reference is None else parse_vector("--reference", reference, 3)
-    res = inverse_kinematics(pair, target, nearest=nearest, reference=ref)
+    try:
+        res = inverse_kinematics(pair, target, nearest=nearest, reference=ref)
+    except UnreachableTargetError as exc:
+        raise UnreachableTargetError(
+            f"--tip: {exc}; give a reachable target, or --nearest for the nearest reachable "
+            "point", exc.reason) from None
     out = {
         "target_m": res.target.tolist(),
         "reached": res.reached,

@@ -104,7 +104,7 @@ def rebuild_summary_and_report(out: Path, prov: dict[str, Any]) -> dict[str, Any
 @click.option(
     "--out",
     "out",
-    type=click.Path(file_okay=False, path_type=Path),
+    type=click.Path(path_type=Path),
     default=Path("results"),
     show_default=True,
     help="Folder for figures, data, summary.json and REPORT.md.",

@@ -137,7 +137,7 @@ def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
 
 @click.command()
 @click.argument("scenario_file", metavar="FILE.toml|NAME")
-@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
+@click.option("--out", "out", type=click.Path(path_type=Path),
               default=Path("results"), show_default=True,
               help="Folder for <scenario>.csv, .npz, .png and .json.")
 @click.option("--duration-s", "duration_s", type=float, default=None,

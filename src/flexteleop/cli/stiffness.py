@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import click
 
+from flexteleop._validation import check_positive
 from flexteleop.cli._callback_progress import callback_progress
 from flexteleop.cli._common import emit_json, parse_assignments
 from flexteleop.errors import ParameterError, UnknownNameError
@@ -47,8 +48,8 @@ def stiffness(controller: str, params: tuple[str, ...], rate_hz: float | None, d
     ke = overrides.pop("ke", 500.0)
     p = TeleoperatorParams.paper().with_overrides(overrides)
     env = LinearSpring(ke)
-    if rate_hz is not None and not rate_hz > 0:
-        raise ParameterError("--rate-hz", f"must be > 0, got {rate_hz}")
+    if rate_hz is not None:
+        rate_hz = check_positive("--rate-hz", rate_hz)
     try:
         ss = analytic_steady_state(p, env.ke, controller)
         method = "closed form"

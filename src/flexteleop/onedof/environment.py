@@ -24,7 +24,7 @@ from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from flexteleop._validation import check_finite, check_nonnegative, check_positive
+from flexteleop._validation import check_finite, check_physical
 from flexteleop.errors import UnknownNameError
 
 __all__ = [
@@ -113,7 +113,7 @@ class _Spring(_EnvBase):
     _unilateral: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "ke", check_positive("ke", self.ke))
+        object.__setattr__(self, "ke", check_physical("ke", self.ke))
         object.__setattr__(self, "surface", check_finite("surface", self.surface))
 
     def contact_law(self) -> ContactLaw:
@@ -189,8 +189,8 @@ class KelvinVoigt(_EnvBase):
     unilateral: bool = True
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "ke", check_positive("ke", self.ke))
-        object.__setattr__(self, "be", check_nonnegative("be", self.be))
+        object.__setattr__(self, "ke", check_physical("ke", self.ke))
+        object.__setattr__(self, "be", check_physical("be", self.be, allow_zero=True))
         object.__setattr__(self, "surface", check_finite("surface", self.surface))
         if not isinstance(self.unilateral, bool):
             from flexteleop.errors import ParameterError

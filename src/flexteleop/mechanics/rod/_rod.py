@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from flexteleop._validation import as_finite_array, check_positive
+from flexteleop._validation import as_finite_array, check_allocation, check_positive
 from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.mechanics.rod._kernels import refine_nodes
@@ -138,6 +138,7 @@ class Rod:
         n = int(self.n_nodes)
         if n < 2:
             raise ParameterError("n_nodes", f"must be >= 2, got {n}")
+        check_allocation("n_nodes", n, 40, hint="use fewer nodes")
         object.__setattr__(self, "n_nodes", n)
         p = self.precurvature
         if callable(p):

@@ -27,7 +27,7 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
-from flexteleop._validation import check_positive
+from flexteleop._validation import check_allocation, check_positive
 from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.twoport import twoport_admittance
@@ -151,6 +151,7 @@ def frequency_grid(omega_min: float, omega_max: float, n: int) -> NDArray[np.flo
         raise ParameterError("omega_max", f"must exceed omega_min = {lo:g} rad/s, got {hi:g}")
     if int(n) < 8:
         raise ParameterError("n_omega", f"must be >= 8, got {n}")
+    check_allocation("n_omega", int(n), 64, hint="use fewer frequencies")
     return np.logspace(math.log10(lo), math.log10(hi), int(n))
 
 

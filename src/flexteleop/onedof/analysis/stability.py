@@ -16,7 +16,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from flexteleop._validation import as_finite_array, check_nonnegative, check_positive
+from flexteleop._validation import (
+    as_finite_array,
+    check_allocation,
+    check_nonnegative,
+    check_positive,
+)
 from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.passivity import default_omega_range, frequency_grid, min_eta_batch
@@ -250,6 +255,7 @@ def stability_map(
         raise ParameterError(yn, "the two map axes must be different parameters")
     ke = check_positive("ke", ke)
     nx, ny = xv.size, yv.size
+    check_allocation(f"{xn} x {yn} grid", nx * ny, 4, hint="use fewer grid points")
     stable = np.zeros((ny, nx), dtype=bool)
     margin = np.zeros((ny, nx))
     abs_ok = np.zeros((ny, nx), dtype=bool) if absolute else None

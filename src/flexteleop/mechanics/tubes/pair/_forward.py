@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from flexteleop._validation import as_finite_array, as_vector, check_finite
+from flexteleop._validation import as_finite_array, as_vector, check_allocation, check_finite
 from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.mechanics.tubes.pair import _kernels as K
@@ -204,6 +204,7 @@ def backbone(pair: TubePair, joints: ArrayLike, n_nodes: int = 51) -> Backbone:
     q = _check_joints(p, joints, False)
     if isinstance(n_nodes, bool) or not isinstance(n_nodes, int | np.integer) or n_nodes < 2:
         raise ParameterError("n_nodes", f"must be an integer >= 2, got {n_nodes!r}")
+    check_allocation("n_nodes", int(n_nodes), 16, hint="use fewer nodes")
     P = p.kernel_params
     kx, ky = K.curvature_core(P[0], P[1], q[0], q[1])
     s = np.linspace(0.0, q[2], int(n_nodes))
