@@ -156,7 +156,8 @@ PHYSICAL_RANGE: tuple[float, float] = (1e-9, 1e9)
 
 
 def check_physical(name: str, value: object, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float in :data:`PHYSICAL_RANGE` (or 0 if ``allow_zero``).
+    """Return ``value`` as a float in :data:`PHYSICAL_RANGE`; with ``allow_zero`` (a
+    damping, which only multiplies) anything in ``[0, PHYSICAL_RANGE[1]]``.
 
     Examples
     --------
@@ -169,9 +170,8 @@ def check_physical(name: str, value: object, *, allow_zero: bool = False) -> flo
     """
     x = check_nonnegative(name, value) if allow_zero else check_positive(name, value)
     lo, hi = PHYSICAL_RANGE
-    if allow_zero and x == 0.0:
-        return x
+    if allow_zero:
+        lo = 0.0
     if not lo <= x <= hi:
-        zero = "0 or " if allow_zero else ""
-        raise ParameterError(name, f"must be {zero}between {lo:g} and {hi:g} (SI), got {x:g}")
+        raise ParameterError(name, f"must be between {lo:g} and {hi:g} (SI), got {x:g}")
     return x

@@ -89,6 +89,8 @@ CASES = [
      .FigureConfig(seed=-1), ParameterError, ("seed", "[0, 4294967295]")),
     ("seed-float", lambda: __import__("flexteleop.figures", fromlist=["FigureConfig"])
      .FigureConfig(seed=1.5), ParameterError, ("seed", "integer")),
+    ("sensor-seed", lambda: ft.BackboneShapeSensor(21, seed=-1), ParameterError,
+     ("seed", "[0, 4294967295]")),
     # rod
     ("rod-length", lambda: _rod(length=-1.0), ParameterError, ("length", "> 0")),
     ("rod-stiffness", lambda: _rod(stiffness=[1, 0, 1]), ParameterError, ("stiffness", "> 0")),

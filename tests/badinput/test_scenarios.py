@@ -104,6 +104,8 @@ CASES = [
      ("[controller] kc1", "finite")),
     ("ctr-seed-negative", CTR, _sub("n_stations = 21", "n_stations = 21\nseed = -1"),
      ("[sensor] seed", ">= 0")),
+    ("ctr-seed-huge", CTR, _sub("n_stations = 21", "n_stations = 21\nseed = 18446744073709551616"),
+     ("seed", "4294967295")),
     ("ctr-stations", CTR, _sub("n_stations = 21", "n_stations = 2"),
      ("[sensor] n_stations", ">= 4")),
     ("ctr-noise-negative", CTR, _sub("n_stations = 21", "n_stations = 21\nposition_noise = -1"),

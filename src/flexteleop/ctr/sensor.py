@@ -16,7 +16,7 @@ from numba import njit
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, Slerp
 
-from flexteleop._validation import check_nonnegative
+from flexteleop._validation import check_nonnegative, check_seed
 from flexteleop.ctr.interfaces import Array, ShapeReading, Slave
 from flexteleop.errors import ParameterError, SensorError
 
@@ -64,7 +64,8 @@ class BackboneShapeSensor:
         self.position_noise = check_nonnegative("position_noise", position_noise)
         self.rotation_noise = check_nonnegative("rotation_noise", rotation_noise)
         self.measure_rotations = bool(measure_rotations)
-        self._rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        self._rng = (seed if isinstance(seed, np.random.Generator)
+                     else np.random.default_rng(check_seed("seed", seed)))
 
     def read(self, slave: Slave) -> ShapeReading:
         """Sample the slave's current backbone and joints."""
