@@ -51,6 +51,12 @@ def test_usage_errors_are_one_error_line_with_status_1(args, needles):
     assert_one_error_line(invoke(*args), *needles)
 
 
+@pytest.mark.parametrize("args", [[], ["analyze"], ["ctr"]])
+def test_a_bare_group_prints_its_help(args):
+    res = CliRunner().invoke(cli, args)
+    assert res.exit_code == 0 and "Usage:" in res.stdout and res.stderr == ""
+
+
 def test_usage_error_in_a_real_process():
     proc = subprocess.run([sys.executable, "-m", "flexteleop.cli.main", "stiffness", "--bogus"],
                           capture_output=True, text=True, check=False)

@@ -49,6 +49,11 @@ _COMMANDS: dict[str, tuple[str, str, str]] = {
 }
 
 
+# click >= 8.2 raises this (a UsageError) for a group called without a subcommand.
+_NoArgsIsHelp: type[click.UsageError] = getattr(
+    click.exceptions, "NoArgsIsHelpError", type("_NeverRaised", (click.UsageError,), {}))
+
+
 class _Terminated(KeyboardInterrupt):
     """Raised in the main thread when SIGTERM arrives: unwinds like Ctrl-C."""
 
@@ -93,6 +98,10 @@ def _run_reporting_errors(call: Callable[[], Any]) -> int:
         rv = call()
     except click.exceptions.Exit as exc:
         return int(exc.exit_code)
+    except _NoArgsIsHelp as exc:  # a bare group (`flexteleop`, `flexteleop analyze`): its help
+        if exc.ctx is not None:
+            click.echo(exc.ctx.get_help())
+        return 0
     except click.UsageError as exc:
         hint = ""
         if exc.ctx is not None:
