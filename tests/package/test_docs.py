@@ -65,3 +65,18 @@ def test_reading_notes_cover_every_item_of_the_paper_notes():
         if doc.name != "reading-notes.md":
             for m in re.finditer(r"reading note (\d)", doc.read_text(encoding="utf-8")):
                 assert 1 <= int(m.group(1)) <= 9
+
+
+def test_outputs_doc_quotes_the_limits_of_the_code():
+    from flexteleop._validation import MAX_ALLOCATION_BYTES, MAX_SEED, PHYSICAL_RANGE
+    from flexteleop.cli.main import EXIT_ERROR, EXIT_SIGINT, EXIT_SIGTERM
+
+    text = (ROOT / "docs" / "outputs.md").read_text(encoding="utf-8")
+    assert f"({MAX_ALLOCATION_BYTES / 2**30:g} GiB;" in text
+    assert PHYSICAL_RANGE == (1e-9, 1e9)
+    assert "`[1e-9, 1e9]` SI" in text and "`[0, 1e9]`" in text
+    assert MAX_SEED == 2**32 - 1 and "`[0, 2**32 − 1]`" in text
+    for status in (EXIT_ERROR, EXIT_SIGINT, EXIT_SIGTERM):
+        assert f"\n| {status} |" in text
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert f"status {EXIT_ERROR}" in readme and f"{EXIT_SIGINT}" in readme
