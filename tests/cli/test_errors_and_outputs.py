@@ -128,6 +128,10 @@ def fake_figures(monkeypatch):
     def make(name, value):
         def fn(config):
             calls.append(name)
+            if name == "fa":  # a figure that reads its shipped scenario, as fig3 does
+                from flexteleop.onedof.scenario import load_scenario
+
+                load_scenario("fig3")
             fig = Figure()
             fig.add_subplot().plot([0, 1], [0, value])
             return reg.FigureResult(
@@ -167,6 +171,8 @@ def test_reproduce_files_record_what_produced_them(tmp_path, fake_figures):
     assert prov["seed"] == 3 and prov["parameters"]["seed"] == 3
     assert prov["command"] == "flexteleop reproduce" and prov["version"]
     assert set(prov["files"]) == {"fa.png", "fa.csv", "fa_more.csv", "fa.json"}
+    shipped = (importlib.resources.files("flexteleop.scenarios") / "fig3.toml").read_text()
+    assert prov["scenario"] == {"source": "fig3.toml", "toml": shipped}
     from PIL import Image
 
     with Image.open(out / "fa.png") as im:

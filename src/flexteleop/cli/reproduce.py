@@ -20,6 +20,7 @@ from flexteleop._validation import MAX_SEED, check_seed
 from flexteleop.cli._common import check_out, cli_provenance, emit_json, is_quiet, png_bytes
 from flexteleop.figures import FigureConfig, FigureResult, figure_names, get_figure
 from flexteleop.files import FileSet, csv_text, dumps_json
+from flexteleop.scenarios._reader import recording_scenario_reads
 
 _REPORT_HEADER = """# flexteleop: reproduction report
 
@@ -137,8 +138,10 @@ def reproduce(
     for name, fn in fns:
         if not is_quiet():
             click.echo(f"[{name}] {FIGURES[name][1]}", err=True)
-        result = fn(config)
-        write_figure(out, result, prov)
+        with recording_scenario_reads() as reads:
+            result = fn(config)
+        scenario = None if not reads else reads[0] if len(reads) == 1 else {"files": reads}
+        write_figure(out, result, {**prov, "scenario": scenario})
     summary = rebuild_summary_and_report(out, prov)
     if as_json:
         emit_json(summary)

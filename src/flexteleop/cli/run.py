@@ -9,7 +9,6 @@ block (docs/outputs.md); the CSV and PNG are described by the JSON beside them.
 
 from __future__ import annotations
 
-import importlib.resources
 import io
 import math
 import time
@@ -25,6 +24,7 @@ from flexteleop.cli._callback_progress import callback_progress
 from flexteleop.cli._common import check_out, cli_provenance, emit_json, is_quiet
 from flexteleop.files import FileSet, csv_text, dumps_json, npz_bytes
 from flexteleop.onedof.scenario import Scenario, load_scenario
+from flexteleop.scenarios._reader import recording_scenario_reads
 
 
 def _summary_1dof(sc: Scenario, res: Any) -> dict[str, Any]:
@@ -104,15 +104,6 @@ def _png(fig: Any) -> bytes:
     return buf.getvalue()
 
 
-def _scenario_text(arg: str) -> str:
-    """The text of the scenario file ``arg`` (a path, or a shipped scenario's name)."""
-    path = Path(arg)
-    if path.exists():
-        return path.read_text(encoding="utf-8")
-    res = importlib.resources.files("flexteleop.scenarios") / f"{arg}.toml"
-    return res.read_text(encoding="utf-8")
-
-
 def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
     """Simulate and build (columns, summary, png bytes, one-line message); writes nothing."""
     title = f"{sc.name}: {sc.description}" if sc.description else sc.name
@@ -147,7 +138,8 @@ def run(scenario_file: str, out: Path, duration_s: float | None, as_json: bool) 
     """Run a scenario FILE.toml, or a shipped one by NAME (fig3, fig4, palpation: 1-DOF;
     fig11, ctr_press: concentric tube robot)."""
     check_out(out)
-    sc = load_scenario(scenario_file)
+    with recording_scenario_reads() as reads:
+        sc = load_scenario(scenario_file)
     if duration_s is not None:
         sc = sc.with_duration(check_positive("--duration-s", duration_s))
     columns, summary, png, msg = _compute(sc)
@@ -155,7 +147,7 @@ def run(scenario_file: str, out: Path, duration_s: float | None, as_json: bool) 
     paths = [stem.with_suffix(sfx) for sfx in (".csv", ".npz", ".png", ".json")]
     sensor = getattr(sc, "sensor", None)
     prov = cli_provenance(seed=getattr(sensor, "seed", None),
-                          scenario={"source": sc.source, "toml": _scenario_text(scenario_file)},
+                          scenario=reads[0] if reads else None,
                           files=[p.name for p in paths])
     summary["provenance"] = prov
     files = FileSet()

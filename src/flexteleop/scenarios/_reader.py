@@ -9,12 +9,14 @@ Both scenario kinds (``flexteleop.onedof.scenario`` for 1-DOF runs,
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses
 import importlib.resources
 import math
 import os
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +24,7 @@ from flexteleop.errors import FlexTeleopError, ScenarioError
 
 __all__ = [
     "KINDS",
+    "recording_scenario_reads",
     "ScenarioHeader",
     "ScenarioReader",
     "read_operator",
@@ -234,6 +237,22 @@ def shipped_scenarios() -> list[str]:
     return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
 
 
+_READS: contextvars.ContextVar[list[dict[str, str]] | None] = contextvars.ContextVar(
+    "flexteleop_scenario_reads", default=None)
+
+
+@contextlib.contextmanager
+def recording_scenario_reads() -> Iterator[list[dict[str, str]]]:
+    """Collect ``{"source", "toml"}`` of every scenario file read inside the block (for
+    the provenance of output files, docs/outputs.md)."""
+    reads: list[dict[str, str]] = []
+    token = _READS.set(reads)
+    try:
+        yield reads
+    finally:
+        _READS.reset(token)
+
+
 def read_scenario_file(path_or_name: str | os.PathLike[str]
                        ) -> tuple[dict[str, Any], str, Path | None]:
     """Read and parse a scenario file, or a shipped one by name.
@@ -265,6 +284,9 @@ def read_scenario_file(path_or_name: str | os.PathLike[str]
             raise ScenarioError(f"{path}: cannot read scenario ({exc.strerror}); "
                                 f"shipped scenarios: {known}") from None
         source, base = str(path), path.parent
+    reads = _READS.get()
+    if reads is not None and not any(r["source"] == source for r in reads):
+        reads.append({"source": source, "toml": text})
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
