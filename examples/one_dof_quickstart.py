@@ -5,7 +5,7 @@ fh = 2 sin(pi t) N pressing on a ke = 500 N/m spring, and prints
 
 * the transmitted stiffness kt = fh/p at steady state (constant 1 N push) against
   eq. (8)'s 1/kt = 1/kc1 + 1/(ke (1 + kl/kc3)) (proposed) and the conventional
-  controller's 1/kt = 1/kc1 + 1/kl + 1/ke (READING-NOTES item 5);
+  controller's 1/kt = 1/kc1 + 1/kl + 1/ke (reading note 5);
 * the force ratio fh/(-fe) against eq. (8)'s 1 + kl/kc3 (conventional: 1);
 * the Fig. 3/4 slope of fh against p at 0.5 Hz against Re Zt(j pi) from the frequency
   response (docs/teleop-1dof.md: 0.5 Hz is not quasi-static, so slope < kt).

@@ -84,7 +84,7 @@ class JointCommand:
 
     The drive of each joint applies the effort
     ``τ(θ, θ̇) = −stiffness (θ − theta_d) − damping (θ̇ − theta_dot_d)``
-    (the paper's joint PD with negative feedback; READING-NOTES item 6).
+    (the paper's joint PD with negative feedback; reading note 6).
 
     Parameters
     ----------

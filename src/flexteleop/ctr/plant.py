@@ -6,7 +6,7 @@ controller's :class:`~flexteleop.ctr.JointCommand`. Two actuation models:
 * :class:`MasslessJoints` (the paper's Sec. IV-E case, "no mass and damping"): with no
   inertia the drive effort balances the load, ``0 = τ + τ_load`` with
   ``τ = −Kc3 (θ − θd) − Kc4 (θ̇ − θ̇d)`` (negative feedback; the paper prints
-  ``+Kc3(θ − θd)``, READING-NOTES item 6). Hence the first-order lag
+  ``+Kc3(θ − θd)``, reading note 6). Hence the first-order lag
   ``θ̇ = θ̇d − Kc4⁻¹ (Kc3 (θ − θd) − τ_load)``.
 * :class:`JointDynamics`: ``J θ̈ + b θ̇ = τ + τ_load``.
 

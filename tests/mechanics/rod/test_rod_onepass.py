@@ -1,4 +1,4 @@
-"""Exact solution vs the paper's one-pass approximation (READING-NOTES item 9)."""
+"""Exact solution vs the paper's one-pass approximation (reading note 9)."""
 
 import numpy as np
 import pytest

@@ -369,7 +369,7 @@ def solve_rod(
     The rod is integrated from the tip to the base (Pai 2002; paper Sec. IV-C) with a
     fixed-step RKMK4 scheme on the node grid, and the tip-relative shape is concatenated
     with the base frame. A tip load given in the base frame needs the (unknown) tip
-    frame (READING-NOTES item 9):
+    frame (reading note 9):
 
     * ``method="exact"`` iterates the tip frame to consistency by Newton's method on
       SO(3) (3 unknowns; Jacobian of the linearised rod equations, Broyden updates,

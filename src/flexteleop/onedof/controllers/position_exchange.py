@@ -134,7 +134,7 @@ class ProposedController(ControllerBase):
 class ConventionalController(ControllerBase):
     """Symmetric position exchange between master and slave *joint* (paper ref. [8]).
 
-    Continuous time, equal gains on both sides (READING-NOTES item 5)::
+    Continuous time, equal gains on both sides (reading note 5)::
 
         fm = −kc1 (p − q1) − kc2 (ṗ − q̇1)
         fs = −kc1 (q1 − p) − kc2 (q̇1 − ṗ)   ( = −fm )

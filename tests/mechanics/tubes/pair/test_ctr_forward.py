@@ -115,7 +115,7 @@ def test_tip_pose_equals_ode_integration_of_the_rod_kinematics():
     np.testing.assert_allclose(pose.rotation.ravel(), sol.y[3:, -1], atol=1e-10)
 
 
-# --- the straight limit of eq. (13) (READING-NOTES item 6) ---------------------------
+# --- the straight limit of eq. (13) (reading note 6) ---------------------------
 
 getcontext().prec = 50
 

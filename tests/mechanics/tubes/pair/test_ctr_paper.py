@@ -1,4 +1,4 @@
-"""The paper's Sec. IV-E example (READING-NOTES item 7): our documented reading."""
+"""The paper's Sec. IV-E example (reading note 7): our documented reading."""
 
 import math
 

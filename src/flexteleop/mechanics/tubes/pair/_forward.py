@@ -4,7 +4,7 @@ The kinematic model is torsionally rigid, so the pair is a constant-curvature ar
 body curvature ``u = [κx, κy, 0]``: ``R(s) = expm(s [u]×)``, ``r(s) = ∫₀ˢ R e3 ds``.
 Eq. (13) is the closed form of ``r(l)``; it is evaluated through ``sinc`` and
 ``versine`` series branches, so it is exact and smooth through the straight
-configuration (READING-NOTES item 6).
+configuration (reading note 6).
 """
 
 from __future__ import annotations

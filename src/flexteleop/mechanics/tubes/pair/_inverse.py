@@ -1,4 +1,4 @@
-"""Closed-form inverse kinematics of a tube pair (READING-NOTES item 8, ref. [1]).
+"""Closed-form inverse kinematics of a tube pair (reading note 8, ref. [1]).
 
 The tip position fixes the arc: with ``r = √(x² + y²)`` and ``c = √(r² + z²)``, the arc
 through the base tangent to +z has curvature ``k = 2 r / c²``, arc angle

@@ -8,7 +8,7 @@ functions in :mod:`flexteleop.mechanics.tubes.pair` wrap them. The parameter vec
 Constant-curvature arc (no torsion, Sec. IV-B): body curvature ``u = [κx, κy, 0]``,
 ``R(s) = expm(s [u]×)`` and ``r(s) = ∫ R e3 ds``, written with the even, entire
 functions ``sinc(t) = sin t / t`` and ``versine(t) = (1 − cos t) / t²`` so that values
-and derivatives stay exact through the straight configuration (READING-NOTES item 6):
+and derivatives stay exact through the straight configuration (reading note 6):
 
 * ``r(s) = [κy s² versine(ks), −κx s² versine(ks), s sinc(ks)]``, eq. (13);
 * ``R(s) = I + s sinc(ks) [u]× + s² versine(ks) [u]×²`` (Rodrigues).
@@ -318,7 +318,7 @@ def _straight_angles(
 def ik_core(
     P: np.ndarray, x: float, y: float, z: float, use_ref: bool, r1: float, r2: float
 ) -> tuple[int, int, np.ndarray]:
-    """Closed-form inverse kinematics of the tube pair (READING-NOTES item 8).
+    """Closed-form inverse kinematics of the tube pair (reading note 8).
 
     Parameters
     ----------

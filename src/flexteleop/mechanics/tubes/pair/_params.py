@@ -32,7 +32,7 @@ __all__ = [
 #: stiffness, ``GJ = EI / (1 + ν)`` (thin isotropic tube: ``J = 2I``, ``G = E/(2(1+ν))``).
 NITI_POISSON_RATIO = 0.3
 
-# Paper Sec. IV-E example (READING-NOTES item 7), see docs/ctr-kinematics.md.
+# Paper Sec. IV-E example (reading note 7), see docs/ctr-kinematics.md.
 _SEC4E_EI = 1.5e-4  # N·m², each tube: K = diag(300, 300, 300) N·mm² = 3e-4 N·m² for the pair
 _SEC4E_PRECURVATURE = 15.0  # 1/m, each tube
 _SEC4E_LENGTH = 0.1  # m
