@@ -163,6 +163,21 @@ def test_partial_reproduce_keeps_the_other_figures(tmp_path, fake_figures):
     assert report.index("## fa") < report.index("## fb")
 
 
+def test_a_failing_figure_keeps_summary_consistent(tmp_path, fake_figures, monkeypatch):
+    import flexteleop.figures.registry as reg
+    from flexteleop.errors import SimulationDivergedError
+
+    def fails(config):
+        raise SimulationDivergedError("figure fb diverged", 1.0)
+
+    monkeypatch.setitem(reg.FIGURES, "fb", (fails, "fails"))
+    out = tmp_path / "r"
+    assert_one_error_line(invoke("reproduce", "--out", out, "fa", "fb"), "fb diverged")
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary) == ["fa", "provenance"]
+    assert "## fa" in (out / "REPORT.md").read_text()
+
+
 def test_reproduce_files_record_what_produced_them(tmp_path, fake_figures):
     out = tmp_path / "r"
     assert invoke("reproduce", "--out", out, "--seed", "3", "fa").exit_code == 0

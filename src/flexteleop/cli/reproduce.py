@@ -135,13 +135,20 @@ def reproduce(
     check_out(out)
     config = FigureConfig(progress=not is_quiet(), seed=seed)
     prov = cli_provenance(seed=seed)
-    for name, fn in fns:
-        if not is_quiet():
-            click.echo(f"[{name}] {FIGURES[name][1]}", err=True)
-        with recording_scenario_reads() as reads:
-            result = fn(config)
-        scenario = None if not reads else reads[0] if len(reads) == 1 else {"files": reads}
-        write_figure(out, result, {**prov, "scenario": scenario})
+    done = 0
+    try:
+        for name, fn in fns:
+            if not is_quiet():
+                click.echo(f"[{name}] {FIGURES[name][1]}", err=True)
+            with recording_scenario_reads() as reads:
+                result = fn(config)
+            scenario = None if not reads else reads[0] if len(reads) == 1 else {"files": reads}
+            write_figure(out, result, {**prov, "scenario": scenario})
+            done += 1
+    except Exception:
+        if done:  # the figures already written stay consistent with summary and report
+            rebuild_summary_and_report(out, prov)
+        raise
     summary = rebuild_summary_and_report(out, prov)
     if as_json:
         emit_json(summary)
