@@ -142,6 +142,8 @@ def delay_in_samples(delay_s: float, rate_hz: float | None) -> int:
         non-zero for a continuous-time controller.
     """
     d = check_nonnegative("delay_s", delay_s)
+    if rate_hz is not None:
+        rate_hz = check_positive("rate_hz", rate_hz)
     if rate_hz is None:
         if d:
             raise ParameterError("delay_s", "a delay needs a digital controller (give rate_hz)")

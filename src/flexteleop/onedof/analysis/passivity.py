@@ -128,7 +128,7 @@ def default_omega_range(rate_hz: float | None) -> tuple[float, float]:
     """Default frequency range, rad/s: 1e-2 … 1e4, capped below Nyquist when digital."""
     hi = 1e4
     if rate_hz is not None:
-        hi = min(hi, 0.98 * math.pi * rate_hz)
+        hi = min(hi, 0.98 * math.pi * check_positive("rate_hz", rate_hz))
     return 1e-2, hi
 
 
