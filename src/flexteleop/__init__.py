@@ -56,8 +56,12 @@ _LAZY: dict[str, str] = {
         "flexteleop.onedof.controllers",
     ),
     **dict.fromkeys(
-        ["simulate_1dof", "SimulationResult", "Scenario", "load_scenario"],
+        ["simulate_1dof", "SimulationResult", "Scenario", "LoopSpec", "Continuous", "Digital"],
         "flexteleop.onedof",
+    ),
+    **dict.fromkeys(
+        ["load_scenario", "parse_scenario", "shipped_scenarios"],
+        "flexteleop.scenarios",
     ),
     "FeedforwardController": "flexteleop.onedof.controllers",
     **dict.fromkeys(
@@ -77,7 +81,7 @@ _LAZY: dict[str, str] = {
         "flexteleop.mechanics.rod",
     ),
     **dict.fromkeys(
-        ["Tube", "TubePair", "JointLimits", "forward_kinematics", "inverse_kinematics",
+        ["PairTube", "TubePair", "JointLimits", "forward_kinematics", "inverse_kinematics",
          "backbone"],
         "flexteleop.mechanics.tubes.pair",
     ),

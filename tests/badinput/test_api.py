@@ -21,9 +21,12 @@ ENV = ft.LinearSpring(500.0)
 OP = ft.Sinusoid(2.0, 0.5)
 
 
-def _sim(**kw):
-    args = {"controller": "proposed", "duration_s": 0.1, **kw}
-    return ft.simulate_1dof(P, ENV, OP, **args)
+def _spec(**kw):
+    return ft.LoopSpec.from_options(P, environment=ENV, **kw)
+
+
+def _sim(duration_s=0.1, output_dt_s=None, **kw):
+    return ft.simulate_1dof(_spec(**kw), OP, duration_s=duration_s, output_dt_s=output_dt_s)
 
 
 def _pair():
@@ -56,7 +59,7 @@ CASES = [
      ("cannot read scenario", "shipped scenarios")),
     ("bench", lambda: __import__("flexteleop.bench", fromlist=["run_benchmarks"])
      .run_benchmarks(["nope"], repeats=1), UnknownNameError, ("nope", "known:")),
-    ("transparency-controller", lambda: ft.transparency(P, controller="bogus"),
+    ("transparency-controller", lambda: ft.transparency(_spec(controller="bogus")),
      UnknownNameError, ("bogus", "known:")),
     # paper parameters: non-finite, non-physical
     *[(f"{n}-nan", (lambda n=n: P.with_overrides({n: math.nan})), ParameterError,
@@ -79,12 +82,12 @@ CASES = [
     ("delay-continuous", lambda: _sim(delay_s=1e-3), ParameterError, ("delay_s", "rate_hz")),
     ("delay-fraction", lambda: _sim(rate_hz=1e4, delay_s=1.5e-4), ParameterError,
      ("delay_s", "whole number")),
-    ("measured-rate-inf", lambda: ft.measured_stiffness(P, rate_hz=math.inf), ParameterError,
+    ("measured-rate-inf", lambda: ft.measured_stiffness(_spec(rate_hz=math.inf)), ParameterError,
      ("rate_hz", "finite")),
-    ("transparency-rate-negative", lambda: ft.transparency(P, rate_hz=-1.0), ParameterError,
+    ("transparency-rate-negative", lambda: ft.transparency(_spec(rate_hz=-1.0)), ParameterError,
      ("rate_hz", "> 0")),
     ("output-dt", lambda: _sim(output_dt_s=-1.0), ParameterError, ("output_dt_s", "> 0")),
-    ("measured-force-zero", lambda: ft.measured_stiffness(P, force_N=0.0), ParameterError,
+    ("measured-force-zero", lambda: ft.measured_stiffness(_spec(), force_N=0.0), ParameterError,
      ("force_N", "non-zero")),
     ("ctr-duration-oversize", lambda: _ctr_run(duration=1e9), ParameterError,
      ("duration", "limit")),
@@ -123,7 +126,7 @@ CASES = [
     ("omega-grid-oversize", lambda: __import__("flexteleop.onedof.analysis.passivity",
                                                fromlist=["frequency_grid"])
      .frequency_grid(1.0, 10.0, 10**10), ParameterError, ("n_omega", "limit")),
-    ("map-oversize", lambda: ft.stability_map(P, ("kc3", np.ones(10**5) * 300),
+    ("map-oversize", lambda: ft.stability_map(_spec(), ("kc3", np.ones(10**5) * 300),
                                               ("kc4", np.ones(10**5) * 300)),
      ParameterError, ("grid", "limit")),
 ]

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from flexteleop.errors import FlexTeleopError, ScenarioError
-from flexteleop.onedof.scenario import load_scenario
+from flexteleop.scenarios import load_scenario
 from tests.badinput.conftest import check_refused, run_cli
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -129,7 +129,7 @@ def fake_figures(monkeypatch):
         def fn(config):
             calls.append(name)
             if name == "fa":  # a figure that reads its shipped scenario, as fig3 does
-                from flexteleop.onedof.scenario import load_scenario
+                from flexteleop.scenarios import load_scenario
 
                 load_scenario("fig3")
             fig = Figure()
@@ -140,10 +140,13 @@ def fake_figures(monkeypatch):
                 extra_tables={"more": {"k_N_per_m": [1.0, 2.0]}})
         return fn
 
-    table = {"fa": (make("fa", 1.0), "fake A"), "fb": (make("fb", 2.0), "fake B")}
+    from flexteleop.core.registry import Registry
+
+    table: Registry = Registry("figure")
+    table.add("fa", make("fa", 1.0), "fake A")
+    table.add("fb", make("fb", 2.0), "fake B")
     monkeypatch.setattr(reg, "FIGURES", table)
-    monkeypatch.setattr(reg, "_loaded", True)
-    return {"calls": calls}
+    return {"calls": calls, "registry": table}
 
 
 def test_partial_reproduce_keeps_the_other_figures(tmp_path, fake_figures):
@@ -170,7 +173,8 @@ def test_a_failing_figure_keeps_summary_consistent(tmp_path, fake_figures, monke
     def fails(config):
         raise SimulationDivergedError("figure fb diverged", 1.0)
 
-    monkeypatch.setitem(reg.FIGURES, "fb", (fails, "fails"))
+    reg.FIGURES.remove("fb")
+    reg.FIGURES.add("fb", fails, "fails")
     out = tmp_path / "r"
     assert_one_error_line(invoke("reproduce", "--out", out, "fa", "fb"), "fb diverged")
     summary = json.loads((out / "summary.json").read_text())

@@ -86,8 +86,8 @@ def test_reprs_are_short_at_any_size(n_rows):
 def test_a_real_simulation_result_repr_is_short():
     import flexteleop as ft
 
-    r = ft.simulate_1dof(ft.TeleoperatorParams.paper(), ft.LinearSpring(500.0),
-                         ft.Sinusoid(2.0, 0.5), duration_s=24.0)
+    loop = ft.LoopSpec(ft.TeleoperatorParams.paper(), environment=ft.LinearSpring(500.0))
+    r = ft.simulate_1dof(loop, ft.Sinusoid(2.0, 0.5), duration_s=24.0)
     text = repr(r)
     assert len(text) < LIMIT
     assert "t_s=array(shape=(24001,), dtype=float64)" in text

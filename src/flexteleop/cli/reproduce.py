@@ -127,7 +127,7 @@ def reproduce(
 
     if list_only:
         for name in figure_names():
-            click.echo(f"{name:16s} {FIGURES[name][1]}")
+            click.echo(f"{name:16s} {FIGURES.description(name)}")
         return
     names = list(dict.fromkeys(figures)) or figure_names()
     fns = [(name, get_figure(name)) for name in names]  # unknown names fail before any work
@@ -139,7 +139,7 @@ def reproduce(
     try:
         for name, fn in fns:
             if not is_quiet():
-                click.echo(f"[{name}] {FIGURES[name][1]}", err=True)
+                click.echo(f"[{name}] {FIGURES.description(name)}", err=True)
             with recording_scenario_reads() as reads:
                 result = fn(config)
             scenario = None if not reads else reads[0] if len(reads) == 1 else {"files": reads}

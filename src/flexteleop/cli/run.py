@@ -23,7 +23,8 @@ from flexteleop._validation import check_positive
 from flexteleop.cli._callback_progress import callback_progress
 from flexteleop.cli._common import check_out, cli_provenance, emit_json, is_quiet
 from flexteleop.files import FileSet, csv_text, dumps_json, npz_bytes
-from flexteleop.onedof.scenario import Scenario, load_scenario
+from flexteleop.onedof.scenario import Scenario
+from flexteleop.scenarios import load_scenario
 from flexteleop.scenarios._reader import recording_scenario_reads
 
 

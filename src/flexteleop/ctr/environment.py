@@ -19,7 +19,7 @@ from flexteleop.ctr.interfaces import Array, Contact
 from flexteleop.errors import ParameterError
 
 __all__ = [
-    "FreeSpace",
+    "CtrFreeSpace",
     "InclusionStiffness",
     "PlaneTissue",
     "SphereTissue",
@@ -88,7 +88,7 @@ class InclusionStiffness:
 
 
 @dataclass(frozen=True)
-class FreeSpace:
+class CtrFreeSpace:
     """No tissue: the tip never touches anything."""
 
     def contact(self, position: Array) -> Contact:
