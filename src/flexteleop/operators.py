@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import check_finite, check_nonnegative, check_positive
 from flexteleop.core.registry import Registry
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError, ScenarioError
 
 __all__ = [
@@ -162,6 +163,7 @@ class Constant:
         return np.full_like(ta, self.value)
 
 
+@short_repr
 @dataclass(frozen=True)
 class SampledForce:
     """Recorded operator force, linearly interpolated (held at the ends).

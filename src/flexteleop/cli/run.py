@@ -1,7 +1,10 @@
 """``flexteleop run``: run a TOML scenario (1-DOF or CTR) and write its data, plot, summary.
 
-Everything is computed (simulation, PNG bytes, summary) before the first file is
-written, and each file is written atomically, so a failure leaves no partial output.
+The output folder is checked before the simulation starts. Everything is computed
+(simulation, PNG bytes, summary) before the first file is written, and the four files
+are committed as one group, the JSON last (flexteleop.files.FileSet), so a failure or a
+signal leaves either all of them or none. The JSON and the NPZ carry the provenance
+block (docs/outputs.md); the CSV and PNG are described by the JSON beside them.
 """
 
 from __future__ import annotations
@@ -18,10 +21,11 @@ import numpy as np
 
 from flexteleop._validation import check_positive
 from flexteleop.cli._callback_progress import callback_progress
-from flexteleop.cli._common import emit_json, is_quiet
-from flexteleop.files import write_bytes_atomic, write_csv, write_json, write_npz
+from flexteleop.cli._common import check_out, cli_provenance, emit_json, is_quiet
+from flexteleop.files import FileSet, csv_text, dumps_json, npz_bytes
 from flexteleop.onedof.scenario import Scenario
 from flexteleop.scenarios import load_scenario
+from flexteleop.scenarios._reader import recording_scenario_reads
 
 
 def _summary_1dof(sc: Scenario, res: Any) -> dict[str, Any]:
@@ -148,7 +152,7 @@ def _npz_arrays(columns: Mapping[str, Any]) -> dict[str, Any]:
 
 @click.command()
 @click.argument("scenario_file", metavar="FILE.toml|NAME")
-@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
+@click.option("--out", "out", type=click.Path(path_type=Path),
               default=Path("results"), show_default=True,
               help="Folder for <scenario>.csv, .npz, .png and .json.")
 @click.option("--duration-s", "duration_s", type=float, default=None,
@@ -157,15 +161,25 @@ def _npz_arrays(columns: Mapping[str, Any]) -> dict[str, Any]:
 def run(scenario_file: str, out: Path, duration_s: float | None, as_json: bool) -> None:
     """Run a scenario FILE.toml, or a shipped one by NAME (fig3, fig4, palpation: 1-DOF;
     fig11, ctr_press: concentric tube robot)."""
-    sc = load_scenario(scenario_file)
+    check_out(out)
+    with recording_scenario_reads() as reads:
+        sc = load_scenario(scenario_file)
     if duration_s is not None:
         sc = sc.with_duration(check_positive("--duration-s", duration_s))
     columns, summary, png, msg = _compute(sc)
     stem = out / sc.name
-    write_csv(stem.with_suffix(".csv"), columns)
-    write_npz(stem.with_suffix(".npz"), _npz_arrays(columns))
-    write_bytes_atomic(stem.with_suffix(".png"), png)
-    write_json(stem.with_suffix(".json"), summary)
+    paths = [stem.with_suffix(sfx) for sfx in (".csv", ".npz", ".png", ".json")]
+    sensor = getattr(sc, "sensor", None)
+    prov = cli_provenance(seed=getattr(sensor, "seed", None),
+                          scenario=reads[0] if reads else None,
+                          files=[p.name for p in paths])
+    summary["provenance"] = prov
+    files = FileSet()
+    files.add_text(paths[0], csv_text(columns))
+    files.add_bytes(paths[1], npz_bytes(_npz_arrays(columns), prov))
+    files.add_bytes(paths[2], png)
+    files.add_text(paths[3], dumps_json(summary))
+    files.commit()
     if as_json:
         emit_json(summary)
     elif not is_quiet():

@@ -30,6 +30,8 @@ from typing import Any, Protocol, TypeVar, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from flexteleop.core.reprs import short_repr
+
 __all__ = [
     "Clock",
     "MasterDevice",
@@ -48,6 +50,7 @@ R_co = TypeVar("R_co", covariant=True)
 C_co = TypeVar("C_co", covariant=True)
 
 
+@short_repr
 @dataclass(frozen=True)
 class MasterReading:
     """Master encoder reading: time ``t`` (s) and tip position ``position`` (3,), m.

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from flexteleop._validation import as_vector, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.interfaces import Array, Contact
 from flexteleop.errors import ParameterError
 
@@ -74,6 +75,7 @@ class UniformStiffness:
         return np.zeros(3)
 
 
+@short_repr
 @dataclass(frozen=True)
 class InclusionStiffness:
     """Soft background with a hard, roughly circular inclusion under the surface.
@@ -153,6 +155,7 @@ def _as_map(stiffness: StiffnessMap | float) -> StiffnessMap:
     return stiffness
 
 
+@short_repr
 @dataclass(frozen=True)
 class PlaneTissue:
     """Tissue filling the half-space behind a plane.
@@ -204,6 +207,7 @@ class PlaneTissue:
         return c.stiffness * c.depth * n - 0.5 * c.depth**2 * g_t
 
 
+@short_repr
 @dataclass(frozen=True)
 class SphereTissue:
     """A spherical organ: tissue inside a sphere.

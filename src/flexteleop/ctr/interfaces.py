@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexteleop.core.interfaces import MasterReading
+from flexteleop.core.reprs import short_repr
 
 __all__ = [
     "Contact",
@@ -35,6 +36,7 @@ __all__ = [
 Array = NDArray[np.float64]
 
 
+@short_repr
 @dataclass(frozen=True)
 class ShapeReading:
     """What the slave's sensors deliver at one controller tick.
@@ -68,13 +70,14 @@ class ShapeReading:
         return self.positions[-1]
 
 
+@short_repr
 @dataclass(frozen=True)
 class JointCommand:
     """Affine joint-drive law held over one controller period.
 
     The drive of each joint applies the effort
     ``τ(θ, θ̇) = −stiffness (θ − theta_d) − damping (θ̇ − theta_dot_d)``
-    (the paper's joint PD with negative feedback; READING-NOTES item 6).
+    (the paper's joint PD with negative feedback; reading note 6).
 
     Parameters
     ----------
@@ -100,6 +103,7 @@ class JointCommand:
         )
 
 
+@short_repr
 @dataclass(frozen=True)
 class CtrCommand:
     """A controller's output at one tick, with its diagnostics.
@@ -138,6 +142,7 @@ class CtrCommand:
         return self.joints
 
 
+@short_repr
 @dataclass(frozen=True)
 class Contact:
     """Contact state of a point against a tissue surface.
@@ -169,6 +174,7 @@ class Environment(Protocol):
     def contact(self, position: Array) -> Contact: ...
 
 
+@short_repr
 @dataclass(frozen=True)
 class SlaveBackbone:
     """The physical backbone of the slave (ground truth, read only by sensors).

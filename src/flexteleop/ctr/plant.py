@@ -6,7 +6,7 @@ controller's :class:`~flexteleop.ctr.JointCommand`. Two actuation models:
 * :class:`MasslessJoints` (the paper's Sec. IV-E case, "no mass and damping"): with no
   inertia the drive effort balances the load, ``0 = τ + τ_load`` with
   ``τ = −Kc3 (θ − θd) − Kc4 (θ̇ − θ̇d)`` (negative feedback; the paper prints
-  ``+Kc3(θ − θd)``, READING-NOTES item 6). Hence the first-order lag
+  ``+Kc3(θ − θd)``, reading note 6). Hence the first-order lag
   ``θ̇ = θ̇d − Kc4⁻¹ (Kc3 (θ − θd) − τ_load)``.
 * :class:`JointDynamics`: ``J θ̈ + b θ̇ = τ + τ_load``.
 
@@ -34,6 +34,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from flexteleop._validation import as_vector, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.environment import CtrFreeSpace
 from flexteleop.ctr.interfaces import Array, Environment, JointCommand, SlaveBackbone
 from flexteleop.errors import ConvergenceError, ParameterError, SimulationDivergedError
@@ -54,6 +55,7 @@ class MasslessJoints:
     """Massless, frictionless joints: the drive's PD balances the load at every instant."""
 
 
+@short_repr
 @dataclass(frozen=True)
 class JointDynamics:
     """Joint inertia and viscous friction, ``J θ̈ + b θ̇ = τ + τ_load``.
@@ -80,6 +82,7 @@ class JointDynamics:
         object.__setattr__(self, "damping", b)
 
 
+@short_repr
 @dataclass(frozen=True)
 class SlaveState:
     """Snapshot of the simulated slave (ground truth, never given to the controller).

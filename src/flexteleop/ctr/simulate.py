@@ -21,9 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from flexteleop._validation import check_positive
+from flexteleop._validation import check_allocation, check_positive
 from flexteleop.core.interfaces import MasterReading
 from flexteleop.core.progress import Progress
+from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.health import HealthLimits, HealthMonitor, RunHealth, sensor_failure
 from flexteleop.ctr.interfaces import (
     Array,
@@ -43,6 +44,7 @@ __all__ = ["CtrGroundTruthRecorder", "CtrSimulationResult", "settling_time",
            "simulate_ctr_teleop"]
 
 
+@short_repr
 @dataclass(frozen=True)
 class CtrSimulationResult:
     """Time series of a CTR teleoperation run (time first).
@@ -299,6 +301,7 @@ def simulate_ctr_teleop(
     """
     duration = check_positive("duration", duration)
     h = 1.0 / check_positive("rate_hz", controller.rate_hz)
+    check_allocation("duration", duration / h + 1, 25, hint="shorten the duration")
     n = int(round(duration / h)) + 1
     snap_idx = {min(n - 1, max(0, int(round(ts / h)))): ts for ts in snapshot_times}
     monitor = HealthMonitor(1.0 / h, n, health,

@@ -207,7 +207,7 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
     rpro = res[0]
     re_neg = rpro.omega_rad_s[rpro.re_y11 < 0]
     summary["proposed"]["re_y11_negative_band_rad_s"] = (
-        [float(re_neg.min()), float(re_neg.max())] if re_neg.size else [])
+        [float(np.min(re_neg)), float(np.max(re_neg))] if re_neg.size else [])
     # Independent evidence: the most destabilising passive termination, by optimisation
     # (operator mass-damper-spring on the master, spring-damper tissue on the tip).
     worst: dict[str, Any] = {}

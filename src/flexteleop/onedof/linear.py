@@ -63,6 +63,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import check_nonnegative, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof.controllers.base import (
     ContinuousControllerLTI,
@@ -278,9 +279,9 @@ def _check_array(name: str, a: NDArray[np.float64], positive: bool) -> None:
     if not np.all(np.isfinite(a)):
         raise ParameterError(name, "must be finite")
     if positive and np.any(a <= 0.0):
-        raise ParameterError(name, f"must be > 0, got {a.min():g}")
+        raise ParameterError(name, f"must be > 0, got {np.min(a):g}")
     if not positive and np.any(a < 0.0):
-        raise ParameterError(name, f"must be >= 0, got {a.min():g}")
+        raise ParameterError(name, f"must be >= 0, got {np.min(a):g}")
 
 
 def _plant(pa: SimpleNamespace) -> tuple[Any, Any, Any]:
@@ -762,6 +763,7 @@ def _s_coefficients(model: LinearControllerModel, pa: SimpleNamespace, filtered:
     return coef[..., :-1, :, :]
 
 
+@short_repr
 @dataclass(frozen=True)
 class ContinuousModel:
     """Continuous-time closed-loop state-space model (state order: module docstring).
@@ -991,6 +993,7 @@ def controller_fir(
     return _fir(model, param_arrays(params), float(rate_hz), n)
 
 
+@short_repr
 @dataclass(frozen=True)
 class DigitalModel:
     """Discrete-time closed loop of the ZOH-discretised plant and the digital controller.

@@ -45,11 +45,13 @@ from flexteleop.core.interfaces import (
     TickMonitor,
 )
 from flexteleop.core.progress import Progress
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 
 __all__ = ["LoopResult", "TickTiming", "run_loop"]
 
 
+@short_repr
 @dataclass(frozen=True)
 class TickTiming:
     """Per-tick timing of a run, each shape (n_ticks,), s.
@@ -66,6 +68,7 @@ class TickTiming:
         return int(np.count_nonzero(self.lateness_s + self.compute_s > period))
 
 
+@short_repr
 @dataclass(frozen=True)
 class LoopResult:
     """What :func:`run_loop` did.

@@ -34,6 +34,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from flexteleop.core.interfaces import Array, Clock, MasterReading
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.runtime.clock import SimulatedClock, WallClock
 from flexteleop.runtime.devices.crtk import (
@@ -486,6 +487,7 @@ class ServerLog:
         return cols
 
 
+@short_repr
 @dataclass
 class ServerRun:
     """The outcome of :func:`serve`.

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_finite_array, as_vector, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.analysis.steady_state import (
     CtrSteadyState,
     StiffnessResult,
@@ -45,6 +46,7 @@ __all__ = [
 JONES_HUNTER_THRESHOLD = 0.23
 
 
+@short_repr
 @dataclass(frozen=True)
 class PalpationSurvey:
     """Felt stiffness at each site, per controller.
@@ -241,6 +243,7 @@ def felt_stiffness(force: Callable[[Array], Array], position: ArrayLike, directi
     return FeltStiffness(value, coarse, fine, abs(value - fine), h)
 
 
+@short_repr
 @dataclass(frozen=True)
 class PalpationScan:
     """Felt normal stiffness along a line of master positions, one controller.

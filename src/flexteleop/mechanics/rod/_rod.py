@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from flexteleop._validation import as_finite_array, check_positive
+from flexteleop._validation import as_finite_array, check_allocation, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.mechanics.rod._kernels import refine_nodes
 
@@ -24,6 +25,7 @@ MAX_NODES = 1_000_000
 Precurvature = ArrayLike | Callable[[float], ArrayLike]
 
 
+@short_repr
 @dataclass(frozen=True)
 class PiecewiseConstantCurvature:
     """Piecewise-constant û(s): ``curvatures[k]`` on ``[breaks[k], breaks[k+1])``.
@@ -99,6 +101,7 @@ def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
     return a
 
 
+@short_repr
 @dataclass(frozen=True, eq=False)
 class Rod:
     """A static Cosserat rod without shear or extension (paper Sec. IV-C).
@@ -143,6 +146,7 @@ class Rod:
         n = int(self.n_nodes)
         if not 2 <= n <= MAX_NODES:
             raise ParameterError("n_nodes", f"must be between 2 and {MAX_NODES}, got {n}")
+        check_allocation("n_nodes", n, 40, hint="use fewer nodes")
         object.__setattr__(self, "n_nodes", n)
         p = self.precurvature
         if callable(p):

@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_finite_array, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ConvergenceError, ParameterError, UnknownNameError
 from flexteleop.mechanics.rod import _kernels as K
 from flexteleop.mechanics.rod._rod import Rod
@@ -51,6 +52,7 @@ STATUSES = ("converged", "approximate", "unstable", "not_unique", "failed")
 STABILITY_MARGIN = 1e-6
 
 
+@short_repr
 @dataclass(frozen=True, eq=False)
 class RodSolution:
     """Shape and internal loads of a solved rod.
@@ -568,7 +570,7 @@ def solve_rod(
     The rod is integrated from the tip to the base (Pai 2002; paper Sec. IV-C) with a
     fixed-step RKMK4 scheme on the node grid, and the tip-relative shape is concatenated
     with the base frame. A tip load given in the base frame needs the (unknown) tip
-    frame (READING-NOTES item 9):
+    frame (reading note 9):
 
     * ``method="exact"`` returns the equilibrium on the branch connected to the unloaded
       shape: the load is ramped from zero (adaptive continuation, secant predictor,
@@ -705,6 +707,7 @@ def solve_rod(
                           check_stability and exact, moment, stab)
 
 
+@short_repr
 @dataclass(frozen=True)
 class OnePassComparison:
     """How far the paper's one-pass solution is from the exact one, per load magnitude.

@@ -27,7 +27,8 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
-from flexteleop._validation import check_nonnegative, check_positive
+from flexteleop._validation import check_allocation, check_nonnegative, check_positive
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.twoport import twoport_admittance
 from flexteleop.onedof.linear import (
@@ -137,7 +138,7 @@ def default_omega_range(rate_hz: float | None) -> tuple[float, float]:
     """Default frequency range, rad/s: 1e-2 … 1e4, capped below Nyquist when digital."""
     hi = 1e4
     if rate_hz is not None:
-        hi = min(hi, 0.98 * math.pi * rate_hz)
+        hi = min(hi, 0.98 * math.pi * check_positive("rate_hz", rate_hz))
     return 1e-2, hi
 
 
@@ -160,6 +161,7 @@ def frequency_grid(omega_min: float, omega_max: float, n: int) -> NDArray[np.flo
         raise ParameterError("omega_max", f"must exceed omega_min = {lo:g} rad/s, got {hi:g}")
     if int(n) < 8:
         raise ParameterError("n_omega", f"must be >= 8, got {n}")
+    check_allocation("n_omega", int(n), 64, hint="use fewer frequencies")
     return np.logspace(math.log10(lo), math.log10(hi), int(n))
 
 
@@ -220,7 +222,7 @@ def violation_bands(
         # sign change of worst between w[i] and w[i+1]
         if not refine:
             return float(math.sqrt(w[i] * w[i + 1]))
-        f = lambda x: float(margin(np.array([math.exp(x)])).min())  # noqa: E731
+        f = lambda x: float(np.min(margin(np.array([math.exp(x)]))))  # noqa: E731
         return float(math.exp(scipy.optimize.brentq(f, math.log(w[i]), math.log(w[i + 1]),
                                                     xtol=1e-10)))
 
@@ -262,6 +264,7 @@ def open_port_stable(
     return bool(is_stable(ev, discrete, period_s=_period(rate_hz)))
 
 
+@short_repr
 @dataclass(frozen=True)
 class AbsoluteStabilityResult:
     """Llewellyn's criterion for the teleoperator two-port.

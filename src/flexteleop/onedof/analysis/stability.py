@@ -16,8 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from flexteleop._validation import as_finite_array, check_nonnegative, check_positive
+from flexteleop._validation import (
+    as_finite_array,
+    check_allocation,
+    check_nonnegative,
+    check_positive,
+)
 from flexteleop.core.progress import Progress
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.passivity import default_omega_range, frequency_grid, min_eta_batch
 from flexteleop.onedof.linear import (
@@ -46,6 +52,7 @@ __all__ = [
 
 
 
+@short_repr
 @dataclass(frozen=True)
 class PoleResult:
     """Closed-loop poles with a linear environment.
@@ -132,6 +139,7 @@ def closed_loop_poles(
                       float(stability_margin(ev, discrete)))
 
 
+@short_repr
 @dataclass(frozen=True)
 class StabilityMap:
     """Stability over a grid of two parameters.
@@ -246,6 +254,7 @@ def stability_map(
         raise ParameterError(yn, "the two map axes must be different parameters")
     ke = check_positive("ke", ke)
     nx, ny = xv.size, yv.size
+    check_allocation(f"{xn} x {yn} grid", nx * ny, 4, hint="use fewer grid points")
     stable = np.zeros((ny, nx), dtype=bool)
     margin = np.zeros((ny, nx))
     abs_ok = np.zeros((ny, nx), dtype=bool) if absolute else None
@@ -334,6 +343,7 @@ def max_stable_stiffness(
     return math.exp(a)
 
 
+@short_repr
 @dataclass(frozen=True)
 class StiffnessLimit:
     """Largest stable environment stiffness against controller rate.

@@ -39,6 +39,7 @@ import numpy as np
 
 from flexteleop._validation import check_nonnegative, check_positive
 from flexteleop.core.interfaces import Array
+from flexteleop.core.reprs import short_repr
 from flexteleop.runtime.clock import WallClock
 from flexteleop.runtime.devices.crtk import (
     BadMessage,
@@ -82,6 +83,7 @@ def device_master(scenario: Any, time_source: Any) -> Any:
     return OneDofMaster(scenario.params, scenario.operator, time_source)
 
 
+@short_repr
 @dataclass
 class DeviceRun:
     """What the device did: per-tick columns and counters."""

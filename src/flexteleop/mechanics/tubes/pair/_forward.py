@@ -4,7 +4,7 @@ The kinematic model is torsionally rigid, so the pair is a constant-curvature ar
 body curvature ``u = [κx, κy, 0]``: ``R(s) = expm(s [u]×)``, ``r(s) = ∫₀ˢ R e3 ds``.
 Eq. (13) is the closed form of ``r(l)``; it is evaluated through ``sinc`` and
 ``versine`` series branches, so it is exact and smooth through the straight
-configuration (READING-NOTES item 6).
+configuration (reading note 6).
 """
 
 from __future__ import annotations
@@ -14,7 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from flexteleop._validation import as_finite_array, as_vector, check_finite
+from flexteleop._validation import as_finite_array, as_vector, check_allocation, check_finite
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.mechanics.tubes.pair import _kernels as K
 from flexteleop.mechanics.tubes.pair._params import TubePair
@@ -60,6 +61,7 @@ def _check_joints(pair: TubePair, joints: ArrayLike, check_limits: bool) -> NDAr
     return q
 
 
+@short_repr
 @dataclass(frozen=True)
 class TipPose:
     """Tip pose of a tube pair.
@@ -77,6 +79,7 @@ class TipPose:
     rotation: NDArray[np.float64]
 
 
+@short_repr
 @dataclass(frozen=True)
 class Backbone:
     """Points and frames along the tube pair, base (node 0) to tip (node n−1).
@@ -201,6 +204,7 @@ def backbone(pair: TubePair, joints: ArrayLike, n_nodes: int = 51) -> Backbone:
     q = _check_joints(p, joints, False)
     if isinstance(n_nodes, bool) or not isinstance(n_nodes, int | np.integer) or n_nodes < 2:
         raise ParameterError("n_nodes", f"must be an integer >= 2, got {n_nodes!r}")
+    check_allocation("n_nodes", int(n_nodes), 16, hint="use fewer nodes")
     P = p.kernel_params
     kx, ky = K.curvature_core(P[0], P[1], q[0], q[1])
     s = np.linspace(0.0, q[2], int(n_nodes))

@@ -1,4 +1,4 @@
-"""Closed-form inverse kinematics of a tube pair (READING-NOTES item 8, ref. [1]).
+"""Closed-form inverse kinematics of a tube pair (reading note 8, ref. [1]).
 
 The tip position fixes the arc: with ``r = √(x² + y²)`` and ``c = √(r² + z²)``, the arc
 through the base tangent to +z has curvature ``k = 2 r / c²``, arc angle
@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop._validation import as_vector
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError, UnreachableTargetError
 from flexteleop.mechanics.tubes.pair import _kernels as K
 from flexteleop.mechanics.tubes.pair._forward import _check_pair
@@ -32,6 +33,7 @@ __all__ = [
 ]
 
 
+@short_repr
 @dataclass(frozen=True)
 class IKResult:
     """Result of :func:`inverse_kinematics`.

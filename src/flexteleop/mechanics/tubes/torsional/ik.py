@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from flexteleop.core.reprs import short_repr
+
 from ...._validation import as_vector, check_positive
 from ....errors import ConvergenceError, UnreachableTargetError
 from .robot import TubeRobot
@@ -20,6 +22,7 @@ from .solver import TubeSolution
 __all__ = ["TubeIKResult", "inverse_kinematics_tubes"]
 
 
+@short_repr
 @dataclass(frozen=True)
 class TubeIKResult:
     """Result of :func:`inverse_kinematics_tubes`.

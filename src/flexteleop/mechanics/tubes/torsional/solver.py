@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from flexteleop.core.reprs import short_repr
+
 from ...._validation import as_vector, check_positive
 from ....errors import ConvergenceError, ParameterError
 from . import _kernels as K
@@ -248,6 +250,7 @@ def _stability(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64]
     return int(crossings) == 0, float(d.min()), s[:m].copy(), d
 
 
+@short_repr
 @dataclass(frozen=True, eq=False)
 class TubeSolution:
     """Static equilibrium of a concentric tube robot (frozen; arrays read-only).
