@@ -24,6 +24,7 @@ _COMMANDS: dict[str, tuple[str, str, str]] = {
     "rod": ("flexteleop.cli.rod", "rod", "Static Cosserat rod under a tip load."),
     "ctr": ("flexteleop.cli.ctr", "ctr", "Concentric tube robot kinematics."),
     "bench": ("flexteleop.cli.bench", "bench", "Benchmarks against reference solvers."),
+    "campaign": ("flexteleop.cli.campaign", "campaign", "Parameter campaigns on Dask."),
 }
 
 

@@ -1,0 +1,336 @@
+"""Running a campaign on ``dask.distributed``: :func:`run_campaign`.
+
+* **Cluster.** A scheduler address (``tcp://host:8786``) or a ``distributed.Client``
+  is used as given; otherwise a ``LocalCluster`` of worker *processes* is started, one
+  per core (``threads_per_worker=1``; BLAS/OpenMP/numba threads set to 1 in the
+  workers), and closed at the end.
+* **Batching.** Cases are sent in batches (:func:`~flexteleop.campaigns.run_batch`).
+  The first cases go one per task; from their compute time ``t_case`` and the measured
+  round trip of an empty task ``t_task``, the batch size is
+  ``b = ceil(t_task / (0.1 t_case))``, so scheduling costs at most 10 % of compute
+  (capped so that every worker still gets work). The estimate
+  ``n_tasks t_task / compute`` is reported as ``overhead_fraction``.
+* **Output.** Each finished batch is written at once as a part file (atomically); the
+  results table is consolidated from the parts at the end (``_table``).
+* **Resume.** A case whose id (content hash) already has a row in the folder is
+  skipped: a rerun runs only the missing cases. Failed rows are kept unless
+  ``retry_failed``.
+* **Worker faults.** A worker that dies takes its running batch with it; the scheduler
+  resubmits that batch to another worker (up to ``distributed.scheduler.allowed-failures``
+  times). If a batch still cannot finish (``KilledWorker``), its cases are resubmitted
+  one by one, and a single case that keeps killing workers becomes a failed row. A
+  batch's rows are written once, when its result arrives, so none is lost or doubled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import statistics
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from flexteleop.campaigns._metrics import METRICS
+from flexteleop.campaigns._run import _cell, _version, run_batch, warm_up
+from flexteleop.campaigns._spec import Campaign, Case
+from flexteleop.campaigns._table import (
+    consolidate,
+    next_sequence,
+    read_parts,
+    schema_for,
+    write_part,
+)
+from flexteleop.errors import ParameterError
+from flexteleop.files import write_json
+
+__all__ = ["CampaignSummary", "run_campaign", "write_campaign_json"]
+
+#: Largest share of compute time that scheduling may take.
+OVERHEAD_TARGET = 0.1
+#: Environment of LocalCluster worker processes.
+WORKER_ENV = {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1,
+              "NUMBA_NUM_THREADS": 1, "MALLOC_TRIM_THRESHOLD_": 65536}
+
+
+@dataclasses.dataclass(frozen=True)
+class CampaignSummary:
+    """Counters of one :func:`run_campaign` call.
+
+    Attributes
+    ----------
+    cases : int
+        Cases selected (all, or the first ``max_cases``).
+    done : int
+        Selected cases with a finished row (``ok`` or ``diverged``) after this run.
+    failed : int
+        Selected cases with a ``failed`` row.
+    skipped : int
+        Cases not run because the folder already held their row.
+    table, csv : Path
+        The results table (Parquet) and its CSV.
+    batch_size : int
+        Cases per task after the first batch (0: nothing ran).
+    n_tasks : int
+        Tasks submitted.
+    compute_s : float
+        Sum of the cases' wall times, s.
+    task_overhead_s : float
+        Measured round trip of an empty task, s.
+    overhead_fraction : float
+        ``n_tasks × task_overhead_s / compute_s`` (0 when nothing ran).
+    wall_s : float
+        Elapsed time of the call, s.
+    workers : int
+        Workers at the start.
+    """
+
+    cases: int
+    done: int
+    failed: int
+    skipped: int
+    table: Path
+    csv: Path
+    batch_size: int = 0
+    n_tasks: int = 0
+    compute_s: float = 0.0
+    task_overhead_s: float = 0.0
+    overhead_fraction: float = 0.0
+    wall_s: float = 0.0
+    workers: int = 0
+
+    def as_json(self) -> dict[str, Any]:
+        """``{"cases", "done", "failed", "skipped", "table"}`` (the CLI's ``--json``)."""
+        return {"cases": self.cases, "done": self.done, "failed": self.failed,
+                "skipped": self.skipped, "table": str(self.table)}
+
+
+def _schema(campaign: Campaign) -> Any:
+    metric_types = [(m, METRICS[m].dtype if m in METRICS and campaign.runner is None
+                     else float) for m in campaign.metrics]
+    return schema_for([(a.key, a.values) for a in campaign.axes], metric_types)
+
+
+def write_campaign_json(campaign: Campaign, out_dir: Path) -> Path:
+    """``DIR/campaign.json``: what ``campaign plot`` needs (axes, metrics, base scenario)."""
+    doc = {
+        "name": campaign.name, "description": campaign.description, "kind": campaign.kind,
+        "source": campaign.source, "scenario_source": campaign.scenario_source,
+        "base_dir": campaign.base_dir, "base": campaign.base,
+        "axes": [{"key": a.key, "values": list(a.values), "log": a.log,
+                  "sampled": a in campaign.sample_axes} for a in campaign.axes],
+        "metrics": list(campaign.metrics), "seeds": list(campaign.seeds),
+        "plot": dataclasses.asdict(campaign.plot),
+    }
+    return write_json(out_dir / "campaign.json", doc)
+
+
+def _failed_row(case: Case, message: str) -> dict[str, Any]:
+    """The row of a case whose task could not finish (its worker kept dying)."""
+    return {"case_id": case.id, "index": case.index,
+            **{k: _cell(v) for k, v in case.overrides}, "seed": case.seed,
+            **dict.fromkeys(case.metrics), "status": "failed", "error": message,
+            "wall_time_s": 0.0, "version": _version(), "worker": ""}
+
+
+def _cpu_count() -> int:
+    """Cores this process may use (affinity-aware where the OS tells)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - macOS, Windows
+        return max(1, os.cpu_count() or 1)
+
+
+def _noop(x: int) -> int:
+    return x
+
+
+class _Client:
+    """The client and, when we started it, the LocalCluster (closed on exit)."""
+
+    def __init__(self, scheduler: Any, workers: int | None, quiet_logs: bool = True) -> None:
+        import logging
+
+        import dask
+        from distributed import Client, LocalCluster
+
+        self.cluster = None
+        self.own = False
+        if scheduler is not None and not isinstance(scheduler, str):
+            self.client = scheduler  # a distributed.Client
+            return
+        if isinstance(scheduler, str):
+            self.client = Client(scheduler, timeout="30s")
+            self.own = True
+            return
+        n = _cpu_count() if workers is None else workers
+        if n < 1:
+            raise ParameterError("workers", f"must be >= 1, got {n}")
+        env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+        env.update(WORKER_ENV)
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                        dashboard_address=None,
+                                        silence_logs=logging.ERROR if quiet_logs else
+                                        logging.WARNING)
+        self.client = Client(self.cluster)
+        self.own = True
+
+    def n_workers(self) -> int:
+        return max(1, len(self.client.scheduler_info(n_workers=-1)["workers"]))
+
+    def close(self) -> None:
+        if self.own:
+            self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+
+
+def _task_overhead(client: Any, n: int = 5) -> float:
+    """Median round trip (submit → result) of an empty task, s."""
+    times = []
+    for i in range(n):
+        t0 = time.perf_counter()
+        client.submit(_noop, i, pure=False).result()
+        times.append(time.perf_counter() - t0)
+    return float(statistics.median(times))
+
+
+def _batch_size(t_case: float, t_task: float, remaining: int, n_workers: int) -> int:
+    """Cases per task so that ``t_task <= OVERHEAD_TARGET × b × t_case`` (module doc)."""
+    b = max(1, math.ceil(t_task / (OVERHEAD_TARGET * max(t_case, 1e-9))))
+    # every worker should get work; the overhead of a tiny campaign does not matter
+    return max(1, min(b, math.ceil(remaining / n_workers)))
+
+
+def run_campaign(
+    campaign: Campaign,
+    out_dir: str | os.PathLike[str],
+    *,
+    scheduler: Any = None,
+    workers: int | None = None,
+    max_cases: int | None = None,
+    retry_failed: bool = False,
+    progress: Callable[[int, int], object] | None = None,
+) -> CampaignSummary:
+    """Run the cases of ``campaign`` that ``out_dir`` has no row for, on Dask.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    out_dir : path
+        Results folder (created); see :mod:`flexteleop.campaigns._table` for its files.
+    scheduler : str, distributed.Client or None
+        Scheduler address, or a connected client; None starts a LocalCluster.
+    workers : int, optional
+        LocalCluster workers (default: the machine's cores).
+    max_cases : int, optional
+        Only the first ``max_cases`` cases (a quick look; a later full run adds the rest).
+    retry_failed : bool
+        Rerun cases whose row says ``failed``.
+    progress : callable(done, total), optional
+        Called as batches finish (``done`` counts finished rows of this run).
+
+    Returns
+    -------
+    CampaignSummary
+    """
+    t_start = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cases = campaign.cases()
+    if max_cases is not None:
+        if max_cases < 1:
+            raise ParameterError("max_cases", f"must be >= 1, got {max_cases}")
+        cases = cases[:max_cases]
+    schema = _schema(campaign)
+    write_campaign_json(campaign, out)
+    existing, _ = read_parts(out)
+    todo = [c for c in cases if c.id not in existing or (
+        retry_failed and existing[c.id]["status"] == "failed")]
+    skipped = len(cases) - len(todo)
+    stats: dict[str, Any] = {"batch_size": 0, "n_tasks": 0, "compute_s": 0.0,
+                             "task_overhead_s": 0.0, "workers": 0}
+    if todo:
+        _execute(todo, out, schema, scheduler, workers, progress, stats)
+    all_ids = [c.id for c in campaign.cases()]
+    pq_path, csv_path, _ = consolidate(out, all_ids, schema)
+    rows, _ = read_parts(out)
+    selected = [rows.get(c.id) for c in cases]
+    failed = sum(1 for r in selected if r is not None and r["status"] == "failed")
+    done = sum(1 for r in selected if r is not None and r["status"] != "failed")
+    frac = (stats["n_tasks"] * stats["task_overhead_s"] / stats["compute_s"]
+            if stats["compute_s"] > 0 else 0.0)
+    summary = CampaignSummary(len(cases), done, failed, skipped, pq_path, csv_path,
+                              stats["batch_size"], stats["n_tasks"], stats["compute_s"],
+                              stats["task_overhead_s"], frac, time.perf_counter() - t_start,
+                              stats["workers"])
+    doc = dataclasses.asdict(summary)
+    doc.update(table=str(pq_path), csv=str(csv_path))
+    write_json(out / "summary.json", doc)
+    return summary
+
+
+def _execute(todo: Sequence[Case], out: Path, schema: Any, scheduler: Any,
+             workers: int | None, progress: Callable[[int, int], object] | None,
+             stats: dict[str, Any]) -> None:
+    from distributed import as_completed
+
+    total = len(todo)
+    conn = _Client(scheduler, workers)
+    try:
+        client = conn.client
+        nw = conn.n_workers()
+        stats["workers"] = nw
+        try:  # load modules and numba kernels everywhere, so that timings are warm
+            client.run(warm_up, todo[0])
+        except Exception:  # noqa: S110 - a case that breaks its worker is found later
+            pass
+        t_task = _task_overhead(client)
+        stats["task_overhead_s"] = t_task
+        seq = next_sequence(out)
+        finished = 0
+        batches: dict[Any, list[Case]] = {}
+
+        def submit(batch: list[Case]) -> Any:
+            fut = client.submit(run_batch, batch, pure=False)
+            batches[fut] = batch
+            stats["n_tasks"] += 1
+            return fut
+
+        first = list(todo[:nw])
+        rest = list(todo[nw:])
+        pending = as_completed([submit([c]) for c in first])
+        sized = False
+        case_times: list[float] = []
+        for fut in pending:
+            batch = batches.pop(fut)
+            try:
+                rows = fut.result()
+            except Exception as exc:  # KilledWorker and the like
+                fut.release()
+                if len(batch) > 1:
+                    for c in batch:
+                        pending.add(submit([c]))
+                    continue
+                rows = [_failed_row(batch[0], f"{type(exc).__name__}: {exc}")]
+            fut.release()
+            write_part(out, seq, rows, schema)
+            seq += 1
+            finished += len(rows)
+            for r in rows:
+                stats["compute_s"] += float(r.get("wall_time_s") or 0.0)
+                case_times.append(float(r.get("wall_time_s") or 0.0))
+            if progress is not None:
+                progress(finished, total)
+            if not sized and (len(case_times) >= len(first) or not batches):
+                sized = True
+                t_case = float(statistics.median(case_times)) if case_times else 0.0
+                b = _batch_size(t_case, t_task, len(rest), nw)
+                stats["batch_size"] = b
+                for i in range(0, len(rest), b):
+                    pending.add(submit(rest[i: i + b]))
+    finally:
+        conn.close()

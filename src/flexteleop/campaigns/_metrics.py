@@ -1,0 +1,278 @@
+"""The metric registry of campaigns: named numbers taken from one run's result.
+
+Each metric's name ends in its unit (``_m``, ``_s``, ``_N``, ``_N_per_m``; ``_1``
+dimensionless; ``_bool`` a flag), as every table column of flexteleop does. A metric
+is computed from a :class:`RunOutcome` (the built scenario, and its result, or the
+divergence that stopped it). A value that is undefined for a run (a force ratio in
+free space, any signal metric of a diverged run) is ``None``: an empty cell, never a
+made-up number.
+
+Stability by simulation (``stable_bool``) is decided from the time response: the run
+finished without :class:`~flexteleop.errors.SimulationDivergedError` and its velocity
+envelope did not grow (``growth_ratio_1 <= GROWTH_LIMIT``, the largest speed in the last
+quarter of the run over the largest in the second quarter). A mode growing by a factor
+ρ per controller tick is seen when ``ρ^(n/4) > GROWTH_LIMIT`` (n ticks): at 2000 ticks,
+for ρ > 1.0014. Closer to the boundary the verdict needs a longer run; the tick-map
+spectral radius (``spectral_radius_1``) and the poles (``stable_poles_bool``) decide it
+exactly for a linear environment.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["GROWTH_LIMIT", "METRICS", "Metric", "RunOutcome", "growth_ratio"]
+
+#: ``growth_ratio_1`` above this means "unstable by simulation".
+GROWTH_LIMIT: float = 2.0
+_EPS_SPEED = 1e-12  # m/s: a run at rest has ratio 1, not 0/0
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What a metric sees of one run.
+
+    Attributes
+    ----------
+    kind : str
+        ``"1dof"`` or ``"ctr"``.
+    scenario : Scenario or CtrScenario
+        The built scenario.
+    result : SimulationResult, CtrSimulationResult or None
+        None when the run diverged.
+    diverged : str or None
+        The divergence message, or None.
+    """
+
+    kind: str
+    scenario: Any
+    result: Any
+    diverged: str | None = None
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A named metric: ``fn(outcome) -> value or None``; ``dtype`` is float or bool."""
+
+    name: str
+    kinds: tuple[str, ...]
+    dtype: type
+    description: str
+    fn: Callable[[RunOutcome], Any]
+
+    def __call__(self, outcome: RunOutcome) -> Any:
+        """The value for ``outcome`` (None when undefined)."""
+        if outcome.result is None and self.name not in _DEFINED_WHEN_DIVERGED:
+            return None
+        value = self.fn(outcome)
+        if value is None:
+            return None
+        if self.dtype is bool:
+            return bool(value)
+        x = float(value)
+        return None if math.isnan(x) else x
+
+
+def growth_ratio(t: np.ndarray, speed: np.ndarray) -> float:
+    """Largest ``speed`` over the last quarter of ``t`` over the largest over the
+    second quarter (1 for a run at rest).
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> round(growth_ratio(t, np.exp(4.0 * t)), 3)   # e^(4 (1 - 0.5))
+    7.389
+    """
+    t0, t1 = float(t[0]), float(t[-1])
+    q = (t - t0) / max(t1 - t0, 1e-300)
+    second = speed[(q >= 0.25) & (q <= 0.5)]
+    last = speed[q >= 0.75]
+    if second.size == 0 or last.size == 0:
+        return 1.0
+    return float((np.max(last) + _EPS_SPEED) / (np.max(second) + _EPS_SPEED))
+
+
+# -- 1-DOF ---------------------------------------------------------------------------------
+def _speed_1dof(r: Any) -> np.ndarray:
+    return np.hypot(r.v_m_s, r.v2_m_s)
+
+
+def _growth_1dof(o: RunOutcome) -> float:
+    return growth_ratio(o.result.t_s, _speed_1dof(o.result))
+
+
+def _steady(o: RunOutcome) -> Any:
+    from flexteleop.errors import ParameterError
+    from flexteleop.onedof.analysis.force_displacement import force_displacement
+
+    try:
+        return force_displacement(o.result, t_start_s=0.5 * float(o.result.t_s[-1]))
+    except ParameterError:  # no motion in the window: no slope
+        return None
+
+
+def _felt(o: RunOutcome) -> float | None:
+    fd = _steady(o)
+    return None if fd is None else fd.operator_slope_N_per_m
+
+
+def _env_slope(o: RunOutcome) -> float | None:
+    fd = _steady(o)
+    return None if fd is None else fd.environment_slope_N_per_m
+
+
+def _force_ratio_1dof(o: RunOutcome) -> float | None:
+    r = o.result
+    if np.ptp(r.fe_N[r.t_s >= 0.5 * r.t_s[-1]]) == 0.0:
+        return None
+    fd = _steady(o)
+    return None if fd is None else fd.force_ratio
+
+
+def _linear_env(o: RunOutcome) -> tuple[float, float] | None:
+    law = o.scenario.environment.contact_law()
+    if law.unilateral:
+        return None
+    return float(law.ke), float(law.be)
+
+
+def _stable_poles(o: RunOutcome) -> bool | None:
+    from flexteleop.onedof.analysis.stability import closed_loop_poles
+
+    env = _linear_env(o)
+    if env is None:
+        return None
+    s = o.scenario
+    return closed_loop_poles(s.params, ke=env[0], be=env[1], controller=s.controller,
+                             rate_hz=s.rate_hz, delay_s=s.delay_s,
+                             derivative=s.derivative, tau_d_s=s.tau_d_s).stable
+
+
+def _contrast_1dof(o: RunOutcome) -> float | None:
+    from flexteleop.onedof.analysis.steady_state import analytic_steady_state
+
+    env = _linear_env(o)
+    s = o.scenario
+    if env is None or env[0] <= 0 or s.controller not in ("proposed", "conventional"):
+        return None
+    kb = analytic_steady_state(s.params, env[0], s.controller).kt_N_per_m
+    ki = analytic_steady_state(s.params, 2.0 * env[0], s.controller).kt_N_per_m
+    return ki / kb - 1.0
+
+
+def _settling_1dof(o: RunOutcome) -> float:
+    from flexteleop.ctr.simulate import settling_time
+
+    r = o.result
+    return settling_time(r.t_s, r.p_m, float(r.p_m[-1]), 0.02 * abs(float(r.p_m[-1])))
+
+
+# -- CTR -----------------------------------------------------------------------------------
+def _speed_ctr(r: Any) -> np.ndarray:
+    dt = np.diff(r.t)
+    v = np.linalg.norm(np.diff(r.tip_position, axis=0), axis=1) / dt
+    return np.concatenate([[0.0], v])
+
+
+def _growth_ctr(o: RunOutcome) -> float:
+    return growth_ratio(o.result.t, _speed_ctr(o.result))
+
+
+def _ctr_metrics(o: RunOutcome) -> Any:
+    from flexteleop.ctr.scenario import ctr_run_metrics
+
+    return ctr_run_metrics(o.result, o.scenario.settling_fraction)
+
+
+def _force_ratio_ctr(o: RunOutcome) -> float | None:
+    r = o.result
+    fe = float(np.linalg.norm(r.tip_force[-1]))
+    if fe == 0.0:
+        return None
+    return float(np.linalg.norm(r.master_force[-1])) / fe
+
+
+# -- shared --------------------------------------------------------------------------------
+def _growth(o: RunOutcome) -> float:
+    return _growth_1dof(o) if o.kind == "1dof" else _growth_ctr(o)
+
+
+def _stable(o: RunOutcome) -> bool:
+    return o.diverged is None and _growth(o) <= GROWTH_LIMIT
+
+
+def _tracking(o: RunOutcome) -> np.ndarray:
+    r = o.result
+    return np.abs(r.p_m - r.q2_m) if o.kind == "1dof" else r.tip_error
+
+
+def _tip_force(o: RunOutcome) -> np.ndarray:
+    r = o.result
+    return np.abs(r.fe_N) if o.kind == "1dof" else np.linalg.norm(r.tip_force, axis=1)
+
+
+_BOTH = ("1dof", "ctr")
+_DEFINED_WHEN_DIVERGED = ("stable_bool", "diverged_bool", "stable_poles_bool", "contrast_1")
+
+_LIST = [
+    Metric("stable_bool", _BOTH, bool,
+           "stable by simulation: finished without divergence and growth_ratio_1 <= 2",
+           _stable),
+    Metric("diverged_bool", _BOTH, bool, "the run stopped with SimulationDivergedError",
+           lambda o: o.diverged is not None),
+    Metric("growth_ratio_1", _BOTH, float,
+           "max speed (1-DOF: |(ṗ, q̇2)|; CTR: tip speed) over the last quarter / "
+           "over the second quarter of the run", _growth),
+    Metric("tracking_rms_m", _BOTH, float, "rms of |p - q| (1-DOF: p - q2) over the run",
+           lambda o: float(np.sqrt(np.mean(_tracking(o) ** 2)))),
+    Metric("tracking_max_m", _BOTH, float, "max of |p - q| over the run",
+           lambda o: float(np.max(_tracking(o)))),
+    Metric("tracking_final_m", _BOTH, float, "|p - q| at the end of the run",
+           lambda o: float(_tracking(o)[-1])),
+    Metric("max_tip_force_N", _BOTH, float, "max of |fe| over the run",
+           lambda o: float(np.max(_tip_force(o)))),
+    Metric("final_tip_force_N", _BOTH, float, "|fe| at the end of the run",
+           lambda o: float(_tip_force(o)[-1])),
+    # 1-DOF
+    Metric("spectral_radius_1", ("1dof",), float,
+           "largest |eig| of the simulator's closed-loop map over one grid step "
+           "(SimulationResult.spectral_radius; > 1: unstable for a linear environment)",
+           lambda o: o.result.spectral_radius),
+    Metric("stable_poles_bool", ("1dof",), bool,
+           "closed-loop poles stable (analysis.stability.closed_loop_poles; linear "
+           "environments only, else empty)", _stable_poles),
+    Metric("felt_stiffness_N_per_m", ("1dof",), float,
+           "least-squares slope of fh on p over the second half of the run "
+           "(analysis.force_displacement)", _felt),
+    Metric("environment_stiffness_N_per_m", ("1dof",), float,
+           "least-squares slope of -fe on q2 over the second half of the run", _env_slope),
+    Metric("force_ratio_1", _BOTH, float,
+           "1-DOF: least-squares slope of fh on -fe over the second half of the run; "
+           "CTR: |fs| / |fe| at the end (empty without contact force)",
+           lambda o: _force_ratio_1dof(o) if o.kind == "1dof" else _force_ratio_ctr(o)),
+    Metric("settling_time_s", _BOTH, float,
+           "1-DOF: time after which |p - p_end| <= 2 % |p_end|; CTR: time after which "
+           "|p - q| <= settling_fraction x step (inf: never)",
+           lambda o: _settling_1dof(o) if o.kind == "1dof" else
+           _ctr_metrics(o).settling_time_s),
+    Metric("contrast_1", ("1dof",), float,
+           "felt-stiffness contrast of an inclusion twice as stiff as the environment, "
+           "kt(2 ke) / kt(ke) - 1, closed-form steady state (analysis.steady_state)",
+           _contrast_1dof),
+    # CTR
+    Metric("tip_settling_time_s", ("ctr",), float,
+           "time after which |q - q_end| <= settling band (CtrRunMetrics)",
+           lambda o: _ctr_metrics(o).tip_settling_time_s),
+    Metric("final_master_force_N", ("ctr",), float, "|fs| at the end of the run",
+           lambda o: _ctr_metrics(o).final_master_force_N),
+    Metric("saturated_ticks_1", ("ctr",), float, "ticks where qd was saturated",
+           lambda o: float(np.sum(o.result.saturated))),
+]
+
+#: Metric name -> :class:`Metric`.
+METRICS: dict[str, Metric] = {m.name: m for m in _LIST}
