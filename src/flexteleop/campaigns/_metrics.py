@@ -117,6 +117,9 @@ def _steady(o: RunOutcome) -> Any:
 
 
 def _felt(o: RunOutcome) -> float | None:
+    r = o.result
+    if np.ptp(r.fh_N[r.t_s >= 0.5 * r.t_s[-1]]) == 0.0:  # a held force: no slope to fit
+        return None
     fd = _steady(o)
     return None if fd is None else fd.operator_slope_N_per_m
 

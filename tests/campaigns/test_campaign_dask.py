@@ -1,0 +1,134 @@
+"""Campaigns on a 2-worker LocalCluster: rows, resume, failed rows, a killed worker."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("distributed")
+pq = pytest.importorskip("pyarrow.parquet")
+
+from flexteleop.campaigns import load_campaign, run_campaign, run_case  # noqa: E402
+from flexteleop.cli.main import main  # noqa: E402
+from flexteleop.onedof.analysis.steady_state import analytic_steady_state  # noqa: E402
+from flexteleop.onedof.params import TeleoperatorParams  # noqa: E402
+
+PAPER = TeleoperatorParams.paper()
+
+KES = [100.0, 200.0, 400.0, 800.0, 1600.0, 3200.0]
+
+
+def _campaign_file(tmp_path, runner_options=None, kes=KES, name="small"):
+    runner = ""
+    if runner_options is not None:
+        opts = ", ".join(f"{k} = {json.dumps(v)}" for k, v in runner_options.items())
+        runner = f'runner = "tests.campaigns._faulty:runner"\nrunner_options = {{ {opts} }}\n'
+    text = f"""
+[campaign]
+name = "{name}"
+scenario = "fig3"
+metrics = ["stable_bool", "felt_stiffness_N_per_m", "tracking_rms_m", "tracking_final_m"]
+{runner}
+[fixed]
+"scenario.duration_s" = 30.0
+"scenario.output_dt_s" = 0.005
+operator = {{ type = "constant", value = 1.0 }}
+
+[axes]
+"environment.ke" = {kes}
+"params.kc3" = [300.0, 600.0]
+"""
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def client():
+    from distributed import Client, LocalCluster
+
+    import logging
+
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.CRITICAL)
+    c = Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def _table(summary):
+    return pq.read_table(summary.table).to_pylist()
+
+
+def test_all_rows_present_and_resume_skips_everything(client, tmp_path):
+    camp = load_campaign(_campaign_file(tmp_path))
+    out = tmp_path / "out"
+    s1 = run_campaign(camp, out, scheduler=client)
+    rows = _table(s1)
+    assert (s1.cases, s1.done, s1.failed, s1.skipped) == (12, 12, 0, 0)
+    assert [r["index"] for r in rows] == list(range(12))
+    assert len({r["case_id"] for r in rows}) == 12
+    assert all(r["status"] == "ok" and r["stable_bool"] for r in rows)
+    for r in rows:
+        # a 1 N hold settles to the closed-form steady state (p - q2 per newton)
+        ss = analytic_steady_state(PAPER.with_overrides({"kc3": r["params.kc3"]}),
+                                   r["environment.ke"], "proposed")
+        assert r["tracking_final_m"] == pytest.approx(ss.p_m_per_N - ss.q2_m_per_N, rel=1e-3)
+        assert r["felt_stiffness_N_per_m"] is None  # no slope under a held force
+        # the worker's row is the row of the same case run here
+        local = run_case(camp.cases()[r["index"]])
+        assert local["tracking_rms_m"] == pytest.approx(r["tracking_rms_m"], rel=1e-12)
+    s2 = run_campaign(camp, out, scheduler=client)
+    assert (s2.cases, s2.done, s2.failed, s2.skipped, s2.n_tasks) == (12, 12, 0, 12, 0)
+    assert _table(s2) == rows
+    # the CSV beside it has a header and one line per case
+    assert len(s1.csv.read_text().splitlines()) == 13
+
+
+def test_max_cases_then_full_run_adds_only_the_missing(client, tmp_path):
+    camp = load_campaign(_campaign_file(tmp_path))
+    out = tmp_path / "out"
+    s1 = run_campaign(camp, out, scheduler=client, max_cases=5)
+    assert (s1.cases, s1.done, s1.skipped) == (5, 5, 0)
+    s2 = run_campaign(camp, out, scheduler=client)
+    assert (s2.cases, s2.done, s2.skipped) == (12, 12, 5)
+    rows = _table(s2)
+    assert sorted(r["index"] for r in rows) == list(range(12))
+
+
+def test_a_case_that_raises_is_a_failed_row(client, tmp_path):
+    camp = load_campaign(_campaign_file(tmp_path, {"raise_ke": 400.0}))
+    s = run_campaign(camp, tmp_path / "out", scheduler=client)
+    rows = _table(s)
+    assert (s.cases, s.done, s.failed) == (12, 10, 2)
+    bad = [r for r in rows if r["status"] == "failed"]
+    assert {r["environment.ke"] for r in bad} == {400.0}
+    assert all("RuntimeError: deliberate failure" in r["error"] for r in bad)
+    assert all(r["stable_bool"] is None for r in bad)
+    assert all(r["error"] == "" for r in rows if r["status"] == "ok")
+
+
+def test_a_killed_worker_loses_no_row_and_duplicates_none(client, tmp_path):
+    marker = tmp_path / "killed"
+    camp = load_campaign(_campaign_file(tmp_path, {"kill_ke": 1600.0, "marker": str(marker)}))
+    s = run_campaign(camp, tmp_path / "out", scheduler=client)
+    assert marker.exists()  # a worker did die
+    rows = _table(s)
+    assert (s.cases, s.done, s.failed) == (12, 12, 0)
+    assert sorted(r["index"] for r in rows) == list(range(12))
+    assert len({r["case_id"] for r in rows}) == 12
+    assert all(r["status"] == "ok" for r in rows)
+    killed = [r for r in rows if r["environment.ke"] == 1600.0]
+    assert all(r["worker"].split(":")[1] != marker.read_text() for r in killed)
+
+
+def test_cli_json_against_a_scheduler_address(client, tmp_path, capsys):
+    path = _campaign_file(tmp_path, kes=[100.0, 1000.0])
+    out = tmp_path / "out"
+    address = client.scheduler.address
+    main(["-q", "campaign", str(path), "--out", str(out), "--scheduler", address, "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert doc == {"cases": 4, "done": 4, "failed": 0, "skipped": 0,
+                   "table": str(out / "results.parquet")}
