@@ -544,6 +544,9 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<string>",
     # Each value with the first value of every other axis (one at a time around the
     # first case): unknown keys and refused values are named here.
     firsts = [(a.key, a.values[0]) for a in grid_axes + sample_axes]
+    if firsts:
+        _check_scenario(rd, "axes", None, kind, apply_overrides(base, firsts), ssource,
+                        sbase_s, "the first case (first value of every axis) is refused")
     for j, a in enumerate(grid_axes + sample_axes):
         section = "axes" if a in grid_axes else "sample.axes"
         for v in (a.values if a in grid_axes else a.values[:1]):

@@ -1,0 +1,280 @@
+"""The data behind ``flexteleop campaign plot``: a metric over two axes, per panel.
+
+:func:`campaign_plot_data` reads a results folder (``campaign.json`` and
+``results.parquet``) and returns :class:`CampaignPlotData`; the drawing is
+:func:`flexteleop.plotting.campaign.plot_campaign`. Axes other than x and y that take
+several values make one panel per combination; repeats over seeds are averaged (a
+cell is stable only if every seed's run is). With ``[plot] boundary =
+"digital-stability"`` and the axes ``environment.ke`` and ``controller.rate_hz``, each
+panel also carries the analytic boundary: the largest stable stiffness against the
+rate from the closed-loop poles
+(:func:`~flexteleop.onedof.analysis.stability.max_stable_stiffness`, the numbers of
+``flexteleop analyze digital-stability``), for that panel's parameters.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexteleop.campaigns._spec import apply_overrides
+from flexteleop.campaigns._table import RESULTS_PARQUET
+from flexteleop.errors import ParameterError
+
+__all__ = ["CampaignPlotData", "Panel", "campaign_plot_data", "read_results"]
+
+#: Rates (per decade of the y range) at which the analytic boundary is evaluated.
+_BOUNDARY_POINTS = 12
+_MAX_PANELS = 12
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One panel: the metric on the (x, y) grid for fixed values of the other axes.
+
+    Attributes
+    ----------
+    title : str
+        The other axes' values, ``key=value, ...`` (empty for a single panel).
+    fixed : tuple of (str, value)
+        Those values.
+    x, y : ndarray, shape (nx,), (ny,)
+        Distinct x and y values (numeric axes), or category positions 0..n-1.
+    value : ndarray, shape (ny, nx)
+        Seed-averaged metric (NaN where missing or undefined).
+    stable : ndarray, shape (ny, nx)
+        1.0 stable, 0.0 unstable, NaN unknown (no ``stable_bool`` metric, or missing).
+    full_grid : bool
+        Every (x, y) cell has a row.
+    boundary_x, boundary_y : ndarray or None
+        Analytic stability boundary (x, y pairs), if requested and defined.
+    """
+
+    title: str
+    fixed: tuple[tuple[str, Any], ...]
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+    value: NDArray[np.float64]
+    stable: NDArray[np.float64]
+    full_grid: bool
+    boundary_x: NDArray[np.float64] | None = None
+    boundary_y: NDArray[np.float64] | None = None
+
+
+@dataclass(frozen=True)
+class CampaignPlotData:
+    """Everything the campaign plot draws.
+
+    Attributes
+    ----------
+    name : str
+        Campaign name.
+    metric, x, y : str
+        Column plotted, and the axis keys on x and y.
+    panels : list of Panel
+    log_x, log_y : bool
+    x_labels, y_labels : list of str or None
+        Category labels of a non-numeric axis (its positions are 0..n-1).
+    boundary : str or None
+        Name of the analytic boundary drawn.
+    n_rows : int
+        Rows read.
+    """
+
+    name: str
+    metric: str
+    x: str
+    y: str
+    panels: list[Panel]
+    log_x: bool
+    log_y: bool
+    x_labels: list[str] | None = None
+    y_labels: list[str] | None = None
+    boundary: str | None = None
+    n_rows: int = 0
+    notes: list[str] = field(default_factory=list)
+
+
+def read_results(directory: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """``campaign.json`` and the rows of ``results.parquet`` of a results folder.
+
+    Raises
+    ------
+    ParameterError
+        If the folder holds no campaign results.
+    """
+    import pyarrow.parquet as pq
+
+    d = Path(directory)
+    meta_path, table = d / "campaign.json", d / RESULTS_PARQUET
+    if not meta_path.is_file() or not table.is_file():
+        raise ParameterError("directory", f"{d} holds no campaign results "
+                             f"(campaign.json and {RESULTS_PARQUET})")
+    meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    return meta, pq.read_table(table).to_pylist()
+
+
+def _numeric(values: list[Any]) -> bool:
+    return all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+
+
+def _key(v: Any) -> Any:
+    return json.dumps(v, sort_keys=True) if isinstance(v, list | dict) else v
+
+
+def campaign_plot_data(directory: str | Path, *, metric: str | None = None,
+                       x: str | None = None, y: str | None = None) -> CampaignPlotData:
+    """Collect a metric over two axes from a results folder (module docstring).
+
+    Parameters
+    ----------
+    directory : path
+        A folder written by :func:`~flexteleop.campaigns.run_campaign`.
+    metric : str, optional
+        Metric column; default the campaign's ``[plot] metric``, else ``stable_bool``
+        if collected, else the first metric.
+    x, y : str, optional
+        Axis keys; default ``[plot] x`` / ``y``, else the first two axes.
+
+    Raises
+    ------
+    ParameterError
+        Unknown metric or axis, fewer than two axes, an empty table.
+    """
+    meta, rows = read_results(directory)
+    axes = [a["key"] for a in meta["axes"]]
+    plot = meta.get("plot", {})
+    metrics = meta["metrics"]
+    metric = metric or plot.get("metric") or (
+        "stable_bool" if "stable_bool" in metrics else metrics[0])
+    if metric not in metrics:
+        raise ParameterError("metric", f"unknown metric {metric!r} (known: {', '.join(metrics)})")
+    if len(axes) < 2 and (x is None or y is None):
+        raise ParameterError("x", "a campaign plot needs two axes; this campaign has "
+                             f"{len(axes)}")
+    x = x or plot.get("x") or axes[0]
+    y = y or plot.get("y") or next(a for a in axes if a != x)
+    for name, key in (("x", x), ("y", y)):
+        if key not in axes:
+            raise ParameterError(name, f"unknown axis {key!r} (known: {', '.join(axes)})")
+    if x == y:
+        raise ParameterError("y", "must differ from x")
+    if not rows:
+        raise ParameterError("directory", "the results table is empty")
+    by_key = {a["key"]: a for a in meta["axes"]}
+    others = [a for a in axes if a not in (x, y)
+              and len({_key(r[a]) for r in rows}) > 1]
+
+    def positions(key: str) -> tuple[list[Any], list[str] | None]:
+        raw = list(by_key[key]["values"])
+        present = {_key(r[key]) for r in rows}
+        vals = [v for v in raw if _key(_cell(v)) in present]
+        if _numeric(vals):
+            return sorted(vals), None
+        return vals, [json.dumps(v) if isinstance(v, list | dict) else str(v) for v in vals]
+
+    xs, x_labels = positions(x)
+    ys, y_labels = positions(y)
+    xi = {_key(_cell(v)): i for i, v in enumerate(xs)}
+    yi = {_key(_cell(v)): i for i, v in enumerate(ys)}
+    groups: dict[tuple[Any, ...], list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        groups[tuple(_key(r[o]) for o in others)].append(r)
+    if len(groups) > _MAX_PANELS:
+        raise ParameterError("x", f"{len(groups)} panels (other axes {', '.join(others)} "
+                             f"vary); at most {_MAX_PANELS}: choose x and y among them")
+    boundary = plot.get("boundary")
+    if boundary and {x, y} != {"environment.ke", "controller.rate_hz"}:
+        boundary = None
+    panels = []
+    def order(g: tuple[Any, ...]) -> list[tuple[int, float, str]]:
+        return [(0, float(v), "") if _numeric([v]) else (1, 0.0, str(v)) for v in g]
+
+    for gkey in sorted(groups, key=order):
+        grp = groups[gkey]
+        acc: dict[tuple[int, int], list[float]] = defaultdict(list)
+        stab: dict[tuple[int, int], list[bool]] = defaultdict(list)
+        for r in grp:
+            cell = (yi[_key(r[y])], xi[_key(r[x])])
+            v = r.get(metric)
+            if v is not None and not (isinstance(v, float) and math.isnan(v)):
+                acc[cell].append(float(v))
+            s = r.get("stable_bool")
+            if s is not None:
+                stab[cell].append(bool(s))
+        value = np.full((len(ys), len(xs)), np.nan)
+        stable = np.full((len(ys), len(xs)), np.nan)
+        for cell, vals in acc.items():
+            value[cell] = float(np.mean(vals))
+        for cell, flags in stab.items():
+            stable[cell] = 1.0 if all(flags) else 0.0
+        seen = {(yi[_key(r[y])], xi[_key(r[x])]) for r in grp}
+        fixed = tuple(zip(others, gkey, strict=True))
+        title = ", ".join(f"{k}={v}" for k, v in fixed)
+        bx = by = None
+        if boundary == "digital-stability":
+            bx, by = _digital_boundary(meta, fixed, x, xs, ys)
+        panels.append(Panel(title, fixed, _pos(xs, x_labels), _pos(ys, y_labels), value,
+                            stable, len(seen) == len(xs) * len(ys), bx, by))
+    log_x = plot.get("log_x") if plot.get("log_x") is not None else by_key[x]["log"]
+    log_y = plot.get("log_y") if plot.get("log_y") is not None else by_key[y]["log"]
+    return CampaignPlotData(meta["name"], metric, x, y, panels,
+                            bool(log_x) and x_labels is None, bool(log_y) and y_labels is None,
+                            x_labels, y_labels, boundary, len(rows))
+
+
+def _cell(v: Any) -> Any:
+    return json.dumps(v, sort_keys=True) if isinstance(v, list | dict | tuple) else v
+
+
+def _pos(vals: list[Any], labels: list[str] | None) -> NDArray[np.float64]:
+    if labels is not None:
+        return np.arange(len(vals), dtype=np.float64)
+    return np.asarray(vals, dtype=np.float64)
+
+
+def _digital_boundary(meta: dict[str, Any], fixed: tuple[tuple[str, Any], ...], x: str,
+                      xs: list[Any], ys: list[Any]
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Largest stable ke against rate for this panel's parameters (x, y order)."""
+    from flexteleop.onedof.analysis.stability import max_stable_stiffness
+    from flexteleop.onedof.scenario import parse_scenario
+
+    rate_vals = ys if x == "environment.ke" else xs
+    ke_vals = xs if x == "environment.ke" else ys
+    lo_r, hi_r = float(min(rate_vals)), float(max(rate_vals))
+    ke_range = (float(min(ke_vals)) / 10.0, float(max(ke_vals)) * 10.0)
+    data = apply_overrides(meta["base"], [(k, json.loads(v) if isinstance(v, str) and
+                                           v[:1] in "[{" else v) for k, v in fixed])
+    data = apply_overrides(data, [("controller.rate_hz", lo_r)])
+    sc = parse_scenario(data, meta.get("scenario_source", "<campaign>"), meta.get("base_dir"),
+                        kind="1dof")
+    if sc.delay_s > 0:  # a delay must be a whole number of periods: rates n / delay
+        n_lo = max(1, math.ceil(lo_r * sc.delay_s - 1e-9))
+        n_hi = math.floor(hi_r * sc.delay_s + 1e-9)
+        rates = np.arange(n_lo, n_hi + 1, dtype=np.float64) / sc.delay_s
+    else:
+        n = max(2, int(math.ceil(_BOUNDARY_POINTS * max(math.log10(hi_r / lo_r), 0.2))))
+        rates = np.geomspace(lo_r, hi_r, n) if hi_r > lo_r else np.array([lo_r])
+    ke_max = np.empty(rates.size)
+    for i, r in enumerate(rates):
+        try:
+            ke_max[i] = max_stable_stiffness(
+                sc.params, controller=sc.controller, rate_hz=float(r), delay_s=sc.delay_s,
+                derivative=sc.derivative, tau_d_s=sc.tau_d_s,  # type: ignore[arg-type]
+                be=sc.environment.contact_law().be, ke_range=ke_range, n_scan=41,
+                rtol=1e-3)
+        except ParameterError:  # the delay is not a whole number of periods at this rate
+            ke_max[i] = np.nan
+    # 0: unstable from the softest stiffness; inf: stable beyond the scan (clip to plot)
+    ke_max = np.where(ke_max <= 0.0, np.nan, np.minimum(ke_max, ke_range[1]))
+    if x == "environment.ke":
+        return ke_max, rates
+    return rates, ke_max

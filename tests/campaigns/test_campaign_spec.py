@@ -1,0 +1,132 @@
+"""Campaign files: checks on load, expansion into cases, content hashes, samples."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+from flexteleop.campaigns import (
+    METRICS,
+    load_campaign,
+    parse_campaign,
+    run_case,
+    shipped_campaigns,
+)
+from flexteleop.errors import ScenarioError
+
+
+def _data(**sections):
+    base = {"campaign": {"name": "t", "scenario": "fig3", "metrics": ["stable_bool"]},
+            "fixed": {"scenario.duration_s": 0.5},
+            "axes": {"environment.ke": [100.0, 200.0]}}
+    for k, v in sections.items():
+        if v is None:
+            base.pop(k, None)
+        elif isinstance(v, dict) and k in ("campaign", "fixed"):
+            base[k] = {**base[k], **v}
+        else:
+            base[k] = v
+    return base
+
+
+def test_grid_and_log_axes_expand_in_order_last_axis_fastest():
+    c = parse_campaign(_data(axes={"environment.ke": {"log": {"start": 10.0, "stop": 1000.0,
+                                                               "num": 3}},
+                                   "params.kc3": {"grid": {"start": 100.0, "stop": 300.0,
+                                                           "num": 3}}}), "t.toml")
+    cases = c.cases()
+    assert c.n_cases == len(cases) == 9
+    got = [tuple(v for _, v in case.overrides) for case in cases]
+    want = [(ke, kc3) for ke in (10.0, 100.0, 1000.0) for kc3 in (100.0, 200.0, 300.0)]
+    assert np.allclose(got, want, rtol=1e-12)
+    assert [case.index for case in cases] == list(range(9))
+
+
+def test_repeats_give_seeds_and_distinct_ids():
+    c = parse_campaign(_data(campaign={"repeats": 3}), "t.toml")
+    assert c.seeds == (0, 1, 2)
+    assert len({case.id for case in c.cases()}) == 6
+
+
+def test_case_id_is_a_content_hash_stable_across_loads_and_pickling():
+    a = parse_campaign(_data(), "a.toml").cases()
+    b = parse_campaign(_data(campaign={"name": "other"}), "b.toml").cases()
+    assert [x.id for x in a] == [x.id for x in b]  # the name is not content
+    c = parse_campaign(_data(fixed={"scenario.duration_s": 0.6}), "c.toml").cases()
+    assert not {x.id for x in a} & {x.id for x in c}
+    back = pickle.loads(pickle.dumps(a[1]))
+    assert back == a[1] and back.id == a[1].id
+
+
+def test_latin_hypercube_sample_has_one_point_per_stratum_and_is_seeded():
+    sample = {"method": "lhs", "n": 8, "seed": 3,
+              "axes": {"params.kc3": {"low": 100.0, "high": 900.0},
+                       "params.kc1": {"low": 1e3, "high": 1e5, "scale": "log"}}}
+    c1 = parse_campaign(_data(sample=sample, axes=None), "t.toml")
+    c2 = parse_campaign(_data(sample=sample, axes=None), "t.toml")
+    kc3 = np.array(c1.sample_axes[0].values)
+    kc1 = np.array(c1.sample_axes[1].values)
+    assert c1.sample_axes == c2.sample_axes
+    # Latin hypercube: each of the n equal strata (log strata for kc1) holds one point
+    assert sorted(np.floor((kc3 - 100.0) / 100.0).astype(int)) == list(range(8))
+    assert sorted(np.floor((np.log10(kc1) - 3.0) / 0.25).astype(int)) == list(range(8))
+    assert c1.n_cases == 8
+    rnd = parse_campaign(_data(sample={**sample, "method": "random"}), "t.toml")
+    assert rnd.n_cases == 16  # the sample is crossed with the grid
+    assert all(100.0 <= v <= 900.0 for v in rnd.sample_axes[0].values)
+
+
+@pytest.mark.parametrize(("patch", "where"), [
+    ({"campaign": {"metrics": ["nope_m"]}}, "t.toml: [campaign] metrics: unknown metric"),
+    ({"campaign": {"metrics": ["tip_settling_time_s"]}}, "is not defined for 1dof"),
+    ({"campaign": {"scenario": "no-such-scenario"}}, "t.toml: [campaign] scenario:"),
+    ({"axes": {"environment.kee": [1.0]}}, "t.toml: [axes]: the first case (first value "
+                                           "of every axis) is refused: fig3.toml: "
+                                           "[environment] kee: unknown key"),
+    ({"axes": {"environment.ke": [1.0, -2.0]}}, "t.toml: [axes] environment.ke: value -2.0 "
+                                                "is refused"),
+    ({"axes": {"environment.ke": [-5.0]}}, "[environment] ke: must be > 0, got -5.0"),
+    ({"axes": {"environment.ke": [1.0, 1.0]}}, "[axes] environment.ke: duplicate value"),
+    ({"axes": {"environment.ke": {"log": {"start": 0.0, "stop": 1.0, "num": 3}}}},
+     "[axes.environment.ke.log] start: a log range needs"),
+    ({"axes": {"environment.ke": {"grid": {"start": 1.0, "stop": 2.0}}}},
+     "[axes.environment.ke.grid] num: missing"),
+    ({"fixed": {"scenario.duration_s": -1.0}}, "t.toml: [fixed]: the base scenario"),
+    ({"campaign": {"seeds": [1, 1]}}, "[campaign] seeds: duplicate seed"),
+    ({"campaign": {"runner_options": {"a": 1}}}, "[campaign] runner_options: only with"),
+    ({"plot": {"x": "params.kc9"}}, "[plot] x: unknown value"),
+    ({"sample": {"n": 4, "axes": {"params.kc3": {"low": 5.0, "high": 1.0}}}},
+     "[sample.axes.params.kc3] high: must be > low"),
+    ({"bogus": {}}, "t.toml: unknown section [bogus]"),
+])
+def test_errors_name_file_section_and_key(patch, where):
+    with pytest.raises(ScenarioError) as exc:
+        parse_campaign(_data(**patch), "t.toml")
+    assert where in str(exc.value)
+
+
+def test_metric_names_carry_units():
+    from flexteleop.files import UNIT_SUFFIXES
+
+    for name in METRICS:
+        assert name.endswith(UNIT_SUFFIXES), name
+
+
+def test_run_case_failure_is_a_row_not_an_exception():
+    # a delay that is not a whole number of periods is only refused when the case runs
+    c = parse_campaign(_data(fixed={"params.kc2": 50.0},
+                             axes={"controller.rate_hz": [1000.0],
+                                   "controller.delay_s": [0.0, 0.0005]}), "t.toml")
+    ok, bad = (run_case(case) for case in c.cases())
+    assert ok["status"] == "ok" and ok["error"] == ""
+    assert bad["status"] == "failed" and "whole number of periods" in bad["error"]
+    assert bad["stable_bool"] is None
+
+
+def test_shipped_campaigns_load_and_stay_laptop_sized():
+    names = shipped_campaigns()
+    assert {"digital-1dof", "ctr-robustness"} <= set(names)
+    for n in names:
+        assert 0 < load_campaign(n).n_cases <= 500
