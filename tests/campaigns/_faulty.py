@@ -12,7 +12,7 @@ import signal
 from pathlib import Path
 from typing import Any
 
-from flexteleop.campaigns import METRICS, KIND_RUNNERS
+from flexteleop.campaigns import KIND_RUNNERS, METRICS
 
 
 def runner(case: Any, data: dict[str, Any]) -> dict[str, Any]:

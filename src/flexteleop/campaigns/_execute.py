@@ -286,7 +286,7 @@ def _execute(todo: Sequence[Case], out: Path, schema: Any, scheduler: Any,
         stats["workers"] = nw
         try:  # load modules and numba kernels everywhere, so that timings are warm
             client.run(warm_up, todo[0])
-        except Exception:  # noqa: S110 - a case that breaks its worker is found later
+        except Exception:
             pass
         t_task = _task_overhead(client)
         stats["task_overhead_s"] = t_task

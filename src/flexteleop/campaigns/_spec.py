@@ -401,8 +401,8 @@ def _sample(rd: _CampaignReader, data: Mapping[str, Any]) -> tuple[Axis, ...]:
         if scale == "log" and low <= 0:
             raise rd.fail(s, "low", f"a log scale needs low > 0, got {low}")
         bounds.append((key, low, high, scale))
-    from scipy.stats import qmc
     import numpy as np
+    from scipy.stats import qmc
 
     d = len(bounds)
     if method == "lhs":
