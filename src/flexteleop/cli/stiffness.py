@@ -19,11 +19,13 @@ from flexteleop.onedof.analysis.steady_state import (
 from flexteleop.onedof.controllers.base import get_controller_class
 from flexteleop.onedof.environment import LinearSpring
 from flexteleop.onedof.params import PAPER_PARAMETER_NAMES, TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 
 @click.command()
 @click.option("--controller", default="proposed", show_default=True,
-              help="Controller name: proposed | conventional.")
+              help="Controller: a registered name (proposed, conventional, feedforward) or "
+                   "your own class as package.module:ClassName.")
 @click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
               help="Override a parameter (SI): m, c, m1, c1, m2, c2, kl, ke, kc1..kc4. "
                    "Repeatable.")
@@ -56,8 +58,9 @@ def stiffness(controller: str, params: tuple[str, ...], rate_hz: float | None, d
         ss = linear_steady_state(p, env.ke, controller)
         method = "linear steady state"
     with callback_progress("simulating to steady state") as cb:
-        ms = measured_stiffness(p, env, controller=controller, force_N=force_n, rate_hz=rate_hz,
-                                delay_s=delay_s, derivative=derivative, progress=cb)
+        spec = LoopSpec.from_options(p, controller=controller, rate_hz=rate_hz,
+                                     delay_s=delay_s, derivative=derivative, environment=env)
+        ms = measured_stiffness(spec, force_N=force_n, progress=cb)
     out = {
         "controller": controller,
         "rate_hz": rate_hz,
