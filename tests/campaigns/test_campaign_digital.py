@@ -18,6 +18,7 @@ import pytest
 from flexteleop.campaigns import campaign_plot_data, parse_campaign, run_campaign, run_case
 from flexteleop.onedof.analysis.stability import closed_loop_poles, max_stable_stiffness
 from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.spec import LoopSpec
 
 
 def _params(camp):
@@ -36,7 +37,8 @@ def reduced():
     params = _params(parse_campaign(data, "digital-1dof.toml"))
     rows = []
     for rate, delay in [(1000.0, 0.0), (4000.0, 0.0), (1000.0, 0.001), (8000.0, 0.001)]:
-        ke_max = max_stable_stiffness(params, rate_hz=rate, delay_s=delay)
+        spec = LoopSpec.from_options(params, rate_hz=rate, delay_s=delay)
+        ke_max = max_stable_stiffness(spec)
         assert 0.0 < ke_max < 1e8
         data["axes"] = {"environment.ke": [0.7 * ke_max, 1.4 * ke_max],
                         "controller.rate_hz": [rate], "controller.delay_s": [delay]}
@@ -44,7 +46,7 @@ def reduced():
         for case in camp.cases():
             row = run_case(case)
             ke = row["environment.ke"]
-            poles = closed_loop_poles(params, ke=ke, rate_hz=rate, delay_s=delay)
+            poles = closed_loop_poles(spec, ke=ke)
             rows.append((ke / ke_max, poles.stable, poles.margin, row))
     return params, rows
 
@@ -79,7 +81,7 @@ def test_plot_data_of_a_small_digital_campaign_carries_the_analytic_boundary(tmp
     assert panel.full_grid and panel.value.shape == (2, 3)
     params = _params(camp)
     for ke_b, rate in zip(panel.boundary_x, panel.boundary_y, strict=True):
-        ref = max_stable_stiffness(params, rate_hz=float(rate))
+        ref = max_stable_stiffness(LoopSpec.from_options(params, rate_hz=float(rate)))
         assert ke_b == pytest.approx(ref, rel=2e-3)
     from flexteleop.plotting.campaign import plot_campaign
 

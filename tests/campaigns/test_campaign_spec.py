@@ -115,14 +115,18 @@ def test_metric_names_carry_units():
 
 
 def test_run_case_failure_is_a_row_not_an_exception():
-    # a delay that is not a whole number of periods is only refused when the case runs
+    # Load checks each value with the first value of the other axes; the combination
+    # (1 kHz, 0.5 ms) is not a whole number of periods and fails only when it runs.
     c = parse_campaign(_data(fixed={"params.kc2": 50.0},
-                             axes={"controller.rate_hz": [1000.0],
+                             axes={"controller.rate_hz": [2000.0, 1000.0],
                                    "controller.delay_s": [0.0, 0.0005]}), "t.toml")
-    ok, bad = (run_case(case) for case in c.cases())
-    assert ok["status"] == "ok" and ok["error"] == ""
-    assert bad["status"] == "failed" and "whole number of periods" in bad["error"]
+    rows = [run_case(case) for case in c.cases()]
+    assert [r["status"] for r in rows[:3]] == ["ok", "ok", "ok"]
+    bad = rows[3]
+    assert (bad["controller.rate_hz"], bad["controller.delay_s"]) == (1000.0, 0.0005)
+    assert bad["status"] == "failed" and "whole number of controller periods" in bad["error"]
     assert bad["stable_bool"] is None
+    assert all(r["error"] == "" for r in rows[:3])
 
 
 def test_shipped_campaigns_load_and_stay_laptop_sized():

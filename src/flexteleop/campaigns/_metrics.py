@@ -150,10 +150,7 @@ def _stable_poles(o: RunOutcome) -> bool | None:
     env = _linear_env(o)
     if env is None:
         return None
-    s = o.scenario
-    return closed_loop_poles(s.params, ke=env[0], be=env[1], controller=s.controller,
-                             rate_hz=s.rate_hz, delay_s=s.delay_s,
-                             derivative=s.derivative, tau_d_s=s.tau_d_s).stable
+    return closed_loop_poles(o.scenario.spec, ke=env[0], be=env[1]).stable
 
 
 def _contrast_1dof(o: RunOutcome) -> float | None:

@@ -14,6 +14,7 @@ rate from the closed-loop poles
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections import defaultdict
@@ -267,8 +268,7 @@ def _digital_boundary(meta: dict[str, Any], fixed: tuple[tuple[str, Any], ...], 
     for i, r in enumerate(rates):
         try:
             ke_max[i] = max_stable_stiffness(
-                sc.params, controller=sc.controller, rate_hz=float(r), delay_s=sc.delay_s,
-                derivative=sc.derivative, tau_d_s=sc.tau_d_s,  # type: ignore[arg-type]
+                dataclasses.replace(sc, rate_hz=float(r)).spec,
                 be=sc.environment.contact_law().be, ke_range=ke_range, n_scan=41,
                 rtol=1e-3)
         except ParameterError:  # the delay is not a whole number of periods at this rate
