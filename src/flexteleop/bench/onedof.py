@@ -9,12 +9,25 @@ Rows:
   need > 5.3 kHz, see the fig3 report), so this row uses kc2 = 50 N·s/m (spectral
   radius 0.998); reference: the per-tick Python path (``controller.step()`` + exact
   plant step) that a real-time loop would run;
-* digital proposed controller with the paper's gains at 10 kHz (stable).
+* digital proposed controller with the paper's gains at 10 kHz (stable);
+* the 1 kHz run against **today's path** (the simulator before the campaign speed-up,
+  kept as the in-run reference: ``scipy.linalg.expm`` for every discretisation and no
+  setup cache), once for a loop seen before (a campaign's repeats: the cached setup)
+  and once for a new loop every call (another stiffness each time: exponentials
+  redone, with :func:`flexteleop.onedof._expm.expm_small`). Target 2 ms (5000x real
+  time). ``scipy.linalg.expm`` runs scipy's bundled OpenBLAS, whose threads cost
+  5-20 ms per 13x13 exponential on a loaded machine; in single-threaded worker
+  processes (campaigns) both paths are close.
 """
 
 from __future__ import annotations
 
+import contextlib
+import itertools
+from collections.abc import Iterator
+
 import numpy as np
+import scipy.linalg
 from scipy.integrate import solve_ivp
 
 from flexteleop.bench.registry import BenchRow, register_suite, time_call
@@ -55,6 +68,24 @@ def _step_loop(params: TeleoperatorParams, env: LinearSpring, op: Sinusoid, rate
         x = phi @ x + gu @ u + g0 * fh[k] + g1 * fh[k + 1] + g
 
 
+@contextlib.contextmanager
+def todays_path() -> Iterator[None]:
+    """Run the simulator as before the speed-up: scipy's expm, no setup cache."""
+    from flexteleop.onedof import closed_loop, simulate
+
+    saved = closed_loop._expm, simulate._USE_SETUP_CACHE
+    closed_loop._expm, simulate._USE_SETUP_CACHE = scipy.linalg.expm, False
+    try:
+        yield
+    finally:
+        closed_loop._expm, simulate._USE_SETUP_CACHE = saved
+
+
+def _todays_run(spec: LoopSpec, op: Sinusoid) -> None:
+    with todays_path():
+        simulate_1dof(spec, op, duration_s=DURATION_S)
+
+
 @register_suite("teleop-1dof")
 def suite(repeats: int) -> list[BenchRow]:
     """Time the 10 s paper runs (see module docstring)."""
@@ -79,4 +110,20 @@ def suite(repeats: int) -> list[BenchRow]:
         op, duration_s=DURATION_S), repeats)
     rows.append(BenchRow("teleop-1dof", "digital 10 kHz proposed, paper gains, 10 s", ours,
                          target_s=5e-2))
+    spec_1k = LoopSpec.from_options(slow_ok, rate_hz=1000.0, environment=env)
+    ours = time_call(lambda: simulate_1dof(spec_1k, op, duration_s=DURATION_S), repeats)
+    ref = time_call(lambda: _todays_run(spec_1k, op), repeats)
+    rows.append(BenchRow("teleop-1dof", "digital 1 kHz, kc2=50, 10 s, loop seen before", ours,
+                         "today's path (scipy expm, no setup cache)", ref, 2e-3))
+    # a new stiffness every call: the setup (exponentials, eigenvalues) is redone
+    kes = itertools.count()
+
+    def fresh() -> LoopSpec:
+        return LoopSpec.from_options(slow_ok, rate_hz=1000.0,
+                                     environment=LinearSpring(500.0 + 1e-6 * next(kes)))
+
+    ours = time_call(lambda: simulate_1dof(fresh(), op, duration_s=DURATION_S), repeats)
+    ref = time_call(lambda: _todays_run(fresh(), op), repeats)
+    rows.append(BenchRow("teleop-1dof", "digital 1 kHz, kc2=50, 10 s, new loop each call", ours,
+                         "today's path (scipy expm, no setup cache)", ref, 2e-3))
     return rows

@@ -30,10 +30,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from flexteleop.errors import ParameterError
+from flexteleop.onedof._expm import expm_small
 from flexteleop.onedof.controllers.base import (
     ContinuousControllerLTI,
     ControllerBase,
@@ -50,6 +50,10 @@ __all__ = [
     "digital_closed_loop",
     "discretize_foh",
 ]
+
+#: The matrix exponential of the discretisations: :func:`~flexteleop.onedof._expm.expm_small`
+#: (no scipy BLAS threads, see there); the benchmark swaps in ``scipy.linalg.expm``.
+_expm = expm_small
 
 _POS = (0, 2, 4)
 _VEL = (1, 3, 5)
@@ -103,7 +107,7 @@ def discretize_foh(
     big[:n, n] = b_h
     big[n, n + 1] = 1.0  # w1 = fh(t), ẇ1 = w2 = slope
     big[:n, n + 2:] = b_c
-    e = scipy.linalg.expm(big * h)
+    e = _expm(big * h)
     phi = e[:n, :n]
     g_int, g_slope = e[:n, n], e[:n, n + 1]
     return phi, g_int - g_slope / h, g_slope / h, e[:n, n + 2:]

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,6 +41,8 @@ from flexteleop.errors import (
 )
 from flexteleop.files import write_csv, write_npz
 from flexteleop.onedof.closed_loop import (
+    ContinuousClosedLoop,
+    DigitalClosedLoop,
     PiecewiseAffineMap,
     continuous_closed_loop,
     digital_closed_loop,
@@ -248,6 +251,68 @@ def _run(
     return out, n_switch
 
 
+@dataclass(frozen=True)
+class _Setup:
+    """What a run needs from its loop, independent of the operator and the duration:
+    the plant, the closed loop, its per-step maps, the controller's initial state and
+    the spectral radius of the maps. Cached per (spec, contact law, step)."""
+
+    plant: Plant1DOF
+    loop: ContinuousClosedLoop | DigitalClosedLoop
+    pam: PiecewiseAffineMap
+    xi0: NDArray[np.float64]
+    rho: float
+
+
+#: Setups of recent loops (``_setup``); a campaign or a benchmark repeats the same loop
+#: with other operators or durations, and the matrix exponentials are then not redone.
+_SETUP_CACHE: OrderedDict[Any, _Setup] = OrderedDict()
+_SETUP_CACHE_SIZE = 64
+#: Off: every run rebuilds its setup (the benchmark's reference, today's path).
+_USE_SETUP_CACHE = True
+
+
+def _build_setup(spec: LoopSpec, law: ContactLaw, h: float | None) -> _Setup:
+    plant = Plant1DOF(spec.params)
+    ctrl = spec.make_controller()
+    x0 = np.zeros(6)
+    loop: ContinuousClosedLoop | DigitalClosedLoop
+    if h is not None:
+        loop = continuous_closed_loop(plant, ctrl)
+        pam = loop.discretize(law, h)
+        xi0 = np.asarray(ctrl.initial_state(measure(x0, plant.A @ x0)), dtype=np.float64)
+    else:
+        loop = digital_closed_loop(plant, ctrl)
+        pam = loop.discretize(law)
+        xi0 = loop.E @ x0
+    # A bilateral law has one regime: both maps are the same matrix.
+    maps = pam.phi[1:] if not law.unilateral else pam.phi
+    rho = max(float(np.max(np.abs(np.linalg.eigvals(phi)))) for phi in maps)
+    for arr in (pam.phi, pam.g0, pam.g1, pam.g, xi0):
+        arr.setflags(write=False)  # shared between runs through the cache
+    return _Setup(plant, loop, pam, xi0, rho)
+
+
+def _setup(spec: LoopSpec, law: ContactLaw, h: float | None) -> _Setup:
+    """The (cached) setup of ``spec`` with contact law ``law`` and step ``h`` (s;
+    None: the digital controller's period)."""
+    if not _USE_SETUP_CACHE:
+        return _build_setup(spec, law, h)
+    try:
+        key = (spec, law, h)
+        hit = _SETUP_CACHE.get(key)
+    except TypeError:  # an unhashable user environment or controller: no caching
+        return _build_setup(spec, law, h)
+    if hit is not None:
+        _SETUP_CACHE.move_to_end(key)
+        return hit
+    setup = _build_setup(spec, law, h)
+    _SETUP_CACHE[key] = setup
+    if len(_SETUP_CACHE) > _SETUP_CACHE_SIZE:
+        _SETUP_CACHE.popitem(last=False)
+    return setup
+
+
 def simulate_1dof(
     spec: LoopSpec,
     operator: OperatorForce,
@@ -302,22 +367,19 @@ def simulate_1dof(
     params, rate_hz = spec.params, spec.rate_hz
     law = _check_inputs(params, spec.environment, operator)
     duration = check_positive("duration_s", duration_s)
-    plant = Plant1DOF(params)
-    ctrl = spec.make_controller()
     stats = _Stats()
-    x0 = np.zeros(6)
 
     if rate_hz is None:
         h = 1e-3 if output_dt_s is None else check_positive("output_dt_s", output_dt_s)
         n = int(math.floor(duration / h + 1e-9))
         if n < 1:
             raise ParameterError("duration_s", f"shorter than one output step ({h} s)")
-        cl = continuous_closed_loop(plant, ctrl)
-        pam = cl.discretize(law, h)
+        setup = _setup(spec, law, h)
+        cl, pam = setup.loop, setup.pam
+        assert isinstance(cl, ContinuousClosedLoop)
         t = np.arange(n + 1, dtype=np.float64) * np.float64(h)
         fh = np.asarray(operator(t), dtype=np.float64)
-        z0 = np.zeros(cl.Az.shape[0])
-        z0[6:] = ctrl.initial_state(measure(x0, plant.A @ x0))
+        z0 = np.concatenate([np.zeros(6), setup.xi0])
 
         def f_cont(tt: float, zz: NDArray[np.float64], fe: float, k: int) -> NDArray[np.float64]:
             fh_t = fh[k] + (fh[k + 1] - fh[k]) * (tt - t[k]) / h  # the FOH model of fh
@@ -343,14 +405,14 @@ def simulate_1dof(
         n = int(math.floor(duration * rate_hz + 1e-9))
         if n < 1:
             raise ParameterError("duration_s", f"shorter than one period ({period} s)")
-        dcl = digital_closed_loop(plant, ctrl)
-        pam = dcl.discretize(law)
+        setup = _setup(spec, law, None)
+        dcl, pam = setup.loop, setup.pam
+        assert isinstance(dcl, DigitalClosedLoop)
         lti = dcl.controller
         t = np.arange(n + 1, dtype=np.float64) * np.float64(period)
         fh = np.asarray(operator(t), dtype=np.float64)
-        z0 = np.zeros(6 + lti.A.shape[0])
-        z0[6:] = dcl.E @ x0
-        a_p, b_p = plant.A, plant.B
+        z0 = np.concatenate([np.zeros(6), setup.xi0])
+        a_p, b_p = setup.plant.A, setup.plant.B
 
         def fallback(k: int, zk: NDArray[np.float64]) -> NDArray[np.float64]:
             u_k = dcl.Ku @ zk  # held over the period (ZOH)
@@ -370,7 +432,7 @@ def simulate_1dof(
         fe = law.force(x[:, Q2], x[:, DQ2]) + 0.0  # no negative zeros in files
         u = z @ dcl.Ku.T
 
-    rho = max(float(np.max(np.abs(np.linalg.eigvals(phi)))) for phi in pam.phi)
+    rho = setup.rho
     msg = "success"
     if rho > 1.0 + 1e-9 and not law.unilateral:
         msg = f"finished, but the closed loop is unstable (spectral radius {rho:.6g} > 1)"
