@@ -68,7 +68,7 @@ def expm_small(a: NDArray[np.float64]) -> NDArray[np.float64]:
                 powers.append(powers[-1] @ a2)
             u = a @ sum(b[2 * j + 1] * powers[j] for j in range(m // 2 + 1))
             v = sum(b[2 * j] * powers[j] for j in range(m // 2 + 1))
-            return np.linalg.solve(v - u, v + u)  # type: ignore[no-any-return]
+            return np.asarray(np.linalg.solve(v - u, v + u), dtype=np.float64)
     s = max(0, math.ceil(math.log2(norm / _THETA[13])))
     if s:
         scale = 2.0 ** -s
@@ -84,4 +84,4 @@ def expm_small(a: NDArray[np.float64]) -> NDArray[np.float64]:
     r = np.linalg.solve(v - u, v + u)
     for _ in range(s):
         r = r @ r
-    return r  # type: ignore[no-any-return]
+    return np.asarray(r, dtype=np.float64)
