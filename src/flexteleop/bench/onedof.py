@@ -11,8 +11,9 @@ Rows:
   plant step) that a real-time loop would run;
 * digital proposed controller with the paper's gains at 10 kHz (stable);
 * the 1 kHz run against **today's path** (the simulator before the campaign speed-up,
-  kept as the in-run reference: ``scipy.linalg.expm`` for every discretisation and no
-  setup cache), once for a loop seen before (a campaign's repeats: the cached setup)
+  kept as the in-run reference: ``scipy.linalg.expm`` for every discretisation, no
+  setup cache, the row-by-row kernel), once for a loop seen before (a campaign's
+  repeats: the cached setup)
   and once for a new loop every call (another stiffness each time: exponentials
   redone, with :func:`flexteleop.onedof._expm.expm_small`). Target 2 ms (5000x real
   time). ``scipy.linalg.expm`` runs scipy's bundled OpenBLAS, whose threads cost
@@ -70,15 +71,16 @@ def _step_loop(params: TeleoperatorParams, env: LinearSpring, op: Sinusoid, rate
 
 @contextlib.contextmanager
 def todays_path() -> Iterator[None]:
-    """Run the simulator as before the speed-up: scipy's expm, no setup cache."""
+    """Run the simulator as before the speed-up: scipy's expm, no setup cache, the
+    row-by-row kernel through a buffer (``simulate._TODAYS_PATH``)."""
     from flexteleop.onedof import closed_loop, simulate
 
-    saved = closed_loop._expm, simulate._USE_SETUP_CACHE
-    closed_loop._expm, simulate._USE_SETUP_CACHE = scipy.linalg.expm, False
+    saved = closed_loop._expm, simulate._TODAYS_PATH
+    closed_loop._expm, simulate._TODAYS_PATH = scipy.linalg.expm, True
     try:
         yield
     finally:
-        closed_loop._expm, simulate._USE_SETUP_CACHE = saved
+        closed_loop._expm, simulate._TODAYS_PATH = saved
 
 
 def _todays_run(spec: LoopSpec, op: Sinusoid) -> None:

@@ -57,3 +57,47 @@ def run_piecewise_affine(
             return k, SWITCH
         z_out[k + 1] = znew
     return k1, DONE
+
+
+@njit(cache=True)
+def run_piecewise_affine_t(
+    phi_t, g0, g1, g, fh, z_out, k0, k1, iq2, idq2, unilateral, ke, be, surface, bound,
+    n_plant
+):  # pragma: no cover - jitted
+    """:func:`run_piecewise_affine` with the maps given transposed, ``phi_t[r] = Φ[r]ᵀ``
+    (shape (2, n, n), C order); the same statuses and the same numbers.
+
+    The product is accumulated column by column, ``z_{k+1} += Φ[:, j] z_k[j]`` for
+    j = 0, 1, …: every row adds the same terms in the same order as the row-by-row
+    loop (so the same floating-point result), but the innermost loop runs over
+    contiguous memory of a private buffer, which the compiler vectorises.
+    """
+    n = z_out.shape[1]
+    znew = np.empty(n)
+    zk = np.empty(n)
+    zk[:] = z_out[k0]
+    for k in range(k0, k1):
+        r = _regime(zk, iq2, idq2, unilateral, ke, be, surface)
+        f0 = fh[k]
+        f1 = fh[k + 1]
+        for i in range(n):
+            znew[i] = g0[r, i] * f0 + g1[r, i] * f1 + g[r, i]
+        for j in range(n):
+            zj = zk[j]
+            for i in range(n):
+                znew[i] += phi_t[r, j, i] * zj
+        bad = False
+        for i in range(n_plant):
+            if not abs(znew[i]) <= bound:  # also catches NaN and ±inf
+                bad = True
+        for i in range(n_plant, n):
+            if not math.isfinite(znew[i]):
+                bad = True
+        if bad:
+            z_out[k + 1] = znew
+            return k, DIVERGED
+        if _regime(znew, iq2, idq2, unilateral, ke, be, surface) != r:
+            return k, SWITCH
+        z_out[k + 1] = znew
+        zk[:] = znew
+    return k1, DONE

@@ -204,29 +204,40 @@ def _run(
     fallback: Callable[[int, NDArray[np.float64]], NDArray[np.float64]],
     progress: Callable[[float], object] | None,
     stride: int,
+    phi_t: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], int]:
     """Advance from ``z0`` over the grid ``t``; return every ``stride``-th state and #switches.
 
     Works chunk by chunk in a reused buffer so that long, finely sampled runs (a digital
-    controller at 100 kHz for minutes) only store the rows that are output.
+    controller at 100 kHz for minutes) only store the rows that are output; with
+    ``stride == 1`` the chunks are written straight into the output. ``phi_t`` is
+    ``pam.phi`` transposed per regime (C order), computed here when not given.
     """
     from flexteleop.onedof import _kernels  # numba is imported on first use, not with flexteleop
 
+    if phi_t is None:
+        phi_t = np.ascontiguousarray(pam.phi.transpose(0, 2, 1))
     n = t.size - 1
     out = np.empty((n // stride + 1, z0.size))
     out[0] = z0
     chunk = min(n, max(2000, min(200_000, n // 20)))
     chunk = max(stride, (chunk // stride) * stride)
-    buf = np.empty((chunk + 1, z0.size))
+    direct = stride == 1 and not _TODAYS_PATH
+    buf = out if direct else np.empty((chunk + 1, z0.size))
     k, n_switch, z_cur = 0, 0, z0
     while k < n:
         m = min(chunk, n - k)
-        buf[0] = z_cur
+        if direct:
+            buf = out[k: k + m + 1]  # row 0 is z_cur already
+        else:
+            buf[0] = z_cur
         fh_c = np.ascontiguousarray(fh[k: k + m + 1])
         j = 0
         while j < m:
-            jj, status = _kernels.run_piecewise_affine(
-                pam.phi, pam.g0, pam.g1, pam.g, fh_c, buf, j, m, Q2, DQ2,
+            kernel, maps = ((_kernels.run_piecewise_affine, pam.phi) if _TODAYS_PATH
+                            else (_kernels.run_piecewise_affine_t, phi_t))
+            jj, status = kernel(
+                maps, pam.g0, pam.g1, pam.g, fh_c, buf, j, m, Q2, DQ2,
                 law.unilateral, law.ke, law.be, law.surface, DIVERGENCE_BOUND, 6,
             )
             if status == _kernels.DIVERGED:
@@ -241,9 +252,10 @@ def _run(
                 n_switch += 1
                 jj += 1
             j = jj
-        # buffer rows 1..m whose global index k + r is a multiple of stride
-        rows = np.arange(stride - k % stride, m + 1, stride)
-        out[(k + rows) // stride] = buf[rows]
+        if not direct:
+            # buffer rows 1..m whose global index k + r is a multiple of stride
+            rows = np.arange(stride - k % stride, m + 1, stride)
+            out[(k + rows) // stride] = buf[rows]
         z_cur = buf[m].copy()
         k += m
         if progress is not None:
@@ -262,14 +274,17 @@ class _Setup:
     pam: PiecewiseAffineMap
     xi0: NDArray[np.float64]
     rho: float
+    phi_t: NDArray[np.float64]
 
 
 #: Setups of recent loops (``_setup``); a campaign or a benchmark repeats the same loop
 #: with other operators or durations, and the matrix exponentials are then not redone.
 _SETUP_CACHE: OrderedDict[Any, _Setup] = OrderedDict()
 _SETUP_CACHE_SIZE = 64
-#: Off: every run rebuilds its setup (the benchmark's reference, today's path).
-_USE_SETUP_CACHE = True
+#: On: the simulator as it was before the campaign speed-up (the benchmark's in-run
+#: reference, ``flexteleop.bench.onedof.todays_path``): no setup cache, the row-by-row
+#: kernel through a separate buffer. Results are the same either way.
+_TODAYS_PATH = False
 
 
 def _build_setup(spec: LoopSpec, law: ContactLaw, h: float | None) -> _Setup:
@@ -288,15 +303,16 @@ def _build_setup(spec: LoopSpec, law: ContactLaw, h: float | None) -> _Setup:
     # A bilateral law has one regime: both maps are the same matrix.
     maps = pam.phi[1:] if not law.unilateral else pam.phi
     rho = max(float(np.max(np.abs(np.linalg.eigvals(phi)))) for phi in maps)
-    for arr in (pam.phi, pam.g0, pam.g1, pam.g, xi0):
+    phi_t = np.ascontiguousarray(pam.phi.transpose(0, 2, 1))
+    for arr in (pam.phi, pam.g0, pam.g1, pam.g, xi0, phi_t):
         arr.setflags(write=False)  # shared between runs through the cache
-    return _Setup(plant, loop, pam, xi0, rho)
+    return _Setup(plant, loop, pam, xi0, rho, phi_t)
 
 
 def _setup(spec: LoopSpec, law: ContactLaw, h: float | None) -> _Setup:
     """The (cached) setup of ``spec`` with contact law ``law`` and step ``h`` (s;
     None: the digital controller's period)."""
-    if not _USE_SETUP_CACHE:
+    if _TODAYS_PATH:
         return _build_setup(spec, law, h)
     try:
         key = (spec, law, h)
@@ -389,7 +405,7 @@ def simulate_1dof(
             return _integrate_contact(lambda tt, zz, fe: f_cont(tt, zz, fe, k),
                                       t[k], t[k + 1], zk, law, stats)
 
-        z, n_switch = _run(pam, z0, fh, t, law, fallback, progress, 1)
+        z, n_switch = _run(pam, z0, fh, t, law, fallback, progress, 1, setup.phi_t)
         t_out, fh_out = t, fh
         x = z[:, :6]
         fe = law.force(x[:, Q2], x[:, DQ2]) + 0.0  # no negative zeros in files
@@ -426,7 +442,7 @@ def simulate_1dof(
             xi_next = lti.A @ xi_k + lti.B @ x_k[[0, 2, 4]]
             return np.concatenate([x_next, xi_next])
 
-        z, n_switch = _run(pam, z0, fh, t, law, fallback, progress, stride)
+        z, n_switch = _run(pam, z0, fh, t, law, fallback, progress, stride, setup.phi_t)
         t_out, fh_out = t[::stride], fh[::stride]
         x = z[:, :6]
         fe = law.force(x[:, Q2], x[:, DQ2]) + 0.0  # no negative zeros in files
