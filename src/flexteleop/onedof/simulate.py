@@ -263,6 +263,18 @@ def _run(
     return out, n_switch
 
 
+def _rows_times(z: NDArray[np.float64], k: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``z @ k.T`` for a long ``z`` (shape (n, m)) and a small ``k`` (shape (p, m)).
+
+    ``einsum`` loops in C on the calling thread; a BLAS product of this shape wakes
+    OpenBLAS's threads, which on a loaded machine costs more than the whole run
+    (``_TODAYS_PATH`` keeps the BLAS product).
+    """
+    if _TODAYS_PATH:
+        return np.asarray(z @ k.T)
+    return np.einsum("ij,kj->ik", z, k)
+
+
 @dataclass(frozen=True)
 class _Setup:
     """What a run needs from its loop, independent of the operator and the duration:
@@ -409,7 +421,7 @@ def simulate_1dof(
         t_out, fh_out = t, fh
         x = z[:, :6]
         fe = law.force(x[:, Q2], x[:, DQ2]) + 0.0  # no negative zeros in files
-        u = z @ cl.Ku.T + np.outer(fh, cl.kuh) + np.outer(fe, cl.kue)
+        u = _rows_times(z, cl.Ku) + np.outer(fh, cl.kuh) + np.outer(fe, cl.kue)
     else:
         period = 1.0 / rate_hz
         stride = 1
@@ -446,7 +458,7 @@ def simulate_1dof(
         t_out, fh_out = t[::stride], fh[::stride]
         x = z[:, :6]
         fe = law.force(x[:, Q2], x[:, DQ2]) + 0.0  # no negative zeros in files
-        u = z @ dcl.Ku.T
+        u = _rows_times(z, dcl.Ku)
 
     rho = setup.rho
     msg = "success"
