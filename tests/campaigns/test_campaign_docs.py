@@ -1,0 +1,26 @@
+"""docs/campaigns.md: its metric table and the shipped campaigns' sizes come from code."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from flexteleop.campaigns import METRICS, load_campaign, shipped_campaigns
+
+DOC = Path(__file__).resolve().parents[2] / "docs" / "campaigns.md"
+
+
+def test_metric_table_lists_every_metric_with_its_kinds():
+    text = DOC.read_text(encoding="utf-8")
+    rows = dict(re.findall(r"^\| `([a-z0-9_A-Z]+)` \| ([a-z0-9, ]+) \|", text, re.M))
+    assert set(rows) == set(METRICS)
+    for name, kinds in rows.items():
+        assert tuple(k.strip() for k in kinds.split(",")) == METRICS[name].kinds, name
+
+
+def test_shipped_campaign_sizes_in_the_docs():
+    text = DOC.read_text(encoding="utf-8")
+    for name in shipped_campaigns():
+        m = re.search(rf"\*\*`{name}`\*\* \((\d+) cases\)", text)
+        assert m is not None, name
+        assert int(m.group(1)) == load_campaign(name).n_cases
