@@ -2,7 +2,8 @@
 
 ``runner_options``: ``kill_ke`` - the case with this ``environment.ke`` kills its own
 worker process the first time (``marker`` file absent); ``raise_ke`` - the case with
-this ``environment.ke`` raises.
+this ``environment.ke`` raises; ``always_kill_ke`` - that case kills its worker every
+time.
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ def runner(case: Any, data: dict[str, Any]) -> dict[str, Any]:
         if not marker.exists():
             marker.write_text(str(os.getpid()))
             os.kill(os.getpid(), signal.SIGKILL)
+    if ke == opts.get("always_kill_ke"):
+        os.kill(os.getpid(), signal.SIGKILL)
     if ke == opts.get("raise_ke"):
         raise RuntimeError("deliberate failure of this case")
     outcome = KIND_RUNNERS["1dof"](case, data)

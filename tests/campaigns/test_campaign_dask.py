@@ -48,10 +48,13 @@ operator = {{ type = "constant", value = 1.0 }}
 def client():
     import logging
 
+    import dask
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.CRITICAL)
+    # one retry after a worker death (default 3): the always-killing case gives up sooner
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.CRITICAL)
     c = Client(cluster)
     yield c
     c.close()
@@ -132,3 +135,16 @@ def test_cli_json_against_a_scheduler_address(client, tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc == {"cases": 4, "done": 4, "failed": 0, "skipped": 0,
                    "table": str(out / "results.parquet")}
+
+
+# Last: it leaves workers restarting.
+def test_a_case_that_always_kills_its_worker_is_a_failed_row(client, tmp_path):
+    camp = load_campaign(_campaign_file(tmp_path, {"always_kill_ke": 200.0},
+                                        kes=[100.0, 200.0, 400.0, 800.0]))
+    s = run_campaign(camp, tmp_path / "out", scheduler=client)
+    rows = _table(s)
+    assert (s.cases, s.done, s.failed) == (8, 6, 2)
+    assert sorted(r["index"] for r in rows) == list(range(8))
+    bad = [r for r in rows if r["status"] == "failed"]
+    assert {r["environment.ke"] for r in bad} == {200.0}
+    assert all("KilledWorker" in r["error"] for r in bad)

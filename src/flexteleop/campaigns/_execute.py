@@ -18,8 +18,10 @@
 * **Worker faults.** A worker that dies takes its running batch with it; the scheduler
   resubmits that batch to another worker (up to ``distributed.scheduler.allowed-failures``
   times). If a batch still cannot finish (``KilledWorker``), its cases are resubmitted
-  one by one, and a single case that keeps killing workers becomes a failed row. A
-  batch's rows are written once, when its result arrives, so none is lost or doubled.
+  one by one; a single case that still fails is retried at the end alone (a bystander
+  of a dying worker is blamed too), and if it then kills its worker again it becomes a
+  failed row. A batch's rows are written once, when its result arrives, so none is lost
+  or doubled.
 """
 
 from __future__ import annotations
@@ -50,6 +52,8 @@ __all__ = ["CampaignSummary", "run_campaign", "write_campaign_json"]
 
 #: Largest share of compute time that scheduling may take.
 OVERHEAD_TARGET = 0.1
+#: Assumed round trip of a task when it cannot be measured, s.
+_DEFAULT_TASK_OVERHEAD_S = 0.01
 #: Environment of LocalCluster worker processes.
 WORKER_ENV = {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1,
               "NUMBA_NUM_THREADS": 1, "MALLOC_TRIM_THRESHOLD_": 65536}
@@ -162,7 +166,11 @@ class _Client:
             self.client = scheduler  # a distributed.Client
             return
         if isinstance(scheduler, str):
-            self.client = Client(scheduler, timeout="30s")
+            try:
+                self.client = Client(scheduler, timeout="30s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ParameterError("scheduler", f"cannot connect to {scheduler!r}: "
+                                     f"{exc}") from None
             self.own = True
             return
         n = _cpu_count() if workers is None else workers
@@ -193,9 +201,12 @@ def _task_overhead(client: Any, n: int = 5) -> float:
     times = []
     for i in range(n):
         t0 = time.perf_counter()
-        client.submit(_noop, i, pure=False).result()
+        try:
+            client.submit(_noop, i, pure=False).result()
+        except Exception:  # a worker died under it (restarting workers): measure again
+            continue
         times.append(time.perf_counter() - t0)
-    return float(statistics.median(times))
+    return float(statistics.median(times)) if times else _DEFAULT_TASK_OVERHEAD_S
 
 
 def _batch_size(t_case: float, t_task: float, remaining: int, n_workers: int) -> int:
@@ -291,6 +302,7 @@ def _execute(todo: Sequence[Case], out: Path, schema: Any, scheduler: Any,
         t_task = _task_overhead(client)
         stats["task_overhead_s"] = t_task
         seq = next_sequence(out)
+        tag = f"{os.getpid():x}"  # two clients writing one folder never share a name
         finished = 0
         batches: dict[Any, list[Case]] = {}
 
@@ -305,19 +317,21 @@ def _execute(todo: Sequence[Case], out: Path, schema: Any, scheduler: Any,
         pending = as_completed([submit([c]) for c in first])
         sized = False
         case_times: list[float] = []
+        suspects: list[Case] = []
         for fut in pending:
             batch = batches.pop(fut)
             try:
                 rows = fut.result()
-            except Exception as exc:  # KilledWorker and the like
+            except Exception:  # KilledWorker: its worker(s) died while running it
                 fut.release()
                 if len(batch) > 1:
                     for c in batch:
                         pending.add(submit([c]))
-                    continue
-                rows = [_failed_row(batch[0], f"{type(exc).__name__}: {exc}")]
+                else:  # maybe only a bystander of a dying worker: retry alone, later
+                    suspects.append(batch[0])
+                continue
             fut.release()
-            write_part(out, seq, rows, schema)
+            write_part(out, seq, rows, schema, tag=tag)
             seq += 1
             finished += len(rows)
             for r in rows:
@@ -332,5 +346,19 @@ def _execute(todo: Sequence[Case], out: Path, schema: Any, scheduler: Any,
                 stats["batch_size"] = b
                 for i in range(0, len(rest), b):
                     pending.add(submit(rest[i: i + b]))
+        # One at a time, with nothing else running: a case that still kills its worker
+        # is the culprit, and becomes a failed row.
+        for case in suspects:
+            fut = submit([case])
+            try:
+                rows = fut.result()
+            except Exception as exc:
+                rows = [_failed_row(case, f"{type(exc).__name__}: {exc}")]
+            fut.release()
+            write_part(out, seq, rows, schema, tag=tag)
+            seq += 1
+            finished += len(rows)
+            if progress is not None:
+                progress(finished, total)
     finally:
         conn.close()
