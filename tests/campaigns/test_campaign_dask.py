@@ -135,6 +135,11 @@ def test_cli_json_against_a_scheduler_address(client, tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc == {"cases": 4, "done": 4, "failed": 0, "skipped": 0,
                    "table": str(out / "results.parquet")}
+    main(["campaign", "plot", str(out), "--metric", "tracking_rms_m", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert (doc["x"], doc["y"]) == ("environment.ke", "params.kc3")
+    png = out / "tracking_rms_m__environment-ke__params-kc3.png"
+    assert doc["png"] == str(png) and png.read_bytes()[:4] == b"\x89PNG"
 
 
 # Last: it leaves workers restarting.

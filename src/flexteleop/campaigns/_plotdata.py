@@ -224,10 +224,15 @@ def campaign_plot_data(directory: str | Path, *, metric: str | None = None,
             bx, by = _digital_boundary(meta, fixed, x, xs, ys)
         panels.append(Panel(title, fixed, _pos(xs, x_labels), _pos(ys, y_labels), value,
                             stable, len(seen) == len(xs) * len(ys), bx, by))
-    log_x = plot.get("log_x") if plot.get("log_x") is not None else by_key[x]["log"]
-    log_y = plot.get("log_y") if plot.get("log_y") is not None else by_key[y]["log"]
+    def log_scale(key: str, which: str, labels: list[str] | None, vals: list[Any]) -> bool:
+        # [plot] log_x / log_y belong to [plot] x / y; another axis uses its own range
+        # form; a log scale needs positive values.
+        given = plot.get(f"log_{which}") if plot.get(which) == key else None
+        wanted = by_key[key]["log"] if given is None else given
+        return bool(wanted) and labels is None and all(float(v) > 0 for v in vals)
+
     return CampaignPlotData(meta["name"], metric, x, y, panels,
-                            bool(log_x) and x_labels is None, bool(log_y) and y_labels is None,
+                            log_scale(x, "x", x_labels, xs), log_scale(y, "y", y_labels, ys),
                             x_labels, y_labels, boundary, len(rows))
 
 
