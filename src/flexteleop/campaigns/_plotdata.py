@@ -251,7 +251,7 @@ def _digital_boundary(meta: dict[str, Any], fixed: tuple[tuple[str, Any], ...], 
                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Largest stable ke against rate for this panel's parameters (x, y order)."""
     from flexteleop.onedof.analysis.stability import max_stable_stiffness
-    from flexteleop.onedof.scenario import parse_scenario
+    from flexteleop.scenarios import parse_scenario
 
     rate_vals = ys if x == "environment.ke" else xs
     ke_vals = xs if x == "environment.ke" else ys

@@ -38,30 +38,22 @@ def _version() -> str:
     return str(flexteleop.__version__)
 
 
-def _run_1dof(case: Case, data: dict[str, Any]) -> RunOutcome:
-    from flexteleop.onedof.scenario import parse_scenario
+def _run_scenario(case: Case, data: dict[str, Any]) -> RunOutcome:
+    """Parse the case's scenario (``flexteleop.scenarios.parse_scenario``, any registered
+    kind) and run it; a divergence is an outcome, not an error."""
+    from flexteleop.scenarios import parse_scenario
 
-    scenario = parse_scenario(data, case.source, case.base_dir, kind="1dof")
+    scenario = parse_scenario(data, case.source, case.base_dir, kind=case.kind)
     try:
-        return RunOutcome("1dof", scenario, scenario.run())
+        return RunOutcome(case.kind, scenario, scenario.run())
     except SimulationDivergedError as exc:
-        return RunOutcome("1dof", scenario, None, str(exc))
-
-
-def _run_ctr(case: Case, data: dict[str, Any]) -> RunOutcome:
-    from flexteleop.onedof.scenario import parse_scenario
-
-    scenario = parse_scenario(data, case.source, case.base_dir, kind="ctr")
-    try:
-        return RunOutcome("ctr", scenario, scenario.run())
-    except SimulationDivergedError as exc:
-        return RunOutcome("ctr", scenario, None, str(exc))
+        return RunOutcome(case.kind, scenario, None, str(exc))
 
 
 #: Scenario kind -> runner ``(case, data) -> RunOutcome``. The 5-DOF robot adds "5dof".
 KIND_RUNNERS: dict[str, Callable[[Case, dict[str, Any]], RunOutcome]] = {
-    "1dof": _run_1dof,
-    "ctr": _run_ctr,
+    "1dof": _run_scenario,
+    "ctr": _run_scenario,
 }
 
 

@@ -437,12 +437,10 @@ def _check_scenario(rd: ScenarioReader, section: str, key: str | None, kind: str
                     data: Mapping[str, Any], source: str, base_dir: str | None,
                     what: str) -> None:
     """Parse ``data`` as a scenario; a failure is reported under ``[section] key``."""
-    from flexteleop.onedof.scenario import parse_scenario
+    from flexteleop.scenarios import parse_scenario
 
-    if kind not in ("1dof", "ctr"):
-        return  # a custom runner's kind: its runner checks it
     try:
-        parse_scenario(data, source, base_dir, kind=kind)  # type: ignore[call-overload]
+        parse_scenario(data, source, base_dir, kind=kind)
     except FlexTeleopError as exc:
         raise rd.fail(section, key, f"{what}: {exc}") from None
 
@@ -482,9 +480,12 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<string>",
     scen_path = Path(scen)
     if not scen_path.is_absolute() and base_dir is not None:
         scen_path = Path(base_dir) / scen
+    from flexteleop.campaigns._run import KIND_RUNNERS
+    from flexteleop.scenarios import SCENARIO_KINDS
+
     try:  # a file beside the campaign first, else a shipped scenario by name
         sdata, ssource, sbase = read_scenario_file(scen_path if scen_path.exists() else scen)
-        kind = scenario_kind(sdata, ssource)
+        kind = scenario_kind(sdata, ssource, tuple(SCENARIO_KINDS))
     except ScenarioError as exc:
         raise rd.fail("campaign", "scenario", str(exc)) from None
     sbase_s = None if sbase is None else str(Path(sbase).resolve())
@@ -495,6 +496,9 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<string>",
         mod, sep, fn = runner.partition(":")
         if not sep or not mod or not fn:
             raise rd.fail("campaign", "runner", f"must be 'module:function', got {runner!r}")
+    if runner is None and kind not in KIND_RUNNERS:
+        raise rd.fail("campaign", "scenario", f"no campaign runner for {kind!r} scenarios "
+                      f"(known: {', '.join(KIND_RUNNERS)}; or give runner = ...)")
     options = rd.table("campaign.runner_options", sec.get("runner_options", {}), None)
     if options and runner is None:
         raise rd.fail("campaign", "runner_options", "only with a custom runner")
