@@ -3,11 +3,13 @@
 How it integrates (no hand-written Runge–Kutta):
 
 * Between grid points the closed loop is linear in each contact regime, so it is
-  advanced by its **exact discretisation** (``scipy.linalg.expm``): ZOH on the digital
-  controller's forces, first-order hold on ``fh`` (see
-  :mod:`flexteleop.onedof.closed_loop` for why). The grid is the controller's
-  ticks (digital) or ``output_dt_s`` (continuous, default 1 ms). The recursion runs in a
-  cached numba kernel, so a 10 s run at 1 kHz costs well under a millisecond.
+  advanced by its **exact discretisation** (matrix exponentials,
+  :func:`flexteleop.onedof._expm.expm_small`): ZOH on the digital controller's
+  forces, first-order hold on ``fh`` (see :mod:`flexteleop.onedof.closed_loop` for
+  why). The grid is the controller's ticks (digital) or ``output_dt_s`` (continuous,
+  default 1 ms). The recursion runs in a cached numba kernel; the per-loop setup
+  (closed loop, exponentials, spectral radius) is cached per ``(spec, contact law,
+  step)``. ``flexteleop bench teleop-1dof`` times it (target: 2 ms for 10 s at 1 kHz).
 * A unilateral environment switches regime when the tip crosses the surface. The
   kernel stops at any grid interval whose end lies in another regime, and that one
   interval is integrated by ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10) with a
