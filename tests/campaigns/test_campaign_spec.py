@@ -137,12 +137,14 @@ def test_shipped_campaigns_load_and_stay_laptop_sized():
 
 
 def test_batch_size_keeps_scheduling_under_ten_percent_unless_capped():
-    from flexteleop.campaigns._execute import OVERHEAD_TARGET, _batch_size
+    from flexteleop.campaigns._execute import _SIZING_MARGIN, OVERHEAD_TARGET, _batch_size
 
+    target = OVERHEAD_TARGET / _SIZING_MARGIN  # sized with a margin below 10 %
+    assert target <= 0.1
     for t_case in (1e-4, 1e-3, 3e-2, 2.0):
         for t_task in (1e-3, 5e-3, 2e-2):
             b = _batch_size(t_case, t_task, remaining=10**7, n_workers=4)
-            assert t_task <= OVERHEAD_TARGET * b * t_case * (1 + 1e-12)
-            assert b == 1 or t_task > OVERHEAD_TARGET * (b - 1) * t_case
+            assert t_task <= target * b * t_case * (1 + 1e-12)
+            assert b == 1 or t_task > target * (b - 1) * t_case
     # a small campaign still spreads over every worker
     assert _batch_size(1e-4, 1e-2, remaining=8, n_workers=4) == 2

@@ -5,11 +5,12 @@
   per core (``threads_per_worker=1``; BLAS/OpenMP/numba threads set to 1 in the
   workers), and closed at the end.
 * **Batching.** Cases are sent in batches (:func:`~flexteleop.campaigns.run_batch`).
-  The first cases go one per task; from their compute time ``t_case`` and the measured
-  round trip of an empty task ``t_task``, the batch size is
-  ``b = ceil(t_task / (0.1 t_case))``, so scheduling costs at most 10 % of compute
-  (capped so that every worker still gets work). The estimate
-  ``n_tasks t_task / compute`` is reported as ``overhead_fraction``.
+  The first cases go one per task; from the mean compute time so far ``t_case`` and
+  the measured round trip of an empty task ``t_task``, each later batch holds
+  ``b = ceil(2 t_task / (0.1 t_case))`` cases, so scheduling costs at most 10 % of compute
+  with a factor 2 to spare
+  (capped so that every worker still gets work), with two batches per worker in flight.
+  The estimate ``n_tasks t_task / compute`` is reported as ``overhead_fraction``.
 * **Output.** Each finished batch is written at once as a part file (atomically); the
   results table is consolidated from the parts at the end (``_table``).
 * **Resume.** A case whose id (content hash) already has a row in the folder is
@@ -31,6 +32,7 @@ import math
 import os
 import statistics
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -52,6 +54,10 @@ __all__ = ["CampaignSummary", "run_campaign", "write_campaign_json"]
 
 #: Largest share of compute time that scheduling may take.
 OVERHEAD_TARGET = 0.1
+#: Batches are sized for OVERHEAD_TARGET / _SIZING_MARGIN.
+_SIZING_MARGIN = 2.0
+#: Batches kept in flight per worker once the batch size is known.
+WINDOW_PER_WORKER = 2
 #: Assumed round trip of a task when it cannot be measured, s.
 _DEFAULT_TASK_OVERHEAD_S = 0.01
 #: Environment of LocalCluster worker processes.
@@ -76,7 +82,7 @@ class CampaignSummary:
     table, csv : Path
         The results table (Parquet) and its CSV.
     batch_size : int
-        Cases per task after the first batch (0: nothing ran).
+        Largest number of cases per task (0: nothing ran).
     n_tasks : int
         Tasks submitted.
     compute_s : float
@@ -211,7 +217,9 @@ def _task_overhead(client: Any, n: int = 5) -> float:
 
 def _batch_size(t_case: float, t_task: float, remaining: int, n_workers: int) -> int:
     """Cases per task so that ``t_task <= OVERHEAD_TARGET × b × t_case`` (module doc)."""
-    b = max(1, math.ceil(t_task / (OVERHEAD_TARGET * max(t_case, 1e-9))))
+    # sized for half the target: the mean case time drifts, and the first one-case
+    # tasks and the last partial batch add tasks
+    b = max(1, math.ceil(_SIZING_MARGIN * t_task / (OVERHEAD_TARGET * max(t_case, 1e-9))))
     # every worker should get work; the overhead of a tiny campaign does not matter
     return max(1, min(b, math.ceil(remaining / n_workers)))
 
@@ -312,40 +320,46 @@ def _execute(todo: Sequence[Case], out: Path, schema: Any, scheduler: Any,
             stats["n_tasks"] += 1
             return fut
 
-        first = list(todo[:nw])
-        rest = list(todo[nw:])
-        pending = as_completed([submit([c]) for c in first])
-        sized = False
-        case_times: list[float] = []
+        # The first cases go one per task (the timing probe); after that, batches are
+        # sized from the mean compute time so far and kept WINDOW_PER_WORKER per worker
+        # in flight, so later batches follow what the cases really cost.
+        queue = deque(todo[nw:])
+        n_rest = len(queue)  # the cap "every worker gets work" is taken once, not per batch
+        n_first = min(nw, len(todo))
+        pending = as_completed([submit([c]) for c in todo[:nw]])
+        window = WINDOW_PER_WORKER * nw
+        timed = 0
         suspects: list[Case] = []
+
+        def top_up() -> None:
+            t_case = stats["compute_s"] / max(timed, 1)
+            while queue and len(batches) < window:
+                size = _batch_size(t_case, t_task, n_rest, nw)
+                stats["batch_size"] = max(stats["batch_size"], size)
+                pending.add(submit([queue.popleft() for _ in range(min(size, len(queue)))]))
+
         for fut in pending:
             batch = batches.pop(fut)
             try:
                 rows = fut.result()
             except Exception:  # KilledWorker: its worker(s) died while running it
-                fut.release()
+                rows = []
                 if len(batch) > 1:
                     for c in batch:
                         pending.add(submit([c]))
                 else:  # maybe only a bystander of a dying worker: retry alone, later
                     suspects.append(batch[0])
-                continue
             fut.release()
-            write_part(out, seq, rows, schema, tag=tag)
-            seq += 1
-            finished += len(rows)
-            for r in rows:
-                stats["compute_s"] += float(r.get("wall_time_s") or 0.0)
-                case_times.append(float(r.get("wall_time_s") or 0.0))
-            if progress is not None:
-                progress(finished, total)
-            if not sized and (len(case_times) >= len(first) or not batches):
-                sized = True
-                t_case = float(statistics.median(case_times)) if case_times else 0.0
-                b = _batch_size(t_case, t_task, len(rest), nw)
-                stats["batch_size"] = b
-                for i in range(0, len(rest), b):
-                    pending.add(submit(rest[i: i + b]))
+            if rows:
+                write_part(out, seq, rows, schema, tag=tag)
+                seq += 1
+                finished += len(rows)
+                timed += len(rows)
+                stats["compute_s"] += sum(float(r.get("wall_time_s") or 0.0) for r in rows)
+                if progress is not None:
+                    progress(finished, total)
+            if timed >= n_first or not batches:
+                top_up()
         # One at a time, with nothing else running: a case that still kills its worker
         # is the culprit, and becomes a failed row.
         for case in suspects:
