@@ -101,6 +101,24 @@ def test_max_cases_then_full_run_adds_only_the_missing(client, tmp_path):
     assert sorted(r["index"] for r in rows) == list(range(12))
 
 
+def test_a_crash_between_compaction_and_cleanup_duplicates_no_row(client, tmp_path):
+    import shutil
+
+    camp = load_campaign(_campaign_file(tmp_path))
+    out = tmp_path / "out"
+    run_campaign(camp, out, scheduler=client, max_cases=7)
+    (part,) = sorted((out / "parts").glob("part-*.parquet"))  # compacted
+    # a crash after the compacted part was written, before the old parts went: the same
+    # rows twice, and a half-written temporary file
+    shutil.copy(part, out / "parts" / "part-00000099-b.parquet")
+    (out / "parts" / ".part-00000100-b.parquet.x.tmp").write_bytes(b"PAR1 trunc")
+    s = run_campaign(camp, out, scheduler=client)
+    rows = _table(s)
+    assert (s.cases, s.done, s.skipped) == (12, 12, 7)
+    assert sorted(r["index"] for r in rows) == list(range(12))
+    assert len({r["case_id"] for r in rows}) == 12
+
+
 def test_a_case_that_raises_is_a_failed_row(client, tmp_path):
     camp = load_campaign(_campaign_file(tmp_path, {"raise_ke": 400.0}))
     s = run_campaign(camp, tmp_path / "out", scheduler=client)
