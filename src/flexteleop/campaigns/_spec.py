@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import hashlib
 import importlib.resources
 import itertools
@@ -76,7 +77,7 @@ _PLOT_KEYS = ("metric", "x", "y", "boundary", "log_x", "log_y")
 DEFAULT_SEED_KEYS: dict[str, str | None] = {"1dof": None, "ctr": "sensor.seed"}
 #: Analytic boundaries a ``[plot] boundary`` may name.
 BOUNDARIES = ("digital-stability",)
-_MAX_CASES = 10_000_000
+_MAX_CASES = 2_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,6 +119,9 @@ class Case:
         ``"module:function"`` replacing the kind's runner (see :func:`run_case`).
     runner_options : dict
         Passed to a custom runner.
+    base_digest : str
+        :func:`base_digest` of ``base`` (computed when empty); a campaign computes it
+        once for all its cases.
     """
 
     campaign: str
@@ -132,10 +136,11 @@ class Case:
     metrics: tuple[str, ...]
     runner: str | None = None
     runner_options: dict[str, Any] = dataclasses.field(default_factory=dict)
+    base_digest: str = ""
 
-    @property
+    @functools.cached_property
     def id(self) -> str:
-        """Content hash (:func:`case_id`), 16 hex digits."""
+        """Content hash (:func:`case_id`), 16 hex digits (computed once)."""
         return case_id(self)
 
     def scenario_data(self) -> dict[str, Any]:
@@ -161,6 +166,17 @@ def _canonical(obj: Any) -> Any:
     raise TypeError(f"not plain data: {obj!r}")
 
 
+def _digest(obj: Any) -> str:
+    text = json.dumps(_canonical(obj), sort_keys=True, separators=(",", ":"),
+                      allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def base_digest(base: Mapping[str, Any]) -> str:
+    """sha256 of the canonical JSON (sorted keys) of a base scenario mapping."""
+    return _digest(base)
+
+
 def case_id(case: Case) -> str:
     """Stable content hash of a case: sha256 of its canonical JSON, 16 hex digits.
 
@@ -169,14 +185,13 @@ def case_id(case: Case) -> str:
     so the same case in a reordered or extended campaign keeps its id.
     """
     content = {
-        "kind": case.kind, "base": case.base, "base_dir": case.base_dir,
+        "kind": case.kind, "base": case.base_digest or base_digest(case.base),
+        "base_dir": case.base_dir,
         "overrides": [[k, v] for k, v in case.overrides], "seed": case.seed,
         "seed_key": case.seed_key, "metrics": list(case.metrics), "runner": case.runner,
         "runner_options": case.runner_options,
     }
-    text = json.dumps(_canonical(content), sort_keys=True, separators=(",", ":"),
-                      allow_nan=False)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+    return _digest(content)[:16]
 
 
 def apply_overrides(data: Mapping[str, Any], items: Sequence[tuple[str, Any]]
@@ -262,6 +277,7 @@ class Campaign:
         else:
             points = [()]
         keys = [a.key for a in self.grid_axes] + [a.key for a in self.sample_axes]
+        digest = base_digest(self.base)
         out: list[Case] = []
         for g in grid:
             for p in points:
@@ -269,7 +285,8 @@ class Campaign:
                     out.append(Case(
                         self.name, len(out), self.kind, self.base, self.scenario_source,
                         self.base_dir, tuple(zip(keys, (*g, *p), strict=True)), seed,
-                        self.seed_key, self.metrics, self.runner, self.runner_options))
+                        self.seed_key, self.metrics, self.runner, self.runner_options,
+                        digest))
         return out
 
 
