@@ -46,19 +46,28 @@ operator = {{ type = "constant", value = 1.0 }}
 
 @pytest.fixture(scope="module")
 def client():
-    import logging
-
     import dask
-    from distributed import Client, LocalCluster
 
-    # one retry after a worker death (default 3): the always-killing case gives up sooner
+    from flexteleop.campaigns._execute import _Client
+
+    # The campaign's own LocalCluster (processes, one thread each), with one retry after
+    # a worker death (default 3) so that the always-killing case gives up sooner.
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.CRITICAL)
-    c = Client(cluster)
-    yield c
-    c.close()
-    cluster.close()
+        conn = _Client(None, 2)
+    yield conn.client
+    conn.close()
+
+
+def test_local_cluster_workers_are_single_threaded_processes(client):
+    import os
+
+    info = client.scheduler_info(n_workers=-1)["workers"]
+    assert len(info) == 2 and all(w["nthreads"] == 1 for w in info.values())
+    env = client.run(lambda: {k: os.environ.get(k) for k in
+                              ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")})
+    assert all(set(e.values()) == {"1"} for e in env.values())
+    pids = client.run(os.getpid)
+    assert os.getpid() not in pids.values() and len(set(pids.values())) == 2
 
 
 def _table(summary):
