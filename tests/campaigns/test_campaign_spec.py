@@ -148,3 +148,42 @@ def test_batch_size_keeps_scheduling_under_ten_percent_unless_capped():
             assert b == 1 or t_task > target * (b - 1) * t_case
     # a small campaign still spreads over every worker
     assert _batch_size(1e-4, 1e-2, remaining=8, n_workers=4) == 2
+
+
+def _all_metrics(kind):
+    return [m for m, spec in METRICS.items() if kind in spec.kinds]
+
+
+def test_every_1dof_metric_on_a_periodic_spring_run():
+    # a 0.5 Hz probe of a 500 N/m spring (paper Fig. 3 settings, 12 s)
+    data = _data(campaign={"metrics": _all_metrics("1dof")},
+                 fixed={"scenario.duration_s": 12.0}, axes={"environment.ke": [500.0]})
+    (row,) = [run_case(c) for c in parse_campaign(data, "t.toml").cases()]
+    assert row["status"] == "ok", row["error"]
+    assert row["stable_bool"] is True and row["stable_poles_bool"] is True
+    assert row["diverged_bool"] is False and row["spectral_radius_1"] < 1.0
+    # the force-displacement slope of -fe on q2 is the spring itself
+    assert abs(row["environment_stiffness_N_per_m"] - 500.0) < 1e-6 * 500.0
+    # closed form: kt(ke) = 1 / (1/kc1 + 1/(ke (1 + kl/kc3))), contrast kt(2ke)/kt(ke) - 1
+    kt = [1.0 / (1.0 / 5000.0 + 1.0 / (k * (1.0 + 200.0 / 300.0))) for k in (500.0, 1000.0)]
+    assert abs(row["contrast_1"] - (kt[1] / kt[0] - 1.0)) < 1e-12
+    for name in _all_metrics("1dof"):
+        v = row[name]
+        assert v is None or isinstance(v, bool | float), name
+
+
+def test_every_ctr_metric_on_a_short_press():
+    data = {"campaign": {"name": "c", "scenario": "ctr_press", "metrics": _all_metrics("ctr")},
+            "fixed": {"scenario.duration_s": 0.3, "scenario.snapshot_times_s": []},
+            "axes": {"sensor.position_noise": [0.0, 1e-5]}}
+    camp = parse_campaign(data, "c.toml")
+    rows = [run_case(c) for c in camp.cases()]
+    assert [r["seed"] for r in rows] == [0, 0]
+    for row in rows:
+        assert row["status"] == "ok", row["error"]
+        assert row["stable_bool"] is True
+        assert row["tracking_max_m"] >= row["tracking_rms_m"] >= 0.0
+        assert row["max_tip_force_N"] >= row["final_tip_force_N"] >= 0.0
+        for name in _all_metrics("ctr"):
+            v = row[name]
+            assert v is None or isinstance(v, bool | float), name

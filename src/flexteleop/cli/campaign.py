@@ -72,6 +72,9 @@ def run(file_or_name: str | None, out_dir: str | None, scheduler: str | None,
         raise click.UsageError("give a campaign file or name (or --list)")
     if out_dir is None:
         raise click.UsageError("--out DIR is required")
+    if scheduler is not None and workers is not None:
+        raise click.UsageError("--workers sizes the local cluster; with --scheduler the "
+                               "cluster's workers are used")
     from flexteleop.campaigns import run_campaign
 
     camp = load_campaign(file_or_name)
