@@ -138,8 +138,10 @@ def read_parts(out_dir: Path) -> tuple[dict[str, dict[str, Any]], list[Path]]:
 def consolidate(out_dir: Path, case_ids: Sequence[str], schema: Any) -> tuple[Path, Path, int]:
     """Write the results table of the cases ``case_ids`` (in that order) from the parts.
 
-    The parts are then compacted into one (written first, the old ones removed after),
-    keeping rows of cases not in ``case_ids`` (an edited campaign may need them again).
+    When every part holds cases of ``case_ids`` only, the parts are then compacted into
+    one (written first, the old ones removed after). Parts with other cases (those of
+    an earlier version of an edited campaign, which may be needed again) are left as
+    they are, and so are the others.
 
     Returns
     -------
@@ -158,16 +160,12 @@ def consolidate(out_dir: Path, case_ids: Sequence[str], schema: Any) -> tuple[Pa
         pq.write_table(table, tmp)
     with atomic_path(csv_path) as tmp:
         pacsv.write_csv(table, tmp)
-    if len(files) > 1:
-        seq = next_sequence(out_dir)
-        wanted_set = set(case_ids)
-        keep = wanted + [r for c, r in rows.items() if c not in wanted_set]
-        # Rows of other campaigns may not fit this schema: keep them in their own parts.
-        others = [p for p in files if not _only_cases(p, wanted_set)]
-        if not others:
-            write_part(out_dir, seq, keep, schema, tag="compact")
-            for p in files:
-                os.unlink(p)
+    wanted_set = set(case_ids)
+    if len(files) > 1 and all(_only_cases(p, wanted_set) for p in files):
+        # (rows of other cases may not fit this schema: they are never rewritten)
+        write_part(out_dir, next_sequence(out_dir), wanted, schema, tag="compact")
+        for p in files:
+            os.unlink(p)
     return pq_path, csv_path, table.num_rows
 
 
