@@ -81,6 +81,10 @@ _LAZY: dict[str, str] = {
         "flexteleop.mechanics.rod",
     ),
     **dict.fromkeys(
+        ["TubeRobot"],
+        "flexteleop.mechanics.tubes.torsional",
+    ),
+    **dict.fromkeys(
         ["PairTube", "TubePair", "JointLimits", "forward_kinematics", "inverse_kinematics",
          "backbone"],
         "flexteleop.mechanics.tubes.pair",

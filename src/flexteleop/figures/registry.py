@@ -20,6 +20,7 @@ _FIGURE_MODULES: tuple[str, ...] = (
     "flexteleop.figures.onedof_analysis",
     "flexteleop.figures.ctr_free_space",
     "flexteleop.figures.ctr_palpation",
+    "flexteleop.figures.tubes_torsion",
 )
 
 

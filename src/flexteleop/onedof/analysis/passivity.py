@@ -27,7 +27,7 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
-from flexteleop._validation import check_positive
+from flexteleop._validation import check_nonnegative, check_positive
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.twoport import twoport_admittance
 from flexteleop.onedof.linear import (
@@ -103,8 +103,11 @@ def eta_resolved(P: NDArray[np.complex128]) -> NDArray[np.bool_]:
 def llewellyn_margins(P: NDArray[np.complex128]) -> NDArray[np.float64]:
     """Three bounded margins whose signs are the three inequalities of the criterion.
 
-    ``[Re p11/|p11|, Re p22/|p22|, (2 Re p11 Re p22 − Re p12p21 − |p12p21|) /
-    (|p11||p22| + |p12p21|)]``; all ≥ 0 (up to rounding) iff conditions 2 and 3 hold.
+    ``[Re p11/|p11|, Re p22/|p22|, ≈ (η − 1)/(|η| + 1)]`` (the last computed as
+    ``(n − |p12p21|)/(|n| + |p12p21| + 10⁻⁶ |p11||p22|)``,
+    ``n = 2 Re p11 Re p22 − Re p12p21``, the floor keeping rounding in ``Re p_ii`` inside
+    the tolerance); all ≥ 0
+    (up to the tolerance :data:`ETA_TOL`) iff conditions 2 and 3 hold.
 
     Parameters
     ----------
@@ -120,7 +123,13 @@ def llewellyn_margins(P: NDArray[np.complex128]) -> NDArray[np.float64]:
     tiny = 1e-300
     g1 = p11.real / (a11 + tiny)
     g2 = p22.real / (a22 + tiny)
-    g3 = (2.0 * p11.real * p22.real - prod.real - ap) / (a11 * a22 + ap + tiny)
+    # (η − 1)/(|η| + 1): the sign of η − 1, bounded, and a tolerance on it is a
+    # tolerance on η itself (a normalisation by |p11||p22| would shrink it, and shift the
+    # band edges, wherever |p12 p21| ≪ |p11 p22|)
+    # floored at 1e-6 |p11||p22|, where rounding in Re p_ii (≈ eps |p_ii|) is far inside
+    # the tolerance
+    num = 2.0 * p11.real * p22.real - prod.real
+    g3 = (num - ap) / (np.abs(num) + ap + 1e-6 * a11 * a22 + tiny)
     return np.stack([g1, g2, g3]) + ETA_TOL
 
 
@@ -250,7 +259,7 @@ def open_port_stable(
     ev, discrete = closed_loop_eigenvalues(
         params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
         derivative=derivative, tau_d_s=tau_d_s, deflate_translation=True)
-    return bool(is_stable(ev, discrete))
+    return bool(is_stable(ev, discrete, period_s=_period(rate_hz)))
 
 
 @dataclass(frozen=True)
@@ -285,6 +294,17 @@ class AbsoluteStabilityResult:
     rate_hz : float or None
     delay_s : float
     notes : list of str
+    verdict_range_rad_s : (float, float)
+        The frequencies the verdict covers, rad/s: ``(0, inf)`` when it holds for all
+        ``ω`` (``method="exact-asymptotes+grid"``), else the grid's ends.
+    method : str
+        ``"exact-asymptotes+grid"`` (continuous, no delay, operator-form controller: the
+        exact polynomial signs of :mod:`._rational` outside their root bounds, the
+        refined grid inside) or ``"grid"`` (digital, delayed or bridged: the grid only).
+    eta_high_terms : tuple of (coef, power)
+        ``η ≈ Σ coef·ω^power`` as ``ω → ∞`` (exact method only; empty otherwise).
+    eta_minus_one_low : (coef, power) or None
+        ``η − 1 ≈ coef·ω^power`` as ``ω → 0`` (exact method only).
     """
 
     omega_rad_s: NDArray[np.float64]
@@ -304,6 +324,10 @@ class AbsoluteStabilityResult:
     rate_hz: float | None
     delay_s: float
     notes: list[str] = field(default_factory=list)
+    verdict_range_rad_s: tuple[float, float] = (0.0, math.inf)
+    method: str = "grid"
+    eta_high_terms: tuple[tuple[float, float], ...] = ()
+    eta_minus_one_low: tuple[float, float] | None = None
 
 
 def absolute_stability(
@@ -341,6 +365,24 @@ def absolute_stability(
     params = LoopSpec.check(spec).params
     controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     lo, hi = default_omega_range(rate_hz)
+    if int(n_omega) < 8:
+        raise ParameterError("n_omega", f"must be >= 8, got {n_omega}")
+    exact = None
+    user_range = omega_min is not None or omega_max is not None
+    if rate_hz is None and check_nonnegative("delay_s", delay_s) == 0.0 and not user_range:
+        from flexteleop.onedof.analysis._rational import (
+            asymptotic_verdict,
+            dyn_polynomials,
+            rational_twoport,
+        )
+
+        dyn = dyn_polynomials(params, controller, derivative, tau_d_s)
+        if dyn is not None:
+            exact = asymptotic_verdict(rational_twoport(dyn))
+            # the grid covers every sign change of the sign polynomials (root bounds)
+            lo = min(lo, 0.5 * exact.omega_lo)
+            hi = max(hi, 2.0 * exact.omega_hi)
+            n_omega = max(n_omega, int(math.ceil(100 * math.log10(hi / lo))))
     w0 = frequency_grid(omega_min or lo, omega_max or hi, n_omega)
     check_below_nyquist("omega_max", float(w0[-1]), rate_hz)
 
@@ -362,14 +404,40 @@ def absolute_stability(
         notes.append("open-port stability checked without the delay (continuous time)")
     if rate_hz is not None:
         notes.append("sampled-data approximation: D(e^jwT) with ZOH, aliasing neglected")
-    if bands and bands[0][0] <= w[0]:
-        notes.append(f"a violation band reaches the lowest frequency {w[0]:g} rad/s")
+    if exact is not None:
+        method = "exact-asymptotes+grid"
+        verdict_range = (0.0, math.inf)
+        bands = _with_asymptotes(bands, w, exact.low_ok, exact.high_ok, notes)
+        notes.append(
+            f"all frequencies: exact polynomial signs below {0.5 * exact.omega_lo:.4g} and "
+            f"above {2.0 * exact.omega_hi:.4g} rad/s (Fujiwara root bounds), refined "
+            "grid between")
+        hi_txt = " + ".join(f"{c:.4g} w^{p:g}" for c, p in exact.eta_high)
+        notes.append(f"eta -> {hi_txt} as w -> inf")
+        if exact.eta_minus_one_low is not None:
+            c, p_ = exact.eta_minus_one_low
+            notes.append(f"eta - 1 -> {c:.4g} w^{p_:g} as w -> 0")
+    else:
+        method = "grid"
+        verdict_range = (float(w[0]), float(w[-1]))
+        notes.append(f"verdict on the grid {w[0]:.4g}..{w[-1]:.4g} rad/s only "
+                     "(no exact asymptote for a digital, delayed or bridged controller, "
+                     "or a user-given range)")
+        if bands and bands[0][0] <= w[0]:
+            notes.append(f"a violation band reaches the lowest frequency {w[0]:g} rad/s")
     resolved = eta_resolved(Y)
     if np.any(resolved):
         k = int(np.argmin(np.where(resolved, eta, np.inf)))
         min_eta, w_min = float(eta[k]), float(w[k])
     else:
         min_eta, w_min = ETA_CAP, float(w[0])
+    if exact is not None and not exact.high_ok and exact.eta_high:
+        # η keeps falling above the grid: report its limit
+        lim = sum(c for c, p_ in exact.eta_high if p_ == 0.0)
+        if any(p_ > 0.0 for _, p_ in exact.eta_high):
+            lim = -math.inf
+        if lim < min_eta:
+            min_eta, w_min = float(max(lim, -ETA_CAP)), math.inf
     return AbsoluteStabilityResult(
         omega_rad_s=w, eta=eta, y11=Y[:, 0, 0], y22=Y[:, 1, 1], re_y11=re11, re_y22=re22,
         eta_resolved=resolved,
@@ -377,7 +445,36 @@ def absolute_stability(
         open_port_stable=ops, absolutely_stable=bool(ops and not bands), passive=passive,
         min_eta=min_eta, omega_min_eta_rad_s=w_min, controller=controller,
         rate_hz=rate_hz, delay_s=float(delay_s), notes=notes,
+        verdict_range_rad_s=verdict_range, method=method,
+        eta_high_terms=() if exact is None else exact.eta_high,
+        eta_minus_one_low=None if exact is None else exact.eta_minus_one_low,
     )
+
+
+def _with_asymptotes(bands: list[tuple[float, float]], w: NDArray[np.float64], low_ok: bool,
+                     high_ok: bool, notes: list[str]) -> list[tuple[float, float]]:
+    """Extend the grid's bands to 0 / ∞ by the exact signs beyond the root bounds."""
+    out = list(bands)
+    lo_end, hi_end = float(w[0]), float(w[-1])
+    if not low_ok:
+        if out and out[0][0] <= lo_end:
+            out[0] = (0.0, out[0][1])
+        else:  # rounding hid it on the grid's first points: the exact sign decides
+            out.insert(0, (0.0, lo_end))
+            notes.append("low-frequency violation from the exact sign only (below grid "
+                         "resolution)")
+    elif out and out[0][0] <= lo_end:
+        notes.append("the grid's lowest point fails by rounding; exact sign: holds below")
+    if not high_ok:
+        if out and out[-1][1] >= hi_end:
+            out[-1] = (out[-1][0], math.inf)
+        else:
+            out.append((hi_end, math.inf))
+            notes.append("high-frequency violation from the exact sign only (above grid "
+                         "resolution)")
+    elif out and out[-1][1] >= hi_end:
+        notes.append("the grid's highest point fails by rounding; exact sign: holds above")
+    return out
 
 
 def min_eta_batch(
@@ -414,3 +511,205 @@ def min_eta_batch(
     ok = np.all(llewellyn_margins(Y) >= 0.0, axis=(0, -1))
     eta = np.where(eta_resolved(Y), eta, ETA_CAP)
     return eta.min(axis=-1), ok
+
+
+#: Default bounds of the passive terminations searched by
+#: :func:`worst_passive_termination` (SI): operator mass kg, damping N·s/m, stiffness N/m
+#: on the master; environment stiffness N/m and damping N·s/m on the tip.
+TERMINATION_BOUNDS: dict[str, tuple[float, float]] = {
+    "mh": (0.0, 10.0), "bh": (0.0, 50.0), "kh": (0.0, 1e4),
+    "ke": (0.0, 1e5), "be": (0.0, 100.0),
+}
+_TERM_NAMES = ("mh", "bh", "kh", "ke", "be")
+
+
+def terminated_growth_rate(
+    spec: LoopSpec,
+    termination: Mapping[str, ArrayLike],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Largest real part of the closed-loop poles with passive terminations, batched.
+
+    The operator (mass ``mh``, damping ``bh``, stiffness ``kh`` to ground) holds the master,
+    ``fh = −mh p̈ − bh ṗ − kh p``; the environment (``ke``, ``be``) closes the tip,
+    ``fe = −ke q2 − be q̇2``. The mass and damping are added to the master's ``m``, ``c``;
+    ``kh`` closes ``fh`` on ``p`` in the continuous state space (no delay).
+
+    Parameters
+    ----------
+    spec : LoopSpec
+        A continuous-time loop (its environment, if any, is not used).
+    termination : mapping
+        ``mh, bh, kh, ke, be`` (kg, N·s/m, N/m, N/m, N·s/m; >= 0), arrays of one
+        broadcast shape ``G`` (missing names are 0).
+
+    Returns
+    -------
+    growth_rate : ndarray, shape G
+        ``max Re s``, 1/s (> 0: unstable).
+    frequency : ndarray, shape G
+        ``|Im s|`` of that pole, rad/s.
+    """
+    from flexteleop.onedof.linear import continuous_matrices
+
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, _, derivative, tau_d_s = spec.unpack()
+    if rate_hz is not None:
+        raise ParameterError("spec", "passive terminations are searched for a "
+                             "continuous-time loop (poles of the digital loop with an "
+                             "operator mass are not built here)")
+    t = {k: np.asarray(termination.get(k, 0.0), dtype=np.float64) for k in _TERM_NAMES}
+    for k, v in t.items():
+        if not np.all(np.isfinite(v)) or np.any(v < 0.0):
+            raise ParameterError(k, "a passive termination needs finite values >= 0")
+    shape = np.broadcast_shapes(*(v.shape for v in t.values()))
+    t = {k: np.broadcast_to(v, shape) for k, v in t.items()}
+    A, B, _, _ = continuous_matrices(
+        params, controller=controller, derivative=derivative, tau_d_s=tau_d_s,
+        ke=t["ke"], be=t["be"],
+        overrides={"m": params.master.m + t["mh"], "c": params.master.c + t["bh"]})
+    A = np.array(np.broadcast_to(A, (*shape, *A.shape[-2:])))
+    B = np.broadcast_to(B, (*shape, *B.shape[-2:]))
+    A[..., :, 0] -= t["kh"][..., None] * B[..., :, 0]  # fh = −kh p (state 0 is p)
+    ev = np.linalg.eigvals(A)
+    k = np.argmax(ev.real, axis=-1)
+    top = np.take_along_axis(ev, k[..., None], axis=-1)[..., 0]
+    return top.real, np.abs(top.imag)
+
+
+@dataclass(frozen=True)
+class WorstTermination:
+    """The most destabilising passive termination found by optimisation.
+
+    Attributes
+    ----------
+    termination : dict
+        ``mh`` kg, ``bh`` N·s/m, ``kh`` N/m, ``ke`` N/m, ``be`` N·s/m (all >= 0).
+    growth_rate_1_per_s : float
+        Largest real part of the closed-loop poles, 1/s.
+    frequency_rad_s : float
+        Oscillation frequency of that pole, rad/s.
+    damping_to_stabilise_Ns_per_m : float
+        Smallest operator damping ``bh`` that makes this termination stable (the other
+        parameters kept), N·s/m (``inf`` if none up to 1e6 N·s/m).
+    bounds : dict
+        Search box, SI.
+    starts : int
+        Seeded differential-evolution runs, each polished by L-BFGS-B.
+    best_per_start_1_per_s : list of float
+        Growth rate found by each start (how consistent the optimum is), 1/s.
+    controller : str
+    """
+
+    termination: dict[str, float]
+    growth_rate_1_per_s: float
+    frequency_rad_s: float
+    damping_to_stabilise_Ns_per_m: float
+    bounds: dict[str, tuple[float, float]]
+    starts: int
+    best_per_start_1_per_s: list[float]
+    controller: str
+
+
+def worst_passive_termination(
+    spec: LoopSpec,
+    *,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    n_starts: int = 4,
+    seed: int = 0,
+) -> WorstTermination:
+    """Maximise the closed-loop growth rate over passive terminations (bounded box).
+
+    The objective is :func:`terminated_growth_rate`; each of the ``n_starts`` starts is a
+    ``scipy.optimize.differential_evolution`` run (seed ``seed + i``, population
+    evaluated in one batched eigenvalue call) polished by L-BFGS-B, in the variables
+    ``x ∈ [0, 1]`` with ``value = lo + (hi − lo)(10^{3x} − 1)/999`` (zero is reachable,
+    small values are resolved). The best start is kept; the spread of the starts is
+    reported. A global optimiser gives no certificate: the growth rate found is a lower
+    bound of the worst case in the box.
+
+    Parameters
+    ----------
+    spec : LoopSpec
+        A continuous-time loop.
+    bounds : mapping, optional
+        ``name -> (lo, hi)`` for ``mh, bh, kh, ke, be`` (default
+        :data:`TERMINATION_BOUNDS`), ``0 <= lo <= hi``.
+    n_starts : int
+        Differential-evolution starts (>= 1).
+    seed : int
+        Seed of the first start.
+
+    Returns
+    -------
+    WorstTermination
+
+    Examples
+    --------
+    >>> w = worst_passive_termination(LoopSpec(controller="proposed"), n_starts=1,
+    ...                               bounds={"kh": (0.0, 0.0)})
+    >>> w.growth_rate_1_per_s > 0.05, w.termination["kh"]
+    (True, 0.0)
+    """
+    box = dict(TERMINATION_BOUNDS)
+    for k, v in (bounds or {}).items():
+        if k not in box:
+            raise ParameterError("bounds", f"unknown name {k!r}; expected {list(box)}")
+        lo_k, hi_k = float(v[0]), float(v[1])
+        if not (math.isfinite(lo_k) and math.isfinite(hi_k) and 0.0 <= lo_k <= hi_k):
+            raise ParameterError("bounds", f"{k}: need finite 0 <= lo <= hi, got {v}")
+        box[k] = (lo_k, hi_k)
+    if int(n_starts) < 1:
+        raise ParameterError("n_starts", f"must be >= 1, got {n_starts}")
+    lo = np.array([box[k][0] for k in _TERM_NAMES])
+    span = np.array([box[k][1] - box[k][0] for k in _TERM_NAMES])
+
+    def values(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        x = np.clip(x, 0.0, 1.0)
+        return lo + span * (10.0 ** (3.0 * x) - 1.0) / 999.0
+
+    def growth(x: NDArray[np.float64]) -> float:
+        v = values(np.asarray(x, dtype=np.float64))
+        g, _ = terminated_growth_rate(spec, dict(zip(_TERM_NAMES, v, strict=True)))
+        return float(g)
+
+    def growth_batch(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        v = values(np.asarray(x, dtype=np.float64).T)  # (S, 5)
+        g, _ = terminated_growth_rate(spec, dict(zip(_TERM_NAMES, v.T, strict=True)))
+        return np.asarray(g)
+
+    unit = [(0.0, 1.0)] * len(_TERM_NAMES)
+    best_x, best_g = np.zeros(5), -math.inf
+    per_start = []
+    for i in range(int(n_starts)):
+        de = scipy.optimize.differential_evolution(
+            lambda x: -growth_batch(x), unit, seed=seed + i, tol=1e-10, maxiter=300,
+            polish=False, vectorized=True, updating="deferred")
+        loc = scipy.optimize.minimize(lambda x: -growth(x), de.x, method="L-BFGS-B",
+                                      bounds=unit)
+        x_i, g_i = (loc.x, -float(loc.fun)) if -float(loc.fun) > -float(de.fun) else (
+            de.x, -float(de.fun))
+        per_start.append(g_i)
+        if g_i > best_g:
+            best_x, best_g = np.asarray(x_i), g_i
+    term = dict(zip(_TERM_NAMES, (float(v) for v in values(best_x)), strict=True))
+    g, f = terminated_growth_rate(spec, term)
+
+    def with_bh(b: float) -> float:
+        return float(terminated_growth_rate(spec, {**term, "bh": b})[0])
+
+    b_stab = math.inf
+    if float(g) > 0.0:
+        hi_b = max(1.0, 2.0 * term["bh"])
+        while with_bh(hi_b) > 0.0 and hi_b < 1e6:
+            hi_b *= 2.0
+        if with_bh(hi_b) <= 0.0:
+            b_stab = float(scipy.optimize.brentq(with_bh, term["bh"], hi_b, xtol=1e-9))
+    else:
+        b_stab = term["bh"]
+    return WorstTermination(term, float(g), float(f), b_stab, box, int(n_starts), per_start,
+                            LoopSpec.check(spec).controller_name)
+
+
+def _period(rate_hz: float | None) -> float | None:
+    """Controller period, s (None in continuous time)."""
+    return None if rate_hz is None else 1.0 / rate_hz
