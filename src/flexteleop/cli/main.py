@@ -49,6 +49,7 @@ _COMMANDS: dict[str, tuple[str, str, str]] = {
     "bench": ("flexteleop.cli.bench", "bench", "Benchmarks against reference solvers."),
     "serve": ("flexteleop.cli.serve", "serve", "Serve a scenario to a master device (UDP)."),
     "device": ("flexteleop.cli.device", "device", "Master devices: the simulated one."),
+    "campaign": ("flexteleop.cli.campaign", "campaign", "Parameter campaigns on Dask."),
 }
 
 

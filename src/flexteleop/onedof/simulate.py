@@ -3,11 +3,13 @@
 How it integrates (no hand-written Runge–Kutta):
 
 * Between grid points the closed loop is linear in each contact regime, so it is
-  advanced by its **exact discretisation** (``scipy.linalg.expm``): ZOH on the digital
-  controller's forces, first-order hold on ``fh`` (see
-  :mod:`flexteleop.onedof.closed_loop` for why). The grid is the controller's
-  ticks (digital) or ``output_dt_s`` (continuous, default 1 ms). The recursion runs in a
-  cached numba kernel, so a 10 s run at 1 kHz costs well under a millisecond.
+  advanced by its **exact discretisation** (matrix exponentials,
+  :func:`flexteleop.onedof._expm.expm_small`): ZOH on the digital controller's
+  forces, first-order hold on ``fh`` (see :mod:`flexteleop.onedof.closed_loop` for
+  why). The grid is the controller's ticks (digital) or ``output_dt_s`` (continuous,
+  default 1 ms). The recursion runs in a cached numba kernel; the per-loop setup
+  (closed loop, exponentials, spectral radius) is cached per ``(spec, contact law,
+  step)``. ``flexteleop bench teleop-1dof`` times it (target: 2 ms for 10 s at 1 kHz).
 * A unilateral environment switches regime when the tip crosses the surface. The
   kernel stops at any grid interval whose end lies in another regime, and that one
   interval is integrated by ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10) with a
@@ -23,6 +25,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +46,8 @@ from flexteleop.errors import (
 from flexteleop.files import write_csv, write_npz
 from flexteleop.onedof.closed_loop import (
     MAX_SIMULATION_RATE_HZ,
+    ContinuousClosedLoop,
+    DigitalClosedLoop,
     PiecewiseAffineMap,
     continuous_closed_loop,
     digital_closed_loop,
@@ -205,29 +210,40 @@ def _run(
     fallback: Callable[[int, NDArray[np.float64]], NDArray[np.float64]],
     progress: Progress | None,
     stride: int,
+    phi_t: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], int]:
     """Advance from ``z0`` over the grid ``t``; return every ``stride``-th state and #switches.
 
     Works chunk by chunk in a reused buffer so that long, finely sampled runs (a digital
-    controller at 100 kHz for minutes) only store the rows that are output.
+    controller at 100 kHz for minutes) only store the rows that are output; with
+    ``stride == 1`` the chunks are written straight into the output. ``phi_t`` is
+    ``pam.phi`` transposed per regime (C order), computed here when not given.
     """
     from flexteleop.onedof import _kernels  # numba is imported on first use, not with flexteleop
 
+    if phi_t is None:
+        phi_t = np.ascontiguousarray(pam.phi.transpose(0, 2, 1))
     n = t.size - 1
     out = np.empty((n // stride + 1, z0.size))
     out[0] = z0
     chunk = min(n, max(2000, min(200_000, n // 20)))
     chunk = max(stride, (chunk // stride) * stride)
-    buf = np.empty((chunk + 1, z0.size))
+    direct = stride == 1 and not _TODAYS_PATH
+    buf = out if direct else np.empty((chunk + 1, z0.size))
     k, n_switch, z_cur = 0, 0, z0
     while k < n:
         m = min(chunk, n - k)
-        buf[0] = z_cur
+        if direct:
+            buf = out[k: k + m + 1]  # row 0 is z_cur already
+        else:
+            buf[0] = z_cur
         fh_c = np.ascontiguousarray(fh[k: k + m + 1])
         j = 0
         while j < m:
-            jj, status = _kernels.run_piecewise_affine(
-                pam.phi, pam.g0, pam.g1, pam.g, fh_c, buf, j, m, Q2, DQ2,
+            kernel, maps = ((_kernels.run_piecewise_affine, pam.phi) if _TODAYS_PATH
+                            else (_kernels.run_piecewise_affine_t, phi_t))
+            jj, status = kernel(
+                maps, pam.g0, pam.g1, pam.g, fh_c, buf, j, m, Q2, DQ2,
                 law.unilateral, law.ke, law.be, law.surface, DIVERGENCE_BOUND, 6,
             )
             if status == _kernels.DIVERGED:
@@ -242,14 +258,93 @@ def _run(
                 n_switch += 1
                 jj += 1
             j = jj
-        # buffer rows 1..m whose global index k + r is a multiple of stride
-        rows = np.arange(stride - k % stride, m + 1, stride)
-        out[(k + rows) // stride] = buf[rows]
+        if not direct:
+            # buffer rows 1..m whose global index k + r is a multiple of stride
+            rows = np.arange(stride - k % stride, m + 1, stride)
+            out[(k + rows) // stride] = buf[rows]
         z_cur = buf[m].copy()
         k += m
         if progress is not None:
             progress(k / n)
     return out, n_switch
+
+
+def _rows_times(z: NDArray[np.float64], k: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``z @ k.T`` for a long ``z`` (shape (n, m)) and a small ``k`` (shape (p, m)).
+
+    ``einsum`` loops in C on the calling thread; a BLAS product of this shape wakes
+    OpenBLAS's threads, which on a loaded machine costs more than the whole run
+    (``_TODAYS_PATH`` keeps the BLAS product).
+    """
+    if _TODAYS_PATH:
+        return np.asarray(z @ k.T)
+    return np.einsum("ij,kj->ik", z, k)
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """What a run needs from its loop, independent of the operator and the duration:
+    the plant, the closed loop, its per-step maps, the controller's initial state and
+    the spectral radius of the maps. Cached per (spec, contact law, step)."""
+
+    plant: Plant1DOF
+    loop: ContinuousClosedLoop | DigitalClosedLoop
+    pam: PiecewiseAffineMap
+    xi0: NDArray[np.float64]
+    rho: float
+    phi_t: NDArray[np.float64]
+
+
+#: Setups of recent loops (``_setup``); a campaign or a benchmark repeats the same loop
+#: with other operators or durations, and the matrix exponentials are then not redone.
+_SETUP_CACHE: OrderedDict[Any, _Setup] = OrderedDict()
+_SETUP_CACHE_SIZE = 64
+#: On: the simulator as it was before the campaign speed-up (the benchmark's in-run
+#: reference, ``flexteleop.bench.onedof.todays_path``): no setup cache, the row-by-row
+#: kernel through a separate buffer. Results are the same either way.
+_TODAYS_PATH = False
+
+
+def _build_setup(spec: LoopSpec, law: ContactLaw, h: float | None) -> _Setup:
+    plant = Plant1DOF(spec.params)
+    ctrl = spec.make_controller()
+    x0 = np.zeros(6)
+    loop: ContinuousClosedLoop | DigitalClosedLoop
+    if h is not None:
+        loop = continuous_closed_loop(plant, ctrl)
+        pam = loop.discretize(law, h)
+        xi0 = np.asarray(ctrl.initial_state(measure(x0, plant.A @ x0)), dtype=np.float64)
+    else:
+        loop = digital_closed_loop(plant, ctrl)
+        pam = loop.discretize(law)
+        xi0 = loop.E @ x0
+    # A bilateral law has one regime: both maps are the same matrix.
+    maps = pam.phi[1:] if not law.unilateral else pam.phi
+    rho = max(float(np.max(np.abs(np.linalg.eigvals(phi)))) for phi in maps)
+    phi_t = np.ascontiguousarray(pam.phi.transpose(0, 2, 1))
+    for arr in (pam.phi, pam.g0, pam.g1, pam.g, xi0, phi_t):
+        arr.setflags(write=False)  # shared between runs through the cache
+    return _Setup(plant, loop, pam, xi0, rho, phi_t)
+
+
+def _setup(spec: LoopSpec, law: ContactLaw, h: float | None) -> _Setup:
+    """The (cached) setup of ``spec`` with contact law ``law`` and step ``h`` (s;
+    None: the digital controller's period)."""
+    if _TODAYS_PATH:
+        return _build_setup(spec, law, h)
+    try:
+        key = (spec, law, h)
+        hit = _SETUP_CACHE.get(key)
+    except TypeError:  # an unhashable user environment or controller: no caching
+        return _build_setup(spec, law, h)
+    if hit is not None:
+        _SETUP_CACHE.move_to_end(key)
+        return hit
+    setup = _build_setup(spec, law, h)
+    _SETUP_CACHE[key] = setup
+    if len(_SETUP_CACHE) > _SETUP_CACHE_SIZE:
+        _SETUP_CACHE.popitem(last=False)
+    return setup
 
 
 def simulate_1dof(
@@ -311,10 +406,7 @@ def simulate_1dof(
             "linear analysis (flexteleop analyze digital-stability) holds at any rate")
     law = _check_inputs(params, spec.environment, operator)
     duration = check_positive("duration_s", duration_s)
-    plant = Plant1DOF(params)
-    ctrl = spec.make_controller()
     stats = _Stats()
-    x0 = np.zeros(6)
 
     if rate_hz is None:
         h = 1e-3 if output_dt_s is None else check_positive("output_dt_s", output_dt_s)
@@ -323,12 +415,12 @@ def simulate_1dof(
             raise ParameterError("duration_s", f"shorter than one output step ({h} s)")
         check_allocation("duration_s", n + 1, 2 * len(_COLUMNS),
                          hint="shorten duration_s or raise output_dt_s")
-        cl = continuous_closed_loop(plant, ctrl)
-        pam = cl.discretize(law, h)
+        setup = _setup(spec, law, h)
+        cl, pam = setup.loop, setup.pam
+        assert isinstance(cl, ContinuousClosedLoop)
         t = np.arange(n + 1, dtype=np.float64) * np.float64(h)
         fh = np.asarray(operator(t), dtype=np.float64)
-        z0 = np.zeros(cl.Az.shape[0])
-        z0[6:] = ctrl.initial_state(measure(x0, plant.A @ x0))
+        z0 = np.concatenate([np.zeros(6), setup.xi0])
 
         def f_cont(tt: float, zz: NDArray[np.float64], fe: float, k: int) -> NDArray[np.float64]:
             fh_t = fh[k] + (fh[k + 1] - fh[k]) * (tt - t[k]) / h  # the FOH model of fh
@@ -338,11 +430,11 @@ def simulate_1dof(
             return _integrate_contact(lambda tt, zz, fe: f_cont(tt, zz, fe, k),
                                       t[k], t[k + 1], zk, law, stats)
 
-        z, n_switch = _run(pam, z0, fh, t, law, fallback, progress, 1)
+        z, n_switch = _run(pam, z0, fh, t, law, fallback, progress, 1, setup.phi_t)
         t_out, fh_out = t, fh
         x = z[:, :6]
         fe = law.force(x[:, Q2], x[:, DQ2]) + 0.0  # no negative zeros in files
-        u = z @ cl.Ku.T + np.outer(fh, cl.kuh) + np.outer(fe, cl.kue)
+        u = _rows_times(z, cl.Ku) + np.outer(fh, cl.kuh) + np.outer(fe, cl.kue)
     else:
         period = 1.0 / rate_hz
         stride = 1
@@ -356,14 +448,14 @@ def simulate_1dof(
             raise ParameterError("duration_s", f"shorter than one period ({period} s)")
         check_allocation("rate_hz", n + 1, 2 + math.ceil(2 * len(_COLUMNS) / stride),
                          hint="lower rate_hz, shorten duration_s or raise output_dt_s")
-        dcl = digital_closed_loop(plant, ctrl)
-        pam = dcl.discretize(law)
+        setup = _setup(spec, law, None)
+        dcl, pam = setup.loop, setup.pam
+        assert isinstance(dcl, DigitalClosedLoop)
         lti = dcl.controller
         t = np.arange(n + 1, dtype=np.float64) * np.float64(period)
         fh = np.asarray(operator(t), dtype=np.float64)
-        z0 = np.zeros(6 + lti.A.shape[0])
-        z0[6:] = dcl.E @ x0
-        a_p, b_p = plant.A, plant.B
+        z0 = np.concatenate([np.zeros(6), setup.xi0])
+        a_p, b_p = setup.plant.A, setup.plant.B
 
         def fallback(k: int, zk: NDArray[np.float64]) -> NDArray[np.float64]:
             u_k = dcl.Ku @ zk  # held over the period (ZOH)
@@ -377,13 +469,13 @@ def simulate_1dof(
             xi_next = lti.A @ xi_k + lti.B @ x_k[list(POSITIONS)]
             return np.concatenate([x_next, xi_next])
 
-        z, n_switch = _run(pam, z0, fh, t, law, fallback, progress, stride)
+        z, n_switch = _run(pam, z0, fh, t, law, fallback, progress, stride, setup.phi_t)
         t_out, fh_out = t[::stride], fh[::stride]
         x = z[:, :6]
         fe = law.force(x[:, Q2], x[:, DQ2]) + 0.0  # no negative zeros in files
-        u = z @ dcl.Ku.T
+        u = _rows_times(z, dcl.Ku)
 
-    rho = max(float(np.max(np.abs(np.linalg.eigvals(phi)))) for phi in pam.phi)
+    rho = setup.rho
     msg = "success"
     if rho > 1.0 + 1e-9 and not law.unilateral:
         msg = f"finished, but the closed loop is unstable (spectral radius {rho:.6g} > 1)"
