@@ -36,7 +36,6 @@ def test_a_class_names_the_controller_too() -> None:
      ({"rate_hz": 1e3, "tau_d_s": 5e-3}, "tau_d_s"),
      ({"tau_d_s": 5e-3}, "tau_d_s"),
      ({"controller": "conventional", "derivative": "filtered"}, "derivative"),
-     ({"delay_s": 1e-3}, "delay_s"),
      ({"rate_hz": 1e3, "delay_s": 1.5e-3}, "delay_s"),
      ({"rate_hz": -1.0}, "rate_hz")],
 )
@@ -66,6 +65,17 @@ def test_from_controller_reproduces_a_built_controller() -> None:
     assert (again.gains, again.rate_hz, again.delay_samples) == (ctrl.gains, 4000.0, 3)
     with pytest.raises(ParameterError, match="^kl:"):
         LoopSpec.from_controller(ctrl, params.with_overrides({"kl": 400.0}))
+
+
+def test_a_continuous_delay_is_for_the_frequency_domain_only() -> None:
+    from flexteleop.onedof import Constant, simulate_1dof
+    from flexteleop.onedof.analysis import transparency
+
+    spec = LoopSpec.from_options(delay_s=1e-3, environment=LinearSpring(500.0))
+    assert spec.delay_s == 1e-3 and not spec.is_digital
+    assert transparency(spec, n_omega=20).kt_dc_N_per_m > 0  # exact e^{-jωτ}
+    with pytest.raises(ParameterError, match="^delay_s:"):
+        simulate_1dof(spec, Constant(1.0), duration_s=1.0)
 
 
 def test_delay_conversion_is_one_function_with_one_tolerance() -> None:

@@ -242,6 +242,8 @@ def parse_1dof_scenario(data: Mapping[str, Any], source: str = "<string>",
 
 def _controller_spec(params: TeleoperatorParams, controller: str, rate: float | None,
                      delay: float, derivative: str | None, tau_d: float | None) -> LoopSpec:
+    if rate is None and delay > 0.0:  # a scenario is simulated: delays are in samples
+        raise ParameterError("delay_s", "a delay needs a digital controller (rate_hz)")
     try:
         return LoopSpec.from_options(params, controller=controller, rate_hz=rate,
                                      delay_s=delay, derivative=derivative, tau_d_s=tau_d)

@@ -91,15 +91,21 @@ class Continuous:
         How the proposed law forms ``ḟm``.
     tau_d_s : float
         Time constant of the filtered derivative, s (used only when ``"filtered"``).
+    delay_s : float
+        Master–slave communication delay, s. The frequency-domain analysis takes it
+        exactly (``e^{−jωτ}``); the time simulation and the pole analysis need a digital
+        controller for a delay and refuse it here.
     """
 
     derivative: Literal["exact", "filtered"] = "exact"
     tau_d_s: float = 1e-3
+    delay_s: float = 0.0
 
     def __post_init__(self) -> None:
         if self.derivative not in DERIVATIVES:
             raise UnknownNameError("derivative", str(self.derivative), DERIVATIVES)
         object.__setattr__(self, "tau_d_s", check_positive("tau_d_s", self.tau_d_s))
+        object.__setattr__(self, "delay_s", check_nonnegative("delay_s", self.delay_s))
 
 
 @dataclass(frozen=True)
@@ -214,19 +220,17 @@ class LoopSpec:
     ) -> LoopSpec:
         """Build from the loose options the CLI and scenario files use.
 
-        ``derivative`` and ``tau_d_s`` apply to continuous time only; ``delay_s`` to
-        digital only. Giving one where it does not apply raises :class:`ParameterError`
-        naming it (never silently ignored).
+        ``derivative`` and ``tau_d_s`` apply to continuous time only. ``delay_s`` is a
+        whole number of periods when digital; in continuous time only the
+        frequency-domain analysis takes it. Giving an option where it does not apply
+        raises :class:`ParameterError` naming it (never silently ignored).
         """
         timing: Timing
         if rate_hz is None:
-            if check_nonnegative("delay_s", delay_s) > 0.0:
-                raise ParameterError(
-                    "delay_s", "a communication delay needs a digital controller (give rate_hz)")
             if tau_d_s is not None and tau_d_s != _DEFAULT_TAU_D_S and derivative != "filtered":
                 raise ParameterError("tau_d_s", "applies only with derivative='filtered'")
             timing = Continuous(derivative or "exact",  # type: ignore[arg-type]
-                                1e-3 if tau_d_s is None else tau_d_s)
+                                1e-3 if tau_d_s is None else tau_d_s, delay_s)
         else:
             # The defaults carry no intent; any other value would be silently ignored.
             for name, value, default in (("derivative", derivative, "exact"),
@@ -299,8 +303,8 @@ class LoopSpec:
 
     @property
     def delay_s(self) -> float:
-        """Delay, s (0 in continuous time)."""
-        return self.timing.delay_s if isinstance(self.timing, Digital) else 0.0
+        """Master–slave delay, s."""
+        return self.timing.delay_s
 
     @property
     def derivative(self) -> str:
@@ -342,7 +346,17 @@ class LoopSpec:
         return spec
 
     def make_controller(self) -> ControllerBase:
-        """A fresh controller built from the spec."""
+        """A fresh controller built from the spec.
+
+        Raises
+        ------
+        ParameterError
+            A continuous-time delay: a controller object implements delays in samples.
+        """
+        if isinstance(self.timing, Continuous) and self.timing.delay_s > 0.0:
+            raise ParameterError("delay_s", "a delay in the time domain needs a digital "
+                                 "controller (give rate_hz); only the frequency-domain "
+                                 "analysis takes a continuous-time delay")
         return self.controller_class.from_params(
             self.params, rate_hz=self.rate_hz, delay_samples=self.delay_samples,
             derivative=self.derivative, tau_d_s=self.tau_d_s)
