@@ -111,6 +111,9 @@ def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
             res = sc.run(progress=cb)
         msg = f"{res.message}; {res.n_steps} steps in {res.wall_time_s:.3g} s"
         return res.to_columns(), _summary_1dof(sc, res), _png(plot_run(res, title=title)), msg
+    if hasattr(sc, "compute_outputs"):  # kinds that build their own outputs (ctr5)
+        out: tuple[Mapping[str, Any], dict[str, Any], bytes, str] = sc.compute_outputs()
+        return out
     from flexteleop.ctr.scenario import ctr_result_columns
     from flexteleop.plotting.ctr_run import plot_ctr_run
 
@@ -133,7 +136,7 @@ def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 def run(scenario_file: str, out: Path, duration_s: float | None, as_json: bool) -> None:
     """Run a scenario FILE.toml, or a shipped one by NAME (fig3, fig4, palpation: 1-DOF;
-    fig11, ctr_press: concentric tube robot)."""
+    fig11, ctr_press: concentric tube robot; ctr5: the 5-DOF robot)."""
     sc = load_scenario(scenario_file)
     if duration_s is not None:
         sc = sc.with_duration(check_positive("--duration-s", duration_s))

@@ -21,7 +21,8 @@ __all__ = ["SCENARIO_KINDS", "load_scenario", "parse_scenario", "shipped_scenari
 
 #: ``[scenario] kind`` -> ``parser(data, source, base_dir) -> scenario``.
 SCENARIO_KINDS: Registry[Callable[..., Any]] = Registry(
-    "scenario kind", ("flexteleop.onedof.scenario", "flexteleop.ctr.scenario"))
+    "scenario kind", ("flexteleop.onedof.scenario", "flexteleop.ctr.scenario",
+                      "flexteleop.ctr5.scenario"))
 
 
 def parse_scenario(data: Mapping[str, Any], source: str = "<string>",

@@ -1,0 +1,292 @@
+"""The simulated 5-DOF CTR slave: joint drives + torsional N-tube equilibrium under tissue.
+
+Joints ``θ = [α_1 … α_N, β_g1 …]`` (rad, m; the order of
+:attr:`TubeRobot.joint_names <flexteleop.mechanics.tubes.torsional.TubeRobot.joint_names>`)
+are driven by drives that apply the affine PD law of
+:class:`~flexteleop.ctr.interfaces.JointCommand`. Massless joints, as the tube-pair slave
+(:mod:`flexteleop.ctr.plant`): ``0 = τ + τ_load`` with
+``τ = −Kc3 (θ − θd) − Kc4 (θ̇ − θ̇d)`` (negative feedback, READING-NOTES item 6), i.e.
+``θ̇ = θ̇d − Kc4⁻¹ (Kc3 (θ − θd) − τ_load)``, integrated exactly over the tick
+(matrix exponential, the load held). The load is the virtual-work map of the tip force
+through the loaded Jacobian, ``τ_load = J_pᵀ fe`` (Rucker & Webster 2011, eq. (30)).
+
+The backbone is the torsional equilibrium of :mod:`flexteleop.mechanics.tubes.torsional`
+(Rucker, Jones & Webster 2010) at the current joints with the tissue force as a dead tip
+load; the contact fixed point ``f = k(x) depth(tip(f)) n`` is solved along the contact
+normal with ``scipy.optimize.brentq`` and a warm-started loop solver. The Jacobi
+stability test (can the robot snap?) runs every ``stability_every`` ticks; an unstable
+equilibrium raises :class:`~flexteleop.errors.SimulationDivergedError` (the plant would
+snap: the simulation stops rather than continue on a wrong branch).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.linalg import expm
+from scipy.optimize import brentq
+
+from flexteleop._validation import as_vector, check_positive
+from flexteleop.ctr.environment import CtrFreeSpace
+from flexteleop.ctr.interfaces import Array, Environment, JointCommand, SlaveBackbone
+from flexteleop.errors import ConvergenceError, ParameterError, SimulationDivergedError
+from flexteleop.mechanics.tubes.torsional import TubeRobot
+from flexteleop.mechanics.tubes.torsional import _kernels as K
+from flexteleop.mechanics.tubes.torsional.solver import (
+    TubeLoopSolver,
+    _sensitivity,
+    _stability,
+)
+
+__all__ = ["Ctr5Counters", "Ctr5Slave", "joint_limits", "project_joints"]
+
+
+def joint_limits(robot: TubeRobot) -> tuple[Array, Array]:
+    """Box limits of the J robot joints, ``(lo, hi)``, each shape (J,), rad and m.
+
+    Rotations are unlimited (±inf). A group translation ``β_g`` lies in
+    ``[−min L_i, 0]`` over the group's tubes; the ordering constraints between groups
+    are applied by :func:`project_joints`.
+    """
+    n = robot.n_tubes
+    lo = np.full(robot.n_joints, -np.inf)
+    hi = np.full(robot.n_joints, np.inf)
+    for k, grp in enumerate(robot.translation_groups):
+        lo[n + k] = -min(robot.tubes[i].length_m for i in grp)
+        hi[n + k] = 0.0
+    return lo, hi
+
+
+def project_joints(robot: TubeRobot, theta: Array, margin: float = 1e-4) -> tuple[Array, bool]:
+    """Move robot joints ``theta`` (J,) into the joint limits; return them and whether
+    anything moved.
+
+    Limits (``docs/tubes.md``): ``β_i <= 0``; ``β_i + L_i >= margin`` for the innermost
+    tube; ``β_inner <= β_outer``; ``β_inner + L_inner >= β_outer + L_outer``. ``margin``
+    (m) keeps the innermost tube at least that far out of the base.
+    """
+    n = robot.n_tubes
+    q = np.array(theta, dtype=np.float64)
+    L = np.array([t.length_m for t in robot.tubes])
+    beta = robot.tube_translations(q[n:])
+    b0 = beta.copy()
+    beta = np.minimum(beta, 0.0)
+    beta[0] = max(beta[0], -L[0] + margin)
+    for i in range(1, n):
+        beta[i] = max(beta[i], beta[i - 1])
+        beta[i] = min(beta[i], beta[i - 1] + L[i - 1] - L[i], 0.0)
+        beta[i] = max(beta[i], -L[i])
+    for k, grp in enumerate(robot.translation_groups):
+        q[n + k] = beta[grp[0]]
+    # grouped tubes share one value: re-derive per-tube β from the groups
+    moved = bool(np.any(np.abs(robot.tube_translations(q[n:]) - b0) > 1e-15))
+    return q, moved
+
+
+def loop_backbone(loop: TubeLoopSolver) -> SlaveBackbone:
+    """Backbone (s, positions, Bishop frames) at the loop solver's last solution, no
+    stability test (one stored pass; the same arithmetic as ``TubeSolution``)."""
+    pb = loop._pb
+    _, _, node, nn, _ = pb.run(loop._x, loop._RL0, store=True)
+    node = node[:nn][::-1]
+    RL = np.empty((3, 3))
+    K._rl(loop._x, loop._RL0, RL)
+    G = node[:, K.NODE_G:K.NODE_G + 9].reshape(-1, 3, 3)
+    R = np.einsum("ab,nbc->nac", RL, G)
+    P = node[:, K.NODE_P:K.NODE_P + 3]
+    pos = (P - P[0]) @ RL.T
+    s = node[:, K.NODE_S].copy()
+    return SlaveBackbone(s, np.ascontiguousarray(pos), np.ascontiguousarray(R))
+
+
+def loop_sensitivity(loop: TubeLoopSolver) -> tuple[Array, Array]:
+    """Loaded Jacobian in the robot joints (6, J) and compliance (6, 6) at the loop
+    solver's last solution (implicit-function theorem, ``TubeSolution.jacobian``)."""
+    jac, comp = _sensitivity(loop._pb, loop._x, loop._RL0)
+    return jac @ loop.robot.joint_jacobian_matrix(), comp
+
+
+def loop_stability(loop: TubeLoopSolver) -> tuple[bool, float]:
+    """Jacobi verdict and stability margin (smallest conjugate-point determinant, 1 at
+    the tip, <= 0 unstable) at the loop solver's last solution (``TubeSolution``)."""
+    stable, margin, _, _ = _stability(loop._pb, loop._x, loop._RL0)
+    return bool(stable), float(margin) if math.isfinite(margin) else -1.0
+
+
+@dataclass
+class Ctr5Counters:
+    """Plant event counts."""
+
+    contact_solves: int = 0
+    hard_stops: int = 0
+    stability_checks: int = 0
+
+
+class Ctr5Slave:
+    """Simulated N-tube slave (implements :class:`~flexteleop.ctr.interfaces.Slave` with
+    J joints).
+
+    Parameters
+    ----------
+    robot : TubeRobot
+        The real robot (tubes, torsional stiffness, translation groups).
+    joints : array_like, shape (J,)
+        Initial robot joints ``[α_1 … α_N, β_g …]``, rad and m.
+    environment : Environment
+        Tissue model (default free space).
+    joint_load : bool
+        Feed the tip force back to the joints, ``τ_load = J_pᵀ fe``.
+    stability_every : int
+        Run the Jacobi stability test every this many ticks (0: never).
+    """
+
+    def __init__(self, robot: TubeRobot, joints: ArrayLike, *,
+                 environment: Environment | None = None, joint_load: bool = True,
+                 stability_every: int = 50) -> None:
+        self.robot = robot
+        self.n_joints = robot.n_joints
+        self.environment: Environment = environment if environment is not None else CtrFreeSpace()
+        self.joint_load = bool(joint_load)
+        if int(stability_every) < 0:
+            raise ParameterError("stability_every", "must be >= 0")
+        self.stability_every = int(stability_every)
+        th = as_vector("joints", joints, self.n_joints)
+        self._theta, moved = project_joints(robot, th)
+        if moved:
+            raise ParameterError("joints", f"{th.tolist()} is outside the joint limits")
+        self._theta_dot = np.zeros(self.n_joints)
+        self._t = 0.0
+        self._ticks = 0
+        self._force = np.zeros(3)
+        self.counters = Ctr5Counters()
+        self.stable = True
+        self.stability_margin = 1.0
+        self._loop = robot.solver()
+        self._expm_cache: dict[tuple[float, bytes], Array] = {}
+        self._solve()
+        self._check_stability()
+
+    # -- Slave protocol -----------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+        return self._t
+
+    def backbone(self) -> SlaveBackbone:
+        """Current backbone (ground truth for the sensor)."""
+        return self._backbone
+
+    def joint_positions(self) -> Array:
+        """Joint encoders, shape (J,), rad and m."""
+        return self._theta.copy()
+
+    def tip_force(self) -> Array:
+        """Force of the tissue on the tip, shape (3,), N, base frame."""
+        return self._force.copy()
+
+    def advance(self, command: JointCommand, dt: float) -> None:
+        """Hold ``command`` for ``dt`` s: integrate the joints exactly, re-solve the tubes.
+
+        Raises
+        ------
+        SimulationDivergedError
+            Non-finite state, no equilibrium under the contact force, or an unstable
+            (snapping) equilibrium at a stability check; carries the time.
+        """
+        dt = check_positive("dt", dt)
+        tau = self._load()
+        d = np.asarray(command.damping, dtype=np.float64)
+        k = np.asarray(command.stiffness, dtype=np.float64)
+        try:
+            dinv = np.linalg.inv(d)
+        except np.linalg.LinAlgError:
+            raise ParameterError("damping", "joint damping (Kc4) must be invertible") from None
+        a = -dinv @ k
+        b = dinv @ (k @ command.theta_d + d @ command.theta_dot_d + tau)
+        n = self.n_joints
+        key = (dt, a.tobytes())
+        phi = self._expm_cache.get(key)
+        if phi is None:
+            aug = np.zeros((2 * n, 2 * n))
+            aug[:n, :n] = a
+            aug[:n, n:] = np.eye(n)
+            phi = expm(aug * dt)
+            if len(self._expm_cache) > 64:
+                self._expm_cache.clear()
+            self._expm_cache[key] = phi
+        self._theta = phi[:n, :n] @ self._theta + phi[:n, n:] @ b
+        self._theta_dot = a @ self._theta + b
+        self._t += dt
+        self._ticks += 1
+        if not np.all(np.isfinite(self._theta)):
+            raise SimulationDivergedError("slave joint state became non-finite", self._t)
+        self._theta, moved = project_joints(self.robot, self._theta)
+        if moved:
+            self.counters.hard_stops += 1
+        self._solve()
+        if self.stability_every and self._ticks % self.stability_every == 0:
+            self._check_stability()
+
+    # -- internals ----------------------------------------------------------------------
+    def _beta(self) -> Array:
+        return self.robot.tube_translations(self._theta[self.robot.n_tubes:])
+
+    def _tip(self, force: Array) -> Array:
+        try:
+            return self._loop.solve(self._theta[: self.robot.n_tubes], self._beta(), force)
+        except ConvergenceError as exc:
+            raise SimulationDivergedError(
+                f"slave tubes have no equilibrium under tip force {np.round(force, 6)} N "
+                f"({exc})", self._t) from exc
+
+    def _load(self) -> Array:
+        if not self.joint_load or not np.any(self._force):
+            return np.zeros(self.n_joints)
+        jac, _ = loop_sensitivity(self._loop)
+        return jac[:3].T @ self._force
+
+    def _solve(self) -> None:
+        env = self.environment
+        zero = np.zeros(3)
+        c0 = env.contact(self._tip(zero))
+        if c0.depth <= 0.0:
+            self._force = zero
+            self._backbone = loop_backbone(self._loop)
+            return
+        self.counters.contact_solves += 1
+        normal = np.asarray(c0.normal, dtype=np.float64)
+        lam = 0.0
+        for _ in range(20):
+            def g(lam_: float, n: Array = normal) -> float:
+                c = env.contact(self._tip(lam_ * n))
+                return lam_ - c.stiffness * c.depth
+
+            hi = max(c0.stiffness * c0.depth, 1e-12)
+            tries = 0
+            while g(hi) < 0.0:
+                hi *= 2.0
+                tries += 1
+                if tries > 30:
+                    raise SimulationDivergedError("contact force fixed point has no bracket",
+                                                  self._t)
+            lam = float(brentq(g, 0.0, hi, xtol=1e-13, rtol=1e-12))
+            n_new = np.asarray(env.contact(self._tip(lam * normal)).normal, dtype=np.float64)
+            if float(np.linalg.norm(n_new - normal)) < 1e-10:
+                break
+            normal = n_new
+        else:
+            raise SimulationDivergedError("contact normal iteration did not converge", self._t)
+        self._force = lam * normal
+        self._tip(self._force)
+        self._backbone = loop_backbone(self._loop)
+
+    def _check_stability(self) -> None:
+        self.counters.stability_checks += 1
+        self.stable, self.stability_margin = loop_stability(self._loop)
+        if not self.stable:
+            raise SimulationDivergedError(
+                f"the slave reached an unstable equilibrium (stability margin "
+                f"{self.stability_margin:.3g}): it would snap", self._t)

@@ -1,0 +1,237 @@
+"""The ``"ctr5"`` scenario kind: a 5-DOF CTR teleoperation run described in TOML.
+
+``flexteleop run ctr5`` runs the shipped ``scenarios/ctr5.toml``. Sections:
+
+* ``[scenario]`` kind = "ctr5", name, description, duration_s, settling_fraction;
+* ``[robot]`` name (a shipped robot, e.g. "fig5") or file; ``joints`` (J values);
+* ``[controller]`` name ("proposed" or "conventional"), rate_hz, kc1 (3), kc2 (3),
+  kc3 (J), kc4 (J);
+* ``[sensor]`` n_stations, position_noise, encoder_noise, seed;
+* ``[master]`` type = "step_circle": step (3, m), radius_m, frequency_hz, tilt_rad,
+  t_circle_s, periods;
+* ``[environment]`` type = "free" or "plane" (point, normal, stiffness).
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from flexteleop.ctr.environment import CtrFreeSpace, PlaneTissue
+from flexteleop.ctr.interfaces import Array, Environment
+from flexteleop.ctr.master import PositionSourceMaster
+from flexteleop.ctr.simulate import settling_time
+from flexteleop.ctr5.master import step_circle_trajectory
+from flexteleop.ctr5.simulate import Ctr5SimulationResult, simulate_ctr5_teleop
+from flexteleop.errors import FlexTeleopError
+from flexteleop.mechanics.tubes.torsional import TubeRobot
+from flexteleop.scenarios import SCENARIO_KINDS
+from flexteleop.scenarios._reader import ScenarioReader, scenario_kind
+
+__all__ = ["Ctr5Scenario", "ctr5_metrics", "parse_ctr5_scenario"]
+
+
+@dataclass(frozen=True)
+class Ctr5Scenario:
+    """A parsed ctr5 scenario (see the module docstring); :meth:`run` simulates it."""
+
+    name: str
+    description: str
+    source: str
+    robot_name: str
+    joints: tuple[float, ...]
+    controller: str
+    rate_hz: float
+    gains: dict[str, tuple[float, ...]]
+    sensor: dict[str, Any]
+    master: dict[str, Any]
+    environment: dict[str, Any]
+    duration_s: float
+    settling_fraction: float
+    kind: str = "ctr5"
+
+    def with_duration(self, duration_s: float) -> Ctr5Scenario:
+        """The same scenario with another duration (s)."""
+        return replace(self, duration_s=float(duration_s))
+
+    def build(self) -> tuple[Any, Any, Any, Any]:
+        """(slave, sensor, master, controller)."""
+        from flexteleop.ctr5.controllers import (
+            Ctr5Conventional,
+            Ctr5Gains,
+            Ctr5PositionExchange,
+        )
+        from flexteleop.ctr5.plant import Ctr5Slave
+        from flexteleop.ctr5.sensor import TubeShapeSensor
+
+        robot = TubeRobot.from_toml(self.robot_name)
+        env: Environment
+        e = self.environment
+        if e["type"] == "plane":
+            env = PlaneTissue(e["point"], e["normal"], e["stiffness"])
+        else:
+            env = CtrFreeSpace()
+        slave = Ctr5Slave(robot, self.joints, environment=env)
+        sensor = TubeShapeSensor(**self.sensor)
+        q0 = slave.backbone().positions[-1].copy()
+        m = self.master
+        traj = step_circle_trajectory(q0, m["step"], radius_m=m["radius_m"],
+                                      frequency_hz=m["frequency_hz"], tilt_rad=m["tilt_rad"],
+                                      t_circle_s=m["t_circle_s"], periods=m["periods"])
+        master = PositionSourceMaster(traj)
+        g = self.gains
+        if self.controller == "conventional":
+            base = Ctr5Gains.conventional(robot.n_joints, robot.n_tubes)
+            gains = Ctr5Gains(g.get("kc1", base.kc1), g.get("kc2", base.kc2),
+                              g.get("kc3", base.kc3), g.get("kc4", base.kc4))
+            ctrl: Any = Ctr5Conventional(robot, gains, rate_hz=self.rate_hz)
+        else:
+            base = Ctr5Gains()
+            gains = Ctr5Gains(g.get("kc1", base.kc1), g.get("kc2", base.kc2),
+                              g.get("kc3", base.kc3), g.get("kc4", base.kc4))
+            ctrl = Ctr5PositionExchange(robot, gains, rate_hz=self.rate_hz)
+        return slave, sensor, master, ctrl
+
+    def run(self, progress: Callable[[float], object] | None = None) -> Ctr5SimulationResult:
+        """Simulate the scenario."""
+        slave, sensor, master, ctrl = self.build()
+
+        def cb(done: int, total: int) -> None:
+            if progress is not None:
+                progress(done / total)
+
+        return simulate_ctr5_teleop(slave, sensor, master, ctrl, self.duration_s, progress=cb)
+
+    def compute_outputs(self) -> tuple[dict[str, Array], dict[str, Any], bytes, str]:
+        """(columns, summary, png bytes, message) for ``flexteleop run``; writes nothing."""
+        from flexteleop.plotting.ctr5 import plot_ctr5_tracking
+
+        t0 = time.perf_counter()
+        res = self.run()
+        wall = time.perf_counter() - t0
+        summary: dict[str, Any] = {
+            "scenario": self.name, "kind": "ctr5", "description": self.description,
+            "source": self.source, "robot": self.robot_name, "controller": self.controller,
+            "rate_hz": self.rate_hz, "duration_s": float(res.t[-1]),
+            "n_ticks": int(res.t.size), "wall_time_s": wall, "message": res.message,
+            "counters": res.counters, "initial_joints": list(self.joints),
+            **ctr5_metrics(res, self.master["t_circle_s"], self.settling_fraction),
+        }
+        fig = plot_ctr5_tracking(res, title=f"{self.name}: {self.description}")
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        return res.to_columns(), summary, buf.getvalue(), f"{res.message}; {wall:.3g} s"
+
+
+def ctr5_metrics(res: Ctr5SimulationResult, t_circle_s: float,
+                 settling_fraction: float = 0.02) -> dict[str, Any]:
+    """Tracking numbers of a step-then-circle run.
+
+    ``settling_time_s``: first time after which ``|p − q|`` stays within
+    ``settling_fraction`` of the step size until the circle starts (None if never);
+    ``rms_tracking_error_m`` / ``max_tracking_error_m`` over the circle phase
+    ``t >= t_circle_s``; ``final_tip_error_m`` at the last tick; ``step_error_m`` at
+    the last tick before the circle.
+    """
+    e = res.tip_error
+    t = res.t
+    step = float(np.linalg.norm(res.master_position[0] - res.tip_position[0]))
+    band = max(settling_fraction * step, 1e-12)
+    pre = t < t_circle_s - 1e-12
+    ts = settling_time(t[pre], e[pre], 0.0, band) if pre.sum() > 1 else math.inf
+    circ = ~pre
+    return {
+        "step_m": step,
+        "settling_band_m": band,
+        "settling_time_s": float(ts) if math.isfinite(ts) else None,
+        "step_error_m": float(e[pre][-1]) if pre.any() else None,
+        "rms_tracking_error_m": float(np.sqrt(np.mean(e[circ] ** 2))) if circ.any() else None,
+        "max_tracking_error_m": float(e[circ].max()) if circ.any() else None,
+        "final_tip_error_m": float(e[-1]),
+        "saturated_ticks": int(res.saturated.sum()),
+        "unstable_limited_ticks": int(res.unstable_limited.sum()),
+    }
+
+
+_SECTIONS = ("scenario", "robot", "controller", "sensor", "master", "environment")
+
+
+def parse_ctr5_scenario(data: Mapping[str, Any], source: str = "<string>",
+                        base_dir: str | os.PathLike[str] | None = None) -> Ctr5Scenario:
+    """Validate a parsed ``kind = "ctr5"`` mapping.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file, section and key.
+    """
+    rd = ScenarioReader(source, data)
+    rd.check_sections(_SECTIONS, ("scenario", "robot", "master"))
+    if scenario_kind(data, source) != "ctr5":
+        raise rd.fail("scenario", "kind", 'must be "ctr5"')
+    header, extra = rd.header(("settling_fraction",))
+    frac = rd.positive("scenario", "settling_fraction", extra.get("settling_fraction", 0.02))
+    rob = rd.section("robot", ("name", "joints"))
+    rname = rd.string("robot", "name", rd.required("robot", rob, "name"))
+    if base_dir is not None and rname.endswith(".toml") and not os.path.isabs(rname):
+        rname = os.path.join(os.fspath(base_dir), rname)
+    try:
+        robot = TubeRobot.from_toml(rname)
+    except FlexTeleopError as exc:
+        raise rd.fail("robot", "name", str(exc)) from None
+    joints = rd.vector("robot", "joints", rd.required("robot", rob, "joints"), robot.n_joints)
+    from flexteleop.ctr5.plant import project_joints
+
+    _, moved = project_joints(robot, np.asarray(joints, dtype=np.float64))
+    if moved:
+        raise rd.fail("robot", "joints", f"{list(joints)} is outside the joint limits")
+    ctl = rd.section("controller", ("name", "rate_hz", "kc1", "kc2", "kc3", "kc4"))
+    cname = rd.string("controller", "name", ctl.get("name", "proposed"),
+                      ("proposed", "conventional"))
+    rate = rd.positive("controller", "rate_hz", ctl.get("rate_hz", 1000.0))
+    gains: dict[str, tuple[float, ...]] = {}
+    for key, n in (("kc1", 3), ("kc2", 3), ("kc3", robot.n_joints), ("kc4", robot.n_joints)):
+        if key in ctl:
+            v = rd.vector("controller", key, ctl[key], n)
+            if any(x < 0 or (x == 0 and key != "kc2") for x in v):
+                raise rd.fail("controller", key, "must be > 0 (kc2 >= 0)")
+            gains[key] = tuple(float(x) for x in v)
+    sen = rd.section("sensor", ("n_stations", "position_noise", "encoder_noise", "seed"))
+    sensor = {"n_stations": rd.integer("sensor", "n_stations", sen.get("n_stations", 11), 2),
+              "position_noise": rd.nonnegative("sensor", "position_noise",
+                                                sen.get("position_noise", 0.0)),
+              "encoder_noise": rd.nonnegative("sensor", "encoder_noise",
+                                               sen.get("encoder_noise", 0.0)),
+              "seed": rd.integer("sensor", "seed", sen.get("seed", 0), 0)}
+    ms = rd.section("master", ("type", "step", "radius_m", "frequency_hz", "tilt_rad",
+                               "t_circle_s", "periods"))
+    rd.string("master", "type", ms.get("type", "step_circle"), ("step_circle",))
+    master = {"step": rd.vector("master", "step", rd.required("master", ms, "step"), 3),
+              "radius_m": rd.nonnegative("master", "radius_m", ms.get("radius_m", 0.0)),
+              "frequency_hz": rd.positive("master", "frequency_hz", ms.get("frequency_hz", 0.5)),
+              "tilt_rad": rd.number("master", "tilt_rad", ms.get("tilt_rad", 0.0)),
+              "t_circle_s": rd.nonnegative("master", "t_circle_s", ms.get("t_circle_s", 0.0)),
+              "periods": rd.nonnegative("master", "periods", ms.get("periods", 1.0))}
+    env = rd.section("environment", ("type", "point", "normal", "stiffness"))
+    etype = rd.string("environment", "type", env.get("type", "free"), ("free", "plane"))
+    environment: dict[str, Any] = {"type": etype}
+    if etype == "plane":
+        environment["point"] = rd.vector("environment", "point",
+                                         rd.required("environment", env, "point"), 3)
+        environment["normal"] = rd.vector("environment", "normal",
+                                          rd.required("environment", env, "normal"), 3)
+        environment["stiffness"] = rd.positive("environment", "stiffness",
+                                               env.get("stiffness", 50.0))
+    return Ctr5Scenario(header.name, header.description, source, rname,
+                        tuple(float(x) for x in joints), cname, rate, gains, sensor, master,
+                        environment, header.duration_s, frac)
+
+
+SCENARIO_KINDS.add("ctr5", parse_ctr5_scenario)

@@ -1,0 +1,186 @@
+"""Simulation of the ctr5 teleoperator through the one fixed-rate loop.
+
+:func:`simulate_ctr5_teleop` runs :func:`flexteleop.runtime.run_loop` on a
+:class:`~flexteleop.runtime.clock.SimulatedClock`, as :func:`flexteleop.ctr.simulate_ctr_teleop`
+does for the tube pair; :class:`Ctr5Recorder` stores J joints per tick.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flexteleop._validation import check_positive
+from flexteleop.core.interfaces import MasterReading
+from flexteleop.ctr.interfaces import Array, Master, ShapeReading, ShapeSensor, Slave
+from flexteleop.ctr.simulate import _Stamped
+from flexteleop.errors import SimulationDivergedError
+from flexteleop.files import write_csv
+from flexteleop.runtime.clock import SimulatedClock
+from flexteleop.runtime.loop import run_loop
+
+__all__ = ["Ctr5Recorder", "Ctr5SimulationResult", "simulate_ctr5_teleop"]
+
+
+@dataclass(frozen=True)
+class Ctr5SimulationResult:
+    """Time series of a ctr5 run (time first).
+
+    Attributes
+    ----------
+    t : (n,) s
+    master_position, tip_position, measured_tip, q_desired : (n, 3) m
+    joints, theta_d : (n, J) rad and m
+    master_force, tip_force : (n, 3) N
+    saturated, unstable_limited : (n,) bool
+    stability_margin : (n,) last controller margin (nan before the first check)
+    joint_names : list of str
+    counters : dict
+    message : str
+    """
+
+    t: Array
+    master_position: Array
+    tip_position: Array
+    measured_tip: Array
+    q_desired: Array
+    joints: Array
+    theta_d: Array
+    master_force: Array
+    tip_force: Array
+    saturated: Array
+    unstable_limited: Array
+    stability_margin: Array
+    joint_names: list[str]
+    counters: dict[str, int]
+    message: str
+
+    @property
+    def tip_error(self) -> Array:
+        """``|p − q|`` per tick, (n,), m."""
+        return np.linalg.norm(self.master_position - self.tip_position, axis=1)
+
+    def to_columns(self) -> dict[str, Array]:
+        """Unit-suffixed columns, each (n,)."""
+        cols: dict[str, Array] = {"t_s": self.t}
+        for sym, arr, unit in (("p", self.master_position, "m"), ("q", self.tip_position, "m"),
+                               ("qm", self.measured_tip, "m"), ("qd", self.q_desired, "m"),
+                               ("fs", self.master_force, "N"), ("fe", self.tip_force, "N")):
+            for i, ax in enumerate("xyz"):
+                cols[f"{sym}_{ax}_{unit}"] = arr[:, i]
+        for j, name in enumerate(self.joint_names):
+            unit = "rad" if name.startswith("alpha") else "m"
+            cols[f"{name}_{unit}"] = self.joints[:, j]
+            cols[f"{name}_d_{unit}"] = self.theta_d[:, j]
+        cols["tip_error_m"] = self.tip_error
+        cols["saturated_bool"] = self.saturated.astype(np.float64)
+        cols["unstable_limited_bool"] = self.unstable_limited.astype(np.float64)
+        return cols
+
+    def save_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Write :meth:`to_columns` atomically."""
+        return write_csv(path, self.to_columns())
+
+
+class Ctr5Recorder:
+    """Preallocated per-tick recorder (a loop Recorder) with a divergence guard.
+
+    Parameters
+    ----------
+    n_ticks : int
+    n_joints : int
+    divergence_bound : float
+        Raise :class:`SimulationDivergedError` if ``|q| > bound`` (m) or
+        ``|fs| > 1e3·bound`` (N) or a signal is not finite.
+    """
+
+    def __init__(self, n_ticks: int, n_joints: int, divergence_bound: float = 1.0) -> None:
+        self.v3 = {k: np.zeros((n_ticks, 3)) for k in ("p", "q", "qm", "qd", "fs", "fe")}
+        self.th = np.zeros((n_ticks, n_joints))
+        self.thd = np.zeros((n_ticks, n_joints))
+        self.sat = np.zeros(n_ticks, dtype=bool)
+        self.lim = np.zeros(n_ticks, dtype=bool)
+        self.margin = np.full(n_ticks, np.nan)
+        self.bound = float(divergence_bound)
+
+    def record(self, k: int, t: float, master: MasterReading, reading: ShapeReading,
+               command: Any, plant: Slave) -> None:
+        """Row ``k``."""
+        v = self.v3
+        v["p"][k] = master.position
+        v["q"][k] = plant.backbone().positions[-1]
+        v["qm"][k] = reading.tip
+        v["qd"][k] = command.q_desired
+        v["fs"][k] = command.master_force
+        tf = getattr(plant, "tip_force", None)
+        v["fe"][k] = tf() if tf is not None else 0.0
+        self.th[k] = plant.joint_positions()
+        self.thd[k] = command.joints.theta_d
+        self.sat[k] = command.saturated
+        self.lim[k] = bool(getattr(command, "unstable_limited", False))
+        self.margin[k] = float(getattr(command, "stability_margin", np.nan))
+        if not (all(np.all(np.isfinite(a[k])) for a in v.values())
+                and np.all(np.isfinite(self.th[k]))):
+            raise SimulationDivergedError("non-finite signal in the ctr5 teleoperator", t)
+        qn = float(np.linalg.norm(v["q"][k]))
+        fn = float(np.linalg.norm(v["fs"][k]))
+        if qn > self.bound or fn > 1e3 * self.bound:
+            raise SimulationDivergedError(
+                f"ctr5 teleoperator left its bounded region (|q| = {qn:.3g} m, "
+                f"|fs| = {fn:.3g} N)", t)
+
+
+def simulate_ctr5_teleop(slave: Slave, sensor: ShapeSensor, master: Master, controller: Any,
+                         duration: float, *, divergence_bound: float = 1.0,
+                         progress: Callable[[int, int], None] | None = None
+                         ) -> Ctr5SimulationResult:
+    """Run the ctr5 teleoperator for ``duration`` s at ``controller.rate_hz``.
+
+    Parameters
+    ----------
+    slave : Slave
+        e.g. :class:`~flexteleop.ctr5.plant.Ctr5Slave`.
+    sensor : ShapeSensor
+        e.g. :class:`~flexteleop.ctr5.sensor.TubeShapeSensor`.
+    master : Master
+    controller : a ctr5 controller (``rate_hz``, ``reset``, ``step``).
+    duration : float
+        s.
+    divergence_bound : float
+        See :class:`Ctr5Recorder`.
+    progress : callable, optional
+        ``progress(done, total)``.
+
+    Raises
+    ------
+    SimulationDivergedError
+        Unbounded or non-finite run, or the plant snapped (with the time).
+    """
+    duration = check_positive("duration", duration)
+    h = 1.0 / check_positive("rate_hz", controller.rate_hz)
+    n = int(round(duration / h)) + 1
+    nj = int(np.asarray(slave.joint_positions()).size)
+    rec = Ctr5Recorder(n, nj, divergence_bound)
+    clock = SimulatedClock(h)
+    loop = run_loop(master=_Stamped(master, clock), sensor=_Stamped(sensor, clock),
+                    plant=slave, controller=controller, clock=clock, n_ticks=n,
+                    recorder=rec, progress=progress)
+    counters: dict[str, int] = {}
+    for part in (controller, slave):
+        cnt = getattr(part, "counters", None)
+        if cnt is not None:
+            counters.update({f"{k}": int(val) for k, val in vars(cnt).items()})
+    names = list(getattr(getattr(slave, "robot", None), "joint_names",
+                         [f"joint_{j + 1}" for j in range(nj)]))
+    err = np.linalg.norm(rec.v3["p"][-1] - rec.v3["q"][-1])
+    msg = (f"{n} ticks at {1.0 / h:g} Hz; saturated {int(rec.sat.sum())} ticks; "
+           f"final |p - q| = {err:.3g} m")
+    v = rec.v3
+    return Ctr5SimulationResult(loop.t_s, v["p"], v["q"], v["qm"], v["qd"], rec.th, rec.thd,
+                                v["fs"], v["fe"], rec.sat, rec.lim, rec.margin, names,
+                                counters, msg)

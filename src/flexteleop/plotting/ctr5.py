@@ -1,0 +1,91 @@
+"""Drawing of the ctr5 figures (matplotlib, object-oriented API only)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["plot_ctr5_stability", "plot_ctr5_tracking", "plot_torsion_cost"]
+
+
+def plot_ctr5_tracking(res: Any, title: str = "") -> Any:
+    """Tip vs master in 3-D, per-axis traces and the tip error of a ctr5 run."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(12.0, 4.2), layout="constrained")
+    ax3 = fig.add_subplot(1, 3, 1, projection="3d")
+    p, q = res.master_position * 1e3, res.tip_position * 1e3
+    ax3.plot(p[:, 0], p[:, 1], p[:, 2], "k--", lw=1, label="master p")
+    ax3.plot(q[:, 0], q[:, 1], q[:, 2], "C0", lw=1.2, label="tip q")
+    ax3.set_xlabel("x (mm)")
+    ax3.set_ylabel("y (mm)")
+    ax3.set_zlabel("z (mm)")
+    ax3.legend(fontsize=8)
+    ax = fig.add_subplot(1, 3, 2)
+    for i, axn in enumerate("xyz"):
+        ax.plot(res.t, p[:, i], f"C{i}--", lw=1)
+        ax.plot(res.t, q[:, i], f"C{i}", lw=1.2, label=f"{axn}")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("position (mm); dashed: master")
+    ax.legend(fontsize=8)
+    ax = fig.add_subplot(1, 3, 3)
+    ax.semilogy(res.t, np.maximum(res.tip_error, 1e-9) * 1e3)
+    ax.axhline(0.1, color="r", lw=0.8, ls=":", label="0.1 mm")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("|p - q| (mm)")
+    ax.legend(fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def plot_ctr5_stability(map_: Any, checks: Any, title: str = "") -> Any:
+    """Spectral radius over (Kc1 scale, rate) in free space and against tissue, with the
+    simulation checks marked (o stable, x unstable)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11.0, 4.2), layout="constrained")
+    for k, (key, label) in enumerate((("rho_free", "free space"), ("rho_tissue", "tissue"))):
+        ax = fig.add_subplot(1, 2, k + 1)
+        rho = map_[key]
+        cs = ax.contourf(map_["rate_hz"], map_["scale"], rho, levels=np.linspace(0, 2, 21),
+                         extend="max", cmap="viridis")
+        ax.contour(map_["rate_hz"], map_["scale"], rho, levels=[1.0], colors="r")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("controller rate (Hz)")
+        ax.set_ylabel("Kc1 / diag(8, 8, 80) N/m")
+        ax.set_title(f"max spectral radius, {label} (red: 1)", fontsize=9)
+        for c in checks:
+            if c["environment"] == key.split("_")[1]:
+                ax.plot(c["rate_hz"], c["scale"], "wo" if c["sim_stable"] else "rx", ms=7)
+        fig.colorbar(cs, ax=ax)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def plot_torsion_cost(tab: Any, title: str = "") -> Any:
+    """Torsion-cost study: error of the torsion-free controller vs transmission length and
+    relative rotation."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(12.0, 4.2), layout="constrained")
+    x = tab["transmission_m"] * 1e3
+    for k, (key, lab) in enumerate((("force_ratio_error_rigid_1", "force-ratio error"),
+                                    ("tracking_error_rigid_m", "static tip error (m)"),
+                                    ("rho_rigid_1", "spectral radius"))):
+        ax = fig.add_subplot(1, 3, k + 1)
+        sc = ax.scatter(x, tab[key], c=tab["rel_rotation_rad"], cmap="twilight", s=14,
+                        label="torsion-free model")
+        other = key.replace("rigid", "torsional")
+        if other in tab:
+            ax.scatter(x, tab[other], marker="x", color="k", s=10, label="torsional model")
+        ax.set_xlabel("transmission length of tube 1 (mm)")
+        ax.set_ylabel(lab)
+        ax.legend(fontsize=7)
+        fig.colorbar(sc, ax=ax, label="relative rotation α1 − α2 (rad)")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
