@@ -272,7 +272,12 @@ class Ctr5Slave:
                 if tries > 30:
                     raise SimulationDivergedError("contact force fixed point has no bracket",
                                                   self._t)
-            lam = float(brentq(g, 0.0, hi, xtol=1e-13, rtol=1e-12))
+            try:
+                lam = float(brentq(g, 0.0, hi, xtol=1e-13, rtol=1e-12))
+            except ValueError:  # g changed between calls: the warm solver switched branch
+                raise SimulationDivergedError(
+                    "contact force fixed point lost: the tube equilibrium jumped between "
+                    "branches (the robot snapped)", self._t) from None
             n_new = np.asarray(env.contact(self._tip(lam * normal)).normal, dtype=np.float64)
             if float(np.linalg.norm(n_new - normal)) < 1e-10:
                 break

@@ -21,6 +21,7 @@ _FIGURE_MODULES: tuple[str, ...] = (
     "flexteleop.figures.ctr_free_space",
     "flexteleop.figures.ctr_palpation",
     "flexteleop.figures.tubes_torsion",
+    "flexteleop.figures.ctr5",
 )
 
 

@@ -1,0 +1,178 @@
+"""Figures of the 5-DOF CTR teleoperator (issue 11, ``docs/ctr5-teleop.md``).
+
+``ctr5-tracking``: the shipped ``ctr5`` scenario (step, then a 0.5 Hz circle in a plane
+tilted 45° from the base axis) with the eq. (19) controller on the torsional model.
+``ctr5-stability``: spectral radius of the linearised sampled loop over ``Kc1`` and the
+controller rate (``flexteleop.ctr5.analysis.stability``), free space and against a
+50 N/m tissue, checked by simulation on both sides of the boundary.
+``torsion-cost``: the controller with the torsion-free model inside vs the torsional
+model inside, against the torsional plant.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .registry import FigureConfig, FigureResult, register
+
+__all__ = ["ctr5_stability", "ctr5_tracking", "torsion_cost"]
+
+#: Operating points of the stability map (fig5 joints α1, α2, α3 rad, β1, β23 m).
+STABILITY_POINTS = (
+    (0.0, 0.3, 2.8132741228718345, -0.17, -0.12),   # the ctr5 scenario's start
+    (0.0, 0.0, np.pi, -0.10, -0.05),                # pair straight, long extension
+    (1.0, 0.0, 2.0, -0.25, -0.19),                  # short, rotated
+    (0.0, 0.0, 0.0, -0.15, -0.10),                  # pair curved, aligned
+)
+SCALES = np.geomspace(0.1, 30.0, 25)
+RATES_HZ = np.geomspace(100.0, 1e4, 17)
+TISSUE_K = 50.0
+
+
+def _fmt(x: float, unit: str = "mm", scale: float = 1e3) -> str:
+    return f"{x * scale:.3g} {unit}"
+
+
+@register("ctr5-tracking", "5-DOF CTR: step then 0.5 Hz circle in an oblique plane")
+def ctr5_tracking(config: FigureConfig) -> FigureResult:
+    """Run the shipped ``ctr5`` scenario and summarise its tracking."""
+    from ..ctr5.scenario import ctr5_metrics
+    from ..plotting.ctr5 import plot_ctr5_tracking
+    from ..scenarios import load_scenario
+
+    sc = load_scenario("ctr5", kind="ctr5")
+    res = sc.run()
+    m = ctr5_metrics(res, sc.master["t_circle_s"], sc.settling_fraction)
+    summary: dict[str, Any] = {
+        "rms_tracking_error_m": m["rms_tracking_error_m"],
+        "max_tracking_error_m": m["max_tracking_error_m"],
+        "final_tip_error_m": m["final_tip_error_m"],
+        "settling_time_s": m["settling_time_s"],
+        "step_m": m["step_m"], "settling_band_m": m["settling_band_m"],
+        "step_error_before_circle_m": m["step_error_m"],
+        "saturated_ticks": m["saturated_ticks"],
+        "unstable_limited_ticks": m["unstable_limited_ticks"],
+        "rate_hz": sc.rate_hz, "duration_s": float(res.t[-1]), "counters": res.counters,
+    }
+    fig = plot_ctr5_tracking(res, title="ctr5-tracking: fig5 robot, eq. (19) on the "
+                             "torsional model, free space")
+    st = m["settling_time_s"]
+    report = f"""## ctr5-tracking: the 5-DOF robot follows a 3-D master (issue 11)
+
+**Method.** `flexteleop run ctr5` (`scenarios/ctr5.toml`): the three-tube `fig5` robot
+(torsionally compliant tubes, massless joint drives, 5 joints), the eq. (19) controller
+with the torsional model inside (`Ctr5PositionExchange`, Kc1 = diag(8, 8, 80) N/m,
+1 kHz), an ideal position-source master: a step of {_fmt(m['step_m'])} at t = 0, held
+until t = {sc.master['t_circle_s']} s, then one 0.5 Hz circle of 5 mm radius in a plane
+tilted 45° from the base axis, then held to t = {res.t[-1]:.2f} s. Noise-free sensor.
+
+**Results (this run).** Settling to 2 % of the step ({_fmt(m['settling_band_m'])}):
+{('%.3f s' % st) if st is not None else 'not settled'}; error just before the circle
+{_fmt(m['step_error_m'])}; during the circle RMS {_fmt(m['rms_tracking_error_m'])}, max
+{_fmt(m['max_tracking_error_m'])} (a lag: the loop acts as a per-tick integrator through
+the model compliance, slowest along the stiff tube axis); final error
+{_fmt(m['final_tip_error_m'])} (< 0.1 mm, asserted by `tests/ctr5/test_ctr5_tracking.py`).
+The step was limited by the per-tick step cap on {m['saturated_ticks']} ticks (flagged).
+
+**Range.** One trajectory from one start; noise-free. The numbers are for this run only.
+"""
+    return FigureResult("ctr5-tracking", fig, res.to_columns(), summary, report)
+
+
+def _check_points(robot: Any, op0: Any) -> list[dict[str, Any]]:
+    """Simulation checks on both sides of the boundary at the scenario's start, 1 kHz."""
+    from ..ctr5.analysis.stability import loop_spectral_radius, simulate_check
+
+    base = np.array([8.0, 8.0, 80.0])
+    out = []
+    for env, k, scales in (("free", 0.0, (4.0, 5.5)), ("tissue", TISSUE_K, (4.0, 7.0))):
+        for s in scales:
+            rho = loop_spectral_radius(op0, s * base, 1000.0, tissue_stiffness=k)
+            c = simulate_check(robot, op0.theta, s * base, 1000.0, tissue_stiffness=k)
+            out.append({"environment": env, "scale": s, "rate_hz": 1000.0, "rho": rho,
+                        "predicted_stable": rho < 1.0, "sim_stable": c.stable,
+                        "sim_tail_error_m": c.final_error_m, "sim_initial_error_m":
+                        c.initial_error_m, "diverged": c.diverged})
+    return out
+
+
+@register("ctr5-stability", "5-DOF CTR: stable region over Kc1 and rate, checked by simulation")
+def ctr5_stability(config: FigureConfig) -> FigureResult:
+    """Stability map of the linearised sampled loop and its simulation checks."""
+    from ..ctr5.analysis.stability import operating_point, stability_map
+    from ..mechanics.tubes.torsional import TubeRobot
+    from ..plotting.ctr5 import plot_ctr5_stability
+
+    robot = TubeRobot.from_toml("fig5")
+    ops = [operating_point(robot, th) for th in STABILITY_POINTS]
+    free = stability_map(ops, SCALES, RATES_HZ)
+    tissue = stability_map(ops, SCALES, RATES_HZ, tissue_stiffness=TISSUE_K)
+    checks = _check_points(robot, ops[0])
+    agree = all(c["predicted_stable"] == c["sim_stable"] for c in checks)
+
+    def boundary(rho: np.ndarray) -> list[float | None]:
+        out: list[float | None] = []
+        for j in range(RATES_HZ.size):
+            bad = np.nonzero(rho[:, j] >= 1.0)[0]
+            out.append(float(SCALES[bad[0]]) if bad.size else None)
+        return out
+
+    b_free, b_tis = boundary(free), boundary(tissue)
+    j1k = int(np.argmin(np.abs(RATES_HZ - 1000.0)))
+    summary: dict[str, Any] = {
+        "rates_hz": RATES_HZ.tolist(), "kc1_scales": SCALES.tolist(),
+        "kc1_base_N_per_m": [8.0, 8.0, 80.0],
+        "first_unstable_scale_free": b_free, "first_unstable_scale_tissue": b_tis,
+        "rate_nearest_1khz_hz": float(RATES_HZ[j1k]),
+        "first_unstable_scale_free_at_1khz": b_free[j1k],
+        "first_unstable_scale_tissue_at_1khz": b_tis[j1k],
+        "rho_default_gains_free_1khz": float(free[int(np.argmin(np.abs(SCALES - 1.0))), j1k]),
+        "tissue_stiffness_N_per_m": TISSUE_K, "n_operating_points": len(ops),
+        "checks": checks, "map_predicts_simulation": agree,
+    }
+    grid = np.meshgrid(SCALES, RATES_HZ, indexing="ij")
+    table = {"kc1_scale_1": grid[0].ravel(), "rate_Hz": grid[1].ravel(),
+             "rho_free_1": free.ravel(), "rho_tissue_1": tissue.ravel()}
+    fig = plot_ctr5_stability({"scale": SCALES, "rate_hz": RATES_HZ, "rho_free": free,
+                               "rho_tissue": tissue}, checks,
+                              title="ctr5-stability: linearised sampled loop, fig5, max over "
+                              f"{len(ops)} operating points")
+    lines = "\n".join(
+        f"| {c['environment']} | {c['scale']:g} | {c['rho']:.3f} | "
+        f"{'stable' if c['predicted_stable'] else 'unstable'} | "
+        f"{'stable' if c['sim_stable'] else 'unstable'} |" for c in checks)
+    report = f"""## ctr5-stability: where the sampled 3-D loop is stable (issue 11)
+
+**Method.** `flexteleop.ctr5.analysis.stability`: linearisation of the closed loop
+(plant: loaded Jacobian and tip compliance of the torsional model; controller: DLS step
+on the model's loaded Jacobian and compliance; exact zero-order-hold massless joint
+drives, joint lag Kc4/Kc3 = 5 ms; eq. (19) with its backward-difference Kc2 term) about
+{len(ops)} operating points of `fig5` (`STABILITY_POINTS`), spectral radius of the 6-state
+tip recursion, maximised over the points, on a grid Kc1 = s · diag(8, 8, 80) N/m,
+s ∈ [0.1, 30] (25 log-spaced), rate ∈ [100, 10⁴] Hz (17 log-spaced); free space and a
+{TISSUE_K:g} N/m plane beside the tip. The J − 3 = 2 null-space joint modes are
+marginal (eigenvalue 1) in this linearisation and are not counted.
+
+**Results.** At 1 kHz the first unstable grid scale is s = {b_free[j1k]} in free space and
+s = {b_tis[j1k]} against tissue (grid resolution: neighbouring scales differ by 27 %);
+the default gains (s = 1) give ρ = {summary['rho_default_gains_free_1khz']:.4f} (a slow
+axial mode: convergence, but slow). The boundary is that of the tube pair,
+ρ(I − γ C Kc1) < 1, with γ = 1 − exp(−h Kc3/Kc4) the joint motion per tick: at low rates
+γ → 1 and the admissible Kc1 shrinks to about 2/λmax(C Kc1); at high rates γ ≈ h Kc3/Kc4
+and the admissible Kc1 grows in proportion to the rate. Tissue beside the tip lowers
+the effective gain (``(I + C Ke)⁻¹``) and enlarges the region.
+
+Simulation checks (full nonlinear loop, 0.25 s, start of the `ctr5` scenario, 1 kHz;
+stable = the tail error is below 5 % of the initial error):
+
+| environment | s | ρ | predicted | simulated |
+|---|---|---|---|---|
+{lines}
+
+**Range and limits.** Linearisation about {len(ops)} points only (not the whole
+workspace); the map ignores the step cap and the secondary objective; the simulation
+check covers one point each side of the boundary per environment, at 1 kHz only.
+"""
+    return FigureResult("ctr5-stability", fig, table, summary, report)
