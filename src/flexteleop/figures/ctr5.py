@@ -17,7 +17,7 @@ import numpy as np
 
 from .registry import FigureConfig, FigureResult, register
 
-__all__ = ["ctr5_stability", "ctr5_tracking", "torsion_cost"]
+__all__ = ["ctr5_stability", "ctr5_tracking"]
 
 #: Operating points of the stability map (fig5 joints α1, α2, α3 rad, β1, β23 m).
 STABILITY_POINTS = (
@@ -69,7 +69,7 @@ until t = {sc.master['t_circle_s']} s, then one 0.5 Hz circle of 5 mm radius in 
 tilted 45° from the base axis, then held to t = {res.t[-1]:.2f} s. Noise-free sensor.
 
 **Results (this run).** Settling to 2 % of the step ({_fmt(m['settling_band_m'])}):
-{('%.3f s' % st) if st is not None else 'not settled'}; error just before the circle
+{f'{st:.3f} s' if st is not None else 'not settled'}; error just before the circle
 {_fmt(m['step_error_m'])}; during the circle RMS {_fmt(m['rms_tracking_error_m'])}, max
 {_fmt(m['max_tracking_error_m'])} (a lag: the loop acts as a per-tick integrator through
 the model compliance, slowest along the stiff tube axis); final error

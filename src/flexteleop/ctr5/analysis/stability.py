@@ -198,7 +198,8 @@ class SimulationCheck:
 
 def simulate_check(robot: TubeRobot, theta: ArrayLike, kc1: ArrayLike, rate_hz: float, *,
                    step_m: ArrayLike = (2e-4, -2e-4, 2e-4), duration_s: float = 0.25,
-                   tissue_stiffness: float = 0.0, model: TubeRobot | None = None) -> SimulationCheck:
+                   tissue_stiffness: float = 0.0, model: TubeRobot | None = None
+                   ) -> SimulationCheck:
     """Simulate a small master step from ``theta`` with ``Kc1`` at ``rate_hz`` (the full
     nonlinear loop: ``Ctr5Slave``, ``TubeShapeSensor``, ``Ctr5PositionExchange``).
 

@@ -216,6 +216,10 @@ class Ctr5PositionExchange(_Base):
         Recompute the loaded Jacobian every this many ticks (1: every tick).
     max_model_force : float
         Largest ``|fs|`` applied to the model, N; larger is scaled down and flagged.
+    velocity_feedforward : bool
+        Send ``θ̇d = (θd − θd_prev)/h`` (backward difference, as the tube-pair controller
+        of ``flexteleop.ctr`` does) instead of ``θ̇d = 0``. Default False: the ctr5
+        stability analysis assumes ``θ̇d = 0``.
     saturation_tol : float
         A step whose predicted tip misses ``qd`` by more than this (m) is flagged
         ``saturated``.
@@ -226,7 +230,7 @@ class Ctr5PositionExchange(_Base):
                  secondary_gain: float = 0.02, limit_band: float = 0.01,
                  margin_safe: float = 0.2, stability_every: int = 100,
                  jacobian_every: int = 1, max_model_force: float = 1.0,
-                 saturation_tol: float = 1e-6) -> None:
+                 velocity_feedforward: bool = False, saturation_tol: float = 1e-6) -> None:
         super().__init__(robot, gains if gains is not None else Ctr5Gains(), rate_hz)
         self.damping = check_positive("damping", damping)
         self.max_step = check_positive("max_step", max_step)
@@ -242,6 +246,8 @@ class Ctr5PositionExchange(_Base):
         self.jacobian_every = int(jacobian_every)
         self.max_model_force = check_positive("max_model_force", max_model_force)
         self.saturation_tol = check_positive("saturation_tol", saturation_tol)
+        self.velocity_feedforward = bool(velocity_feedforward)
+        self._thd_prev: Array | None = None
         self._free = robot.solver()     # FK(θ, 0)
         self._loaded = robot.solver()   # FK(θ, −fs)
         self._check = robot.solver()    # stability of the commanded target
@@ -255,6 +261,7 @@ class Ctr5PositionExchange(_Base):
             s.reset()
         self._jac = None
         self._margin = math.nan
+        self._thd_prev = None
         self.counters = Ctr5Counters()
 
     def master_force(self, p: Array, q: Array, p_dot: Array, q_dot: Array) -> Array:
@@ -373,7 +380,11 @@ class Ctr5PositionExchange(_Base):
             if saturated or limited:
                 qd = q_pred
         c.saturated += int(saturated)
-        cmd = JointCommand(theta_d, self._zero_j, self._kc3, self._kc4)
+        theta_dot_d = self._zero_j
+        if self.velocity_feedforward and self._thd_prev is not None:
+            theta_dot_d = (theta_d - self._thd_prev) / h
+        self._thd_prev = theta_d.copy()
+        cmd = JointCommand(theta_d, theta_dot_d, self._kc3, self._kc4)
         return Ctr5Command(reading.t, fs, cmd, qd, saturated, clipped, failed,
                            limited, self._margin)
 

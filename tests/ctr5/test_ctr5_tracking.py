@@ -1,0 +1,33 @@
+"""Free-space tracking of the shipped ctr5 scenario: the tip converges after the step."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flexteleop.scenarios import load_scenario
+
+
+def test_ctr5_tracking_converges_after_step() -> None:
+    sc = load_scenario("ctr5", kind="ctr5")
+    t_circle = sc.master["t_circle_s"]
+    res = sc.with_duration(t_circle - 0.05).run()   # the step part only
+    err = res.tip_error
+    assert err[0] > 5e-3                            # a 5.4 mm step
+    assert err[-1] < 1e-4                           # issue 11: final error < 0.1 mm
+    # the master is held at the step target the whole time
+    np.testing.assert_allclose(res.master_position[-1], res.master_position[1], atol=0)
+    assert res.counters["rod_failures"] == 0
+    assert res.counters["unstable_limited"] == 0
+
+
+def test_ctr5_scenario_file_errors(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import pytest
+
+    from flexteleop.errors import ScenarioError
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[scenario]\nkind = "ctr5"\nname = "bad"\nduration_s = 1.0\n'
+                   '[robot]\nname = "fig5"\njoints = [0, 0, 0, 0.1, -0.1]\n'
+                   '[master]\nstep = [0, 0, 0]\n')
+    with pytest.raises(ScenarioError, match=r"\[robot\] joints"):
+        load_scenario(bad)
