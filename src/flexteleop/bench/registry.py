@@ -22,6 +22,7 @@ _BENCH_MODULES: tuple[str, ...] = (
     "flexteleop.bench.rod_ctr",
     "flexteleop.bench.tubes",
     "flexteleop.bench.runtime",
+    "flexteleop.bench.ctr5",
 )
 
 

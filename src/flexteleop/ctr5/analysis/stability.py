@@ -6,8 +6,11 @@ About an operating point (joints ``θ*``, tip force ``fe*``) the plant tip is
 and tip compliance ``C`` (position rows, ``TubeSolution.joint_jacobian`` /
 ``compliance``), ``δq = G δθ``, ``G = (I + C Ke)⁻¹ J`` and ``δfe = −Ke G δθ``.
 
-The controller (``Ctr5PositionExchange``, one tick of ``h = 1/rate``) gives
-``δθd = δθ − P C_m δfs`` with ``δfs = Kc1 δq_k + Kc2 (δq_k − δq_{k−1})/h`` (eq. (19),
+The controller (``Ctr5PositionExchange``, one tick of ``h = 1/rate``) steps the model's
+kinematic tip ``FK_m(θ, 0)`` towards ``qd = q − C_m fs``:
+``δθd = δθ + P (δq − J_m δθ − C_m δfs)``; with ``J_m = J`` in that bracket (exact when
+the model is the plant; for the torsion-free model only ``C_m`` and ``P`` differ)
+``δq − J δθ = −C Ke z``. Here ``δfs = Kc1 δq_k + Kc2 (δq_k − δq_{k−1})/h`` (eq. (19),
 backward difference, master fixed), ``C_m`` the **model's** compliance and ``P`` the
 weighted DLS pseudo-inverse of the **model's** Jacobian. The massless joint drives
 (``flexteleop.ctr5.plant``) integrate exactly to
@@ -15,7 +18,7 @@ weighted DLS pseudo-inverse of the **model's** Jacobian. The massless joint driv
 Everything depends on ``δθ`` only through ``z = G δθ``, so the tip obeys the closed
 6-state recursion on ``[z_k, z_{k−1}]``::
 
-    z_{k+1} = (I − G(I−E)[P C_m (Kc1 + Kc2/h) + Kc3⁻¹ Jᵀ Ke]) z_k
+    z_{k+1} = (I − G(I−E)[P C Ke + P C_m (Kc1 + Kc2/h) + Kc3⁻¹ Jᵀ Ke]) z_k
               + G(I−E) P C_m (Kc2/h) z_{k−1}
 
 whose spectral radius ``ρ`` decides (``ρ < 1``: the tip converges). The J − 3 null-space
@@ -149,7 +152,8 @@ def loop_spectral_radius(op: OperatingPoint, kc1: ArrayLike, rate_hz: float, *,
     e = expm(-np.linalg.solve(k4, k3) * h)
     ie = np.eye(nj) - e
     cm = op.model_compliance
-    a1 = np.eye(3) - g @ ie @ (pinv @ cm @ (k1 + k2 / h) + np.linalg.solve(k3, jp.T @ ke))
+    a1 = np.eye(3) - g @ ie @ (pinv @ cp @ ke + pinv @ cm @ (k1 + k2 / h)
+                               + np.linalg.solve(k3, jp.T @ ke))
     a2 = g @ ie @ pinv @ cm @ (k2 / h)
     big = np.zeros((6, 6))
     big[:3, :3], big[:3, 3:], big[3:, :3] = a1, a2, np.eye(3)

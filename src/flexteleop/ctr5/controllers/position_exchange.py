@@ -216,6 +216,15 @@ class Ctr5PositionExchange(_Base):
         Recompute the loaded Jacobian every this many ticks (1: every tick).
     max_model_force : float
         Largest ``|fs|`` applied to the model, N; larger is scaled down and flagged.
+    linear_displacement : bool
+        Use ``qd = q + C(θ, −fs) (−fs)`` with the model's loaded compliance ``C`` (one
+        warm solve per tick instead of two; first order in ``fs``) instead of the exact
+        ``FK(θ, −fs) − FK(θ, 0)``; forces the Jacobian every tick.
+    model_load : {"minus_fs", "plus_fs"}
+        ``"minus_fs"`` (default, the paper's Fig. 9 literally): ``qd = q + FK(θ, −fs) −
+        FK(θ, 0)``. ``"plus_fs"``: ``qd = q − (FK(θ, fs) − FK(θ, 0))``, the same to first
+        order in ``fs``, but at rest it gives ``FK(θ, fe) = FK(θ, fs)``, i.e. ``fe = fs``
+        exactly for the model (no second-order force error; docs/ctr5-teleop.md).
     velocity_feedforward : bool
         Send ``θ̇d = (θd − θd_prev)/h`` (backward difference, as the tube-pair controller
         of ``flexteleop.ctr`` does) instead of ``θ̇d = 0``. Default False: the ctr5
@@ -230,7 +239,9 @@ class Ctr5PositionExchange(_Base):
                  secondary_gain: float = 0.02, limit_band: float = 0.01,
                  margin_safe: float = 0.2, stability_every: int = 100,
                  jacobian_every: int = 1, max_model_force: float = 1.0,
-                 velocity_feedforward: bool = False, saturation_tol: float = 1e-6) -> None:
+                 linear_displacement: bool = False, model_load: str = "minus_fs",
+                 velocity_feedforward: bool = False,
+                 saturation_tol: float = 1e-6) -> None:
         super().__init__(robot, gains if gains is not None else Ctr5Gains(), rate_hz)
         self.damping = check_positive("damping", damping)
         self.max_step = check_positive("max_step", max_step)
@@ -247,6 +258,14 @@ class Ctr5PositionExchange(_Base):
         self.max_model_force = check_positive("max_model_force", max_model_force)
         self.saturation_tol = check_positive("saturation_tol", saturation_tol)
         self.velocity_feedforward = bool(velocity_feedforward)
+        self.linear_displacement = bool(linear_displacement)
+        if model_load not in ("minus_fs", "plus_fs"):
+            raise ParameterError("model_load", f'must be "minus_fs" or "plus_fs", got '
+                                 f"{model_load!r}")
+        self.model_load = model_load
+        self._load_sign = -1.0 if model_load == "minus_fs" else 1.0
+        if self.linear_displacement:
+            self.jacobian_every = 1
         self._thd_prev: Array | None = None
         self._free = robot.solver()     # FK(θ, 0)
         self._loaded = robot.solver()   # FK(θ, −fs)
@@ -353,25 +372,40 @@ class Ctr5PositionExchange(_Base):
         self._p_prev, self._q_prev = p.copy(), q.copy()
         c = self.counters
         c.ticks += 1
-        f_model = -fs
+        f_model = self._load_sign * fs
         nf = float(np.linalg.norm(f_model))
         clipped = nf > self.max_model_force
         if clipped:
             f_model = f_model * (self.max_model_force / nf)
             c.model_force_clipped += 1
         failed = saturated = limited = False
+        disp = np.zeros(3)
+        y0: Array | None = None
         try:
-            y0, y1 = self.model_tips(theta, f_model)
-            if self._jac is None or c.ticks % self.jacobian_every == 0:
-                self._jac = loop_sensitivity(self._loaded)[0][:3]
+            if self.linear_displacement:
+                self._loaded.solve(theta[: self.n_tubes], self._beta(theta), f_model)
+                jac6, comp6 = loop_sensitivity(self._loaded)
+                self._jac = jac6[:3]
+                disp = self._load_sign * (comp6[:3, :3] @ f_model)
+            else:
+                y0, y1 = self.model_tips(theta, f_model)
+                disp = self._load_sign * (y1 - y0)
+                if self._jac is None or c.ticks % self.jacobian_every == 0:
+                    self._jac = loop_sensitivity(self._loaded)[0][:3]
         except (ConvergenceError, ParameterError):
             failed = True
             c.rod_failures += 1
         if failed or self._jac is None:
             theta_d, qd = theta.copy(), q.copy()
         else:
-            qd = q + (y1 - y0)
-            theta_d, q_pred, saturated = self.ik_step(theta, q, qd, self._jac)
+            qd = q + disp
+            # IK of qd on the model's kinematic map θ -> FK(θ, 0), from the measured joints
+            # (the tube-pair controller's closed-form IK of eq. (13)): the error is taken
+            # from the model's unloaded tip y0, so that in contact the tissue deflection
+            # q − y0 is kept and fe = fs at rest (docs/ctr5-teleop.md).
+            y_ref = y0 if y0 is not None else q
+            theta_d, q_pred, saturated = self.ik_step(theta, y_ref, qd, self._jac)
+            q_pred = q_pred + (q - y_ref)
             if self.stability_every and (c.ticks - 1) % self.stability_every == 0:
                 theta_d, limited = self._stable_target(theta, theta_d, f_model)
                 if limited:

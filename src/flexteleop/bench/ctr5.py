@@ -1,0 +1,88 @@
+"""Benchmark of the ctr5 controller tick (issue 11): warm solves + loaded Jacobian + IK.
+
+The readings are recorded from a closed-loop run of the shipped ``ctr5`` scenario (the
+step phase, 0.4 s at 1 kHz, noise-free), then replayed through a fresh
+:class:`~flexteleop.ctr5.controllers.Ctr5PositionExchange`; each tick is timed with
+``time.perf_counter_ns``. Target (issue 11): median <= 300 µs and p99 <= 600 µs.
+Each tick includes two warm-started model solves (unloaded and loaded with −fs), the
+loaded Jacobian (every tick with ``jacobian_every = 1``), the DLS step and, every 100th
+tick, the Jacobi stability check of the target.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from .registry import BenchRow, register_suite
+
+__all__ = ["record_readings", "suite", "time_ticks"]
+
+_SUITE = "ctr5"
+
+
+class _Keep:
+    def __init__(self) -> None:
+        self.rows: list[tuple[Any, Any]] = []
+
+    def record(self, k: int, t: float, master: Any, reading: Any, command: Any,
+               plant: Any) -> None:
+        self.rows.append((reading, master))
+
+
+def record_readings(duration_s: float = 0.4) -> list[tuple[Any, Any]]:
+    """(sensor reading, master reading) of each tick of the ctr5 scenario's step phase."""
+    from ..ctr.simulate import _Stamped
+    from ..runtime.clock import SimulatedClock
+    from ..runtime.loop import run_loop
+    from ..scenarios import load_scenario
+
+    sc = load_scenario("ctr5", kind="ctr5")
+    slave, sensor, master, ctrl = sc.build()
+    keep = _Keep()
+    clock = SimulatedClock(1.0 / ctrl.rate_hz)
+    run_loop(master=_Stamped(master, clock), sensor=_Stamped(sensor, clock), plant=slave,
+             controller=ctrl, clock=clock, n_ticks=int(duration_s * ctrl.rate_hz),
+             recorder=keep)
+    return keep.rows
+
+
+def time_ticks(rows: list[tuple[Any, Any]], **controller_kw: Any) -> np.ndarray:
+    """Per-tick wall time (s) of a fresh controller replaying ``rows`` (first tick excluded:
+    it solves from rest)."""
+    from ..ctr5.controllers import Ctr5PositionExchange
+    from ..mechanics.tubes.torsional import TubeRobot
+
+    ctrl = Ctr5PositionExchange(TubeRobot.from_toml("fig5"), **controller_kw)
+    ctrl.reset(*rows[0])
+    out = np.empty(len(rows))
+    perf = time.perf_counter_ns
+    for i, (r, m) in enumerate(rows):
+        t0 = perf()
+        ctrl.step(r, m)
+        out[i] = (perf() - t0) * 1e-9
+    return out[1:]
+
+
+@register_suite(_SUITE)
+def suite(repeats: int) -> list[BenchRow]:
+    """Median and p99 of the controller tick on recorded closed-loop readings."""
+    rows = record_readings()
+    rows_out: list[BenchRow] = []
+    variants: tuple[tuple[str, dict[str, Any]], ...] = (
+        ("default: exact displacement, Jacobian every tick", {}),
+        ("exact displacement, Jacobian every 4th tick", {"jacobian_every": 4}),
+        ("linear displacement C(-fs), one solve + Jacobian", {"linear_displacement": True}),
+    )
+    for label, kw in variants:
+        t = np.concatenate([time_ticks(rows, **kw) for _ in range(max(1, repeats // 25))])
+        med, p99 = float(np.median(t)), float(np.percentile(t, 99))
+        rows_out.append(BenchRow(_SUITE, f"ctr5 controller tick, {label} "
+                                 f"(median; p99 {p99 * 1e6:.0f} us, max "
+                                 f"{t.max() * 1e6:.0f} us, {t.size} ticks)",
+                                 med, None, None, 300e-6))
+        rows_out.append(BenchRow(_SUITE, f"ctr5 controller tick, {label} (p99)", p99, None,
+                                 None, 600e-6))
+    return rows_out
