@@ -8,7 +8,8 @@
    gives the desired tip by its displacement from the unloaded model, added to the
    measured tip: ``qd = q + FK(θ, −fs) − FK(θ, 0)`` (the tube-pair controller's bias
    correction, ``docs/ctr-teleop.md``; ``FK(θ, F)`` the torsional equilibrium of
-   Rucker, Jones & Webster 2010 with dead tip force ``F``);
+   Rucker, Jones & Webster 2010 under dead tip force ``F``; ``model_load = "plus_fs"``
+   is the variant ``q − (FK(θ, fs) − FK(θ, 0))``);
 3. inverse kinematics: one damped-least-squares step on the loaded Jacobian
    ``J = ∂FK/∂θ (θ, −fs)`` (Wampler 1986; Nakamura & Hanafusa 1986), from the measured
    joints, ``Δθ = W Jwᵀ (Jw Jwᵀ + λ² I)⁻¹ (qd − q) + (I − J⁺ J) Δθ₂`` with
@@ -221,10 +222,14 @@ class Ctr5PositionExchange(_Base):
         warm solve per tick instead of two; first order in ``fs``) instead of the exact
         ``FK(θ, −fs) − FK(θ, 0)``; forces the Jacobian every tick.
     model_load : {"minus_fs", "plus_fs"}
-        ``"minus_fs"`` (default, the paper's Fig. 9 literally): ``qd = q + FK(θ, −fs) −
-        FK(θ, 0)``. ``"plus_fs"``: ``qd = q − (FK(θ, fs) − FK(θ, 0))``, the same to first
-        order in ``fs``, but at rest it gives ``FK(θ, fe) = FK(θ, fs)``, i.e. ``fe = fs``
-        exactly for the model (no second-order force error; docs/ctr5-teleop.md).
+        ``"minus_fs"`` (default, the paper's Fig. 9): ``qd = q + FK(θ, −fs) − FK(θ, 0)``.
+        ``"plus_fs"``: ``qd = q − (FK(θ, fs) − FK(θ, 0))``, the same to first order in
+        ``fs``; at rest (``qd = FK(θ, 0)``) it gives ``FK(θ, fe) = FK(θ, fs)``, i.e.
+        ``fe = fs`` exactly when the model is the plant, but it loads the model in
+        compression when the master leads the tip axially (a 5 mm step buckles the
+        fig5 model). ``"minus_fs"`` loads it in tension and leaves a second-order force
+        error at rest that the stiff axial direction amplifies (docs/ctr5-teleop.md,
+        "Which load").
     velocity_feedforward : bool
         Send ``θ̇d = (θd − θd_prev)/h`` (backward difference, as the tube-pair controller
         of ``flexteleop.ctr`` does) instead of ``θ̇d = 0``. Default False: the ctr5
@@ -386,10 +391,10 @@ class Ctr5PositionExchange(_Base):
                 self._loaded.solve(theta[: self.n_tubes], self._beta(theta), f_model)
                 jac6, comp6 = loop_sensitivity(self._loaded)
                 self._jac = jac6[:3]
-                disp = self._load_sign * (comp6[:3, :3] @ f_model)
+                disp = -self._load_sign * (comp6[:3, :3] @ f_model)
             else:
                 y0, y1 = self.model_tips(theta, f_model)
-                disp = self._load_sign * (y1 - y0)
+                disp = -self._load_sign * (y1 - y0)
                 if self._jac is None or c.ticks % self.jacobian_every == 0:
                     self._jac = loop_sensitivity(self._loaded)[0][:3]
         except (ConvergenceError, ParameterError):
