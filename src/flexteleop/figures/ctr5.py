@@ -17,7 +17,7 @@ import numpy as np
 
 from .registry import FigureConfig, FigureResult, register
 
-__all__ = ["ctr5_stability", "ctr5_tracking"]
+__all__ = ["ctr5_stability", "ctr5_tracking", "torsion_cost"]
 
 #: Operating points of the stability map (fig5 joints α1, α2, α3 rad, β1, β23 m).
 STABILITY_POINTS = (
@@ -176,3 +176,103 @@ workspace); the map ignores the step cap and the secondary objective; the simula
 check covers one point each side of the boundary per environment, at 1 kHz only.
 """
     return FigureResult("ctr5-stability", fig, table, summary, report)
+
+
+#: torsion-cost grid: GJ scale factors, transmission lengths of tube 1 (m, = −β1),
+#: relative rotations α1 − α2 (rad). The inner tube extends 50 mm beyond the pair.
+GJ_FACTORS = (0.5, 1.0, 2.0)
+TRANSMISSIONS_M = (0.10, 0.15, 0.20, 0.24)
+REL_ROTATIONS = tuple(np.linspace(-np.pi, np.pi, 9)[:-1])
+
+
+@register("torsion-cost", "5-DOF CTR: torsion-free vs torsional model inside the controller")
+def torsion_cost(config: FigureConfig) -> FigureResult:
+    """First-order costs of the torsion-rigid model over the workspace grid."""
+    from ..ctr5.analysis.torsion_cost import scaled_torsion, torsion_cost_point, torsion_free
+    from ..mechanics.tubes.torsional import TubeRobot
+    from ..plotting.ctr5 import plot_torsion_cost
+
+    base = TubeRobot.from_toml("fig5")
+    cols: dict[str, list[float]] = {k: [] for k in (
+        "gj_factor_1", "gj_over_ei_inner_1", "transmission_m", "rel_rotation_rad",
+        "force_ratio_rigid_1", "force_ratio_error_rigid_1", "force_ratio_error_torsional_1",
+        "spurious_force_rigid_N", "felt_stiffness_rigid_N_per_m",
+        "felt_stiffness_exact_N_per_m", "tracking_error_rigid_m",
+        "tracking_error_torsional_m", "rho_rigid_1", "rho_torsional_1", "plant_stable_bool")}
+    for f in GJ_FACTORS:
+        plant = scaled_torsion(base, f)
+        rigid = torsion_free(plant)
+        t0 = plant.tubes[0]
+        for tr in TRANSMISSIONS_M:
+            for rel in REL_ROTATIONS:
+                th = np.array([0.3 + rel, 0.3, 0.3 + 0.8 * np.pi, -tr, -tr + 0.05])
+                r = torsion_cost_point(plant, rigid, th)
+                e = torsion_cost_point(plant, plant, th)
+                vals = (f, t0.torsional_stiffness / t0.bending_stiffness, tr, rel,
+                        r["force_ratio_1"], abs(r["force_ratio_1"] - 1.0),
+                        abs(e["force_ratio_1"] - 1.0), r["spurious_force_N"],
+                        r["felt_stiffness_N_per_m"], r["felt_stiffness_exact_N_per_m"],
+                        r["static_offset_m"], e["static_offset_m"], r["rho_1"], e["rho_1"],
+                        r["plant_stable"])
+                for k, v in zip(cols, vals, strict=True):
+                    cols[k].append(float(v))
+    tab = {k: np.asarray(v) for k, v in cols.items()}
+    summary: dict[str, Any] = {"n_points": int(tab["gj_factor_1"].size),
+                               "gj_factors_1": list(GJ_FACTORS),
+                               "transmissions_m": list(TRANSMISSIONS_M),
+                               "rel_rotations_rad": [float(x) for x in REL_ROTATIONS]}
+    for f in GJ_FACTORS:
+        sel = tab["gj_factor_1"] == f
+        key = f"gj_x{f:g}"
+        fre = tab["force_ratio_error_rigid_1"][sel]
+        summary[key] = {
+            "force_ratio_error_rigid_median_1": float(np.median(fre)),
+            "force_ratio_error_rigid_max_1": float(np.max(tab["force_ratio_error_rigid_1"][sel])),
+            "force_ratio_error_torsional_max_1":
+                float(np.max(tab["force_ratio_error_torsional_1"][sel])),
+            "spurious_force_rigid_median_N": float(np.median(tab["spurious_force_rigid_N"][sel])),
+            "spurious_force_rigid_max_N": float(np.max(tab["spurious_force_rigid_N"][sel])),
+            "tracking_error_rigid_median_m": float(np.median(tab["tracking_error_rigid_m"][sel])),
+            "tracking_error_torsional_max_m":
+                float(np.max(tab["tracking_error_torsional_m"][sel])),
+            "rho_rigid_max_1": float(np.max(tab["rho_rigid_1"][sel])),
+            "rho_torsional_max_1": float(np.max(tab["rho_torsional_1"][sel])),
+        }
+    by_tr = {f"{tr:g}": float(np.median(tab["spurious_force_rigid_N"][
+        (tab["transmission_m"] == tr) & (tab["gj_factor_1"] == 1.0)])) for tr in TRANSMISSIONS_M}
+    summary["spurious_force_rigid_median_by_transmission_N"] = by_tr
+    fig = plot_torsion_cost(tab, title="torsion-cost: torsion-free model inside the controller, "
+                            "torsional plant (fig5; colour: relative rotation)")
+    s1 = summary["gj_x1"]
+    report = f"""## torsion-cost: what the torsion-rigid model costs the controller (issue 11)
+
+**Method.** `flexteleop.ctr5.analysis.torsion_cost`, first order at rest: plant = the
+torsional `fig5` robot with every shear modulus scaled by {list(GJ_FACTORS)} (inner tube
+GJ/EI = {', '.join(f'{v:.2f}' for v in sorted(set(tab['gj_over_ei_inner_1'])))}); model
+inside the controller = the same robot (torsional) or its torsion-free variant (GJ × 1e6,
+θ_i ≡ α_i). Grid: transmission length of tube 1 −β1 ∈ {list(TRANSMISSIONS_M)} m (inner
+tube 50 mm beyond the pair), α1 − α2 ∈ [−π, π) in 8 steps, α2 = 0.3, α3 = 0.3 + 0.8π rad;
+{summary['n_points']} points. At rest `fs = M fe + C_m⁻¹ (FK_p − FK_m)`, `M = C_m⁻¹ C_p`:
+force ratio `nᵀMn` along a lateral tissue normal, spurious free-space force
+`|C_m⁻¹ (FK_p − FK_m)|`, static tip offset `|Kc1⁻¹ fs|`, felt stiffness of a 50 N/m
+tissue, and the spectral radius of the loop (1 kHz, default gains).
+
+**Results (nominal GJ).** Torsion-free model: force-ratio error median
+{s1['force_ratio_error_rigid_median_1']:.2f}, max {s1['force_ratio_error_rigid_max_1']:.2f};
+spurious force median {s1['spurious_force_rigid_median_N'] * 1e3:.0f} mN, max
+{s1['spurious_force_rigid_max_N'] * 1e3:.0f} mN; static tip offset median
+{s1['tracking_error_rigid_median_m'] * 1e3:.1f} mm; ρ ≤ {s1['rho_rigid_max_1']:.4f}.
+Torsional model: force-ratio error ≤ {s1['force_ratio_error_torsional_max_1']:.1e},
+offset ≤ {s1['tracking_error_torsional_max_m']:.1e} m, ρ ≤ {s1['rho_torsional_max_1']:.4f}.
+Median spurious force by transmission length (nominal GJ):
+{', '.join(f'{k} m: {v * 1e3:.0f} mN' for k, v in by_tr.items())}. Stability is barely
+affected (ρ changes in the 3rd decimal); the cost is in force fidelity and position:
+the model's tip error is multiplied by the model's tip stiffness `C_m⁻¹`, which is large
+along the tube axis.
+
+**Range and limits.** First-order (linear in the forces, at fixed joints): where the
+spurious force exceeds ~0.1 N or the offset ~1 mm the numbers are qualitative (the
+real loop moves the joints). One set of outer-pair angles; the grid is coarse and the
+verdict holds only on it. Not checked by closed-loop simulation.
+"""
+    return FigureResult("torsion-cost", fig, tab, summary, report)
