@@ -18,7 +18,7 @@ import numpy as np
 
 from .registry import BenchRow, register_suite
 
-__all__ = ["record_readings", "suite", "time_ticks"]
+__all__ = ["record_readings", "time_ticks"]
 
 _SUITE = "ctr5"
 

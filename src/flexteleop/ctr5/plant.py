@@ -41,7 +41,8 @@ from flexteleop.mechanics.tubes.torsional.solver import (
     _stability,
 )
 
-__all__ = ["Ctr5Counters", "Ctr5Slave", "joint_limits", "project_joints"]
+__all__ = ["Ctr5PlantCounters", "Ctr5Slave", "joint_limits", "loop_backbone", "loop_sensitivity",
+           "loop_stability", "project_joints"]
 
 
 def joint_limits(robot: TubeRobot) -> tuple[Array, Array]:
@@ -117,7 +118,7 @@ def loop_stability(loop: TubeLoopSolver) -> tuple[bool, float]:
 
 
 @dataclass
-class Ctr5Counters:
+class Ctr5PlantCounters:
     """Plant event counts."""
 
     contact_solves: int = 0
@@ -161,7 +162,7 @@ class Ctr5Slave:
         self._t = 0.0
         self._ticks = 0
         self._force = np.zeros(3)
-        self.counters = Ctr5Counters()
+        self.counters = Ctr5PlantCounters()
         self.stable = True
         self.stability_margin = 1.0
         self._loop = robot.solver()

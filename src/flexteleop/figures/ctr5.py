@@ -101,14 +101,14 @@ def _check_points(robot: Any, op0: Any) -> list[dict[str, Any]]:
 @register("ctr5-stability", "5-DOF CTR: stable region over Kc1 and rate, checked by simulation")
 def ctr5_stability(config: FigureConfig) -> FigureResult:
     """Stability map of the linearised sampled loop and its simulation checks."""
-    from ..ctr5.analysis.stability import operating_point, stability_map
+    from ..ctr5.analysis.stability import ctr5_stability_map, operating_point
     from ..mechanics.tubes.torsional import TubeRobot
     from ..plotting.ctr5 import plot_ctr5_stability
 
     robot = TubeRobot.from_toml("fig5")
     ops = [operating_point(robot, th) for th in STABILITY_POINTS]
-    free = stability_map(ops, SCALES, RATES_HZ)
-    tissue = stability_map(ops, SCALES, RATES_HZ, tissue_stiffness=TISSUE_K)
+    free = ctr5_stability_map(ops, SCALES, RATES_HZ)
+    tissue = ctr5_stability_map(ops, SCALES, RATES_HZ, tissue_stiffness=TISSUE_K)
     checks = _check_points(robot, ops[0])
     agree = all(c["predicted_stable"] == c["sim_stable"] for c in checks)
 

@@ -42,7 +42,7 @@ from flexteleop.errors import ParameterError
 from flexteleop.mechanics.tubes.torsional import TubeRobot
 
 __all__ = ["OperatingPoint", "SimulationCheck", "loop_spectral_radius", "operating_point",
-           "lateral_normal", "simulate_check", "stability_map"]
+           "lateral_normal", "simulate_check", "ctr5_stability_map"]
 
 
 @dataclass(frozen=True)
@@ -160,7 +160,7 @@ def loop_spectral_radius(op: OperatingPoint, kc1: ArrayLike, rate_hz: float, *,
     return float(np.max(np.abs(np.linalg.eigvals(big))))
 
 
-def stability_map(points: list[OperatingPoint], scales: ArrayLike, rates_hz: ArrayLike, *,
+def ctr5_stability_map(points: list[OperatingPoint], scales: ArrayLike, rates_hz: ArrayLike, *,
                   base_kc1: ArrayLike = (8.0, 8.0, 80.0), tissue_stiffness: float = 0.0,
                   **kw: object) -> Array:
     """Largest spectral radius over ``points`` on the grid ``Kc1 = scale · base_kc1`` ×
