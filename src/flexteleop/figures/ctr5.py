@@ -17,7 +17,7 @@ import numpy as np
 
 from .registry import FigureConfig, FigureResult, register
 
-__all__ = ["ctr5_stability", "ctr5_tracking", "torsion_cost"]
+__all__ = ["ctr5_palpation", "ctr5_stability", "ctr5_tracking", "torsion_cost"]
 
 #: Operating points of the stability map (fig5 joints α1, α2, α3 rad, β1, β23 m).
 STABILITY_POINTS = (
@@ -276,3 +276,100 @@ real loop moves the joints). One set of outer-pair angles; the grid is coarse an
 verdict holds only on it. Not checked by closed-loop simulation.
 """
     return FigureResult("torsion-cost", fig, tab, summary, report)
+
+
+#: ctr5-palpation: scan positions along u (m), the inclusion (centre on the scan line).
+SCAN_M = (-4e-3, -1e-3, 2e-3, 5e-3, 8e-3)
+INCLUSION_CENTER_M = 2e-3
+#: Soft tissue comparable to the lateral coupling (Kc1_x = 8 N/m) and the robot's lateral
+#: tip stiffness (~10 N/m): a much stiffer tissue is masked by them in series.
+INCLUSION = {"k_soft": 5.0, "k_hard": 20.0, "radius": 2e-3, "edge": 5e-4}
+
+
+def _peak(x: np.ndarray, y: np.ndarray) -> float:
+    """Parabolic-interpolated location of the maximum of y(x) (uniform x)."""
+    i = int(np.argmax(y))
+    if i == 0 or i == x.size - 1:
+        return float(x[i])
+    a, b, c = y[i - 1], y[i], y[i + 1]
+    den = a - 2 * b + c
+    off = 0.0 if den == 0 else 0.5 * (a - c) / den
+    return float(x[i] + off * (x[1] - x[0]))
+
+
+@register("ctr5-palpation", "5-DOF CTR: palpation of a stiff inclusion, proposed vs conventional")
+def ctr5_palpation(config: FigureConfig) -> FigureResult:
+    """Felt stiffness along a 5-point scan; detection, localisation, force ratio."""
+    from ..ctr.environment import InclusionStiffness
+    from ..ctr5.analysis.palpation import palpation_point, scan_geometry
+    from ..mechanics.tubes.torsional import TubeRobot
+    from ..plotting.ctr5 import plot_ctr5_palpation
+
+    robot = TubeRobot.from_toml("fig5")
+    th0 = np.array(STABILITY_POINTS[0])
+    q0, n, u = scan_geometry(robot, th0)
+    stiff = InclusionStiffness(center=q0 + INCLUSION_CENTER_M * u, **INCLUSION)
+    cols: dict[str, list[float]] = {k: [] for k in (
+        "scan_m", "local_stiffness_N_per_m", "felt_proposed_N_per_m",
+        "felt_conventional_N_per_m", "true_proposed_N_per_m", "true_conventional_N_per_m",
+        "force_ratio_proposed_1", "force_ratio_conventional_1")}
+    for x in SCAN_M:
+        pt = q0 + x * u
+        pr = palpation_point(robot, th0, pt, n, stiff, "proposed", t_phase=0.25)
+        # the conventional loop settles in ~5 ms (Kc2/Kc1): 0.1 s per phase suffices
+        cv = palpation_point(robot, th0, pt, n, stiff, "conventional", t_phase=0.1)
+        for k, v in zip(cols, (x, pr["local_stiffness_N_per_m"], pr["felt_stiffness_N_per_m"],
+                               cv["felt_stiffness_N_per_m"], pr["true_stiffness_N_per_m"],
+                               cv["true_stiffness_N_per_m"], pr["force_ratio_1"],
+                               cv["force_ratio_1"]), strict=True):
+            cols[k].append(float(v))
+    tab = {k: np.asarray(v) for k, v in cols.items()}
+    xs = tab["scan_m"]
+    summary: dict[str, Any] = {"scan_m": list(SCAN_M), "inclusion_center_m": INCLUSION_CENTER_M,
+                               **{f"inclusion_{k}": v for k, v in INCLUSION.items()}}
+    for name in ("proposed", "conventional"):
+        felt = tab[f"felt_{name}_N_per_m"]
+        bg = float(np.median(np.r_[felt[0], felt[-1]]))
+        contrast = float(felt.max() / bg) if bg > 0 else float("inf")
+        loc = _peak(xs, felt)
+        summary[name] = {"felt_stiffness_N_per_m": felt.tolist(),
+                         "contrast_1": contrast, "detected": bool(contrast > 1.3),
+                         "localisation_error_m": abs(loc - INCLUSION_CENTER_M),
+                         "force_ratio_median_1": float(np.median(tab[f"force_ratio_{name}_1"]))}
+    fig = plot_ctr5_palpation(tab, title="ctr5-palpation: fig5 robot pressing a tissue beside "
+                              f"the tip (soft {INCLUSION['k_soft']:g} N/m, inclusion "
+                              f"{INCLUSION['k_hard']:g} N/m)")
+    p, c = summary["proposed"], summary["conventional"]
+    report = f"""## ctr5-palpation: finding a stiff inclusion with the 5-DOF robot (issue 11)
+
+**Method.** `flexteleop.ctr5.analysis.palpation`: a plane tissue beside the tip of the
+`fig5` robot (ctr5 scenario start; outward normal perpendicular to the tip tangent),
+stiffness {INCLUSION['k_soft']:g} N/m with a {INCLUSION['k_hard']:g} N/m inclusion of radius
+2 mm (logistic edge 0.5 mm,
+`ctr.environment.InclusionStiffness`; the conservative tissue model of issue 9 is not on
+this branch). At 5 points along a line ({', '.join(f'{x * 1e3:g}' for x in SCAN_M)} mm;
+inclusion centre at {INCLUSION_CENTER_M * 1e3:g} mm) the robot starts 0.2 mm off the
+surface and the master presses 1 mm then 2 mm in (0.25 s each for the proposed, 0.1 s
+for the conventional controller, 1 kHz); felt stiffness
+= Δ(fs·n)/Δd of the master, force ratio = fs·n / fe·n at 2 mm. Detection: peak felt
+stiffness > 1.3 × the scan ends; localisation: parabolic peak.
+
+**Results.** Proposed: felt {', '.join(f'{v:.1f}' for v in p['felt_stiffness_N_per_m'])} N/m,
+contrast {p['contrast_1']:.2f} ({'detected' if p['detected'] else 'not detected'}),
+localisation error {p['localisation_error_m'] * 1e3:.2f} mm, force ratio median
+{p['force_ratio_median_1']:.2f}. Conventional: felt
+{', '.join(f'{v:.2f}' for v in c['felt_stiffness_N_per_m'])} N/m, contrast
+{c['contrast_1']:.2f} ({'detected' if c['detected'] else 'not detected'}), force ratio
+median {c['force_ratio_median_1']:.2f}: the conventional coupling feels the robot's
+lateral compliance (≈ 0.1 m/N) in series with the tissue. With a 50/200 N/m tissue
+(checked by hand, not in this figure) neither controller detected the inclusion: the
+lateral Kc1 (8 N/m) and the robot's compliance in series mask stiff tissue. The
+proposed controller's force ratio is not 1: with the paper's −fs model load the rest state carries a
+second-order force error that the stiff tube axis amplifies (`docs/ctr5-teleop.md`,
+"Which load").
+
+**Range and limits.** One scan line, 5 points, one start configuration; 0.25 s per
+phase is about 3 time constants of the slowest (axial) mode, so the steady values carry
+a few per cent of transient; frictionless tissue (the contact point slides along it).
+"""
+    return FigureResult("ctr5-palpation", fig, tab, summary, report)

@@ -6,7 +6,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_ctr5_stability", "plot_ctr5_tracking", "plot_torsion_cost"]
+__all__ = ["plot_ctr5_palpation", "plot_ctr5_stability", "plot_ctr5_tracking",
+           "plot_torsion_cost"]
 
 
 def plot_ctr5_tracking(res: Any, title: str = "") -> Any:
@@ -86,6 +87,32 @@ def plot_torsion_cost(tab: Any, title: str = "") -> Any:
         ax.set_ylabel(lab)
         ax.legend(fontsize=7)
         fig.colorbar(sc, ax=ax, label="relative rotation α1 − α2 (rad)")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def plot_ctr5_palpation(tab: Any, title: str = "") -> Any:
+    """Felt stiffness along the scan (proposed vs conventional), true local stiffness, and
+    the force ratio."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11.0, 4.2), layout="constrained")
+    x = tab["scan_m"] * 1e3
+    ax = fig.add_subplot(1, 2, 1)
+    ax.plot(x, tab["local_stiffness_N_per_m"], "k--", label="tissue k at the point")
+    ax.plot(x, tab["felt_proposed_N_per_m"], "C0o-", label="felt, proposed")
+    ax.plot(x, tab["felt_conventional_N_per_m"], "C1s-", label="felt, conventional")
+    ax.set_xlabel("scan position (mm)")
+    ax.set_ylabel("stiffness (N/m)")
+    ax.legend(fontsize=8)
+    ax = fig.add_subplot(1, 2, 2)
+    ax.plot(x, tab["force_ratio_proposed_1"], "C0o-", label="proposed")
+    ax.plot(x, tab["force_ratio_conventional_1"], "C1s-", label="conventional")
+    ax.axhline(1.0, color="k", lw=0.8, ls=":")
+    ax.set_xlabel("scan position (mm)")
+    ax.set_ylabel("force ratio fs·n / fe·n at 2 mm")
+    ax.legend(fontsize=8)
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
