@@ -155,8 +155,8 @@ s ∈ [0.1, 30] (25 log-spaced), rate ∈ [100, 10⁴] Hz (17 log-spaced); free 
 {TISSUE_K:g} N/m plane beside the tip. The J − 3 = 2 null-space joint modes are
 marginal (eigenvalue 1) in this linearisation and are not counted.
 
-**Results.** At 1 kHz the first unstable grid scale is s = {b_free[j1k]} in free space and
-s = {b_tis[j1k]} against tissue (grid resolution: neighbouring scales differ by 27 %);
+**Results.** At 1 kHz the first unstable grid scale is s = {b_free[j1k]:.3g} in free space
+and s = {b_tis[j1k]:.3g} against tissue (grid resolution: neighbouring scales differ by 27 %);
 the default gains (s = 1) give ρ = {summary['rho_default_gains_free_1khz']:.4f} (a slow
 axial mode: convergence, but slow). The boundary is that of the tube pair,
 ρ(I − γ C Kc1) < 1, with γ = 1 − exp(−h Kc3/Kc4) the joint motion per tick: at low rates
@@ -164,8 +164,9 @@ axial mode: convergence, but slow). The boundary is that of the tube pair,
 and the admissible Kc1 grows in proportion to the rate. Tissue beside the tip lowers
 the effective gain (``(I + C Ke)⁻¹``) and enlarges the region.
 
-Simulation checks (full nonlinear loop, 0.25 s, start of the `ctr5` scenario, 1 kHz;
-stable = the tail error is below 5 % of the initial error):
+Simulation checks (full nonlinear loop, 0.25 s, at the start of the `ctr5` scenario,
+whose own ρ is given — the map is the maximum over all points, so a check point may lie
+above its boundary; 1 kHz; stable = the tail error is below 5 % of the initial error):
 
 | environment | s | ρ | predicted | simulated |
 |---|---|---|---|---|
@@ -174,6 +175,9 @@ stable = the tail error is below 5 % of the initial error):
 **Range and limits.** Linearisation about {len(ops)} points only (not the whole
 workspace); the map ignores the step cap and the secondary objective; the simulation
 check covers one point each side of the boundary per environment, at 1 kHz only.
+Against a 200 N/m tissue (checked by hand, not in this figure) s = 6 (ρ = 1.38)
+simulated stable over 0.25 s while s = 8 was unstable: there the map is conservative by
+less than 33 % in Kc1 (`docs/ctr5-teleop.md`).
 """
     return FigureResult("ctr5-stability", fig, table, summary, report)
 
@@ -241,6 +245,10 @@ def torsion_cost(config: FigureConfig) -> FigureResult:
     by_tr = {f"{tr:g}": float(np.median(tab["spurious_force_rigid_N"][
         (tab["transmission_m"] == tr) & (tab["gj_factor_1"] == 1.0)])) for tr in TRANSMISSIONS_M}
     summary["spurious_force_rigid_median_by_transmission_N"] = by_tr
+    by_rel = {f"{rel:.3f}": float(np.median(tab["spurious_force_rigid_N"][
+        (np.abs(tab["rel_rotation_rad"] - rel) < 1e-9) & (tab["gj_factor_1"] == 1.0)]))
+        for rel in REL_ROTATIONS}
+    summary["spurious_force_rigid_median_by_rel_rotation_N"] = by_rel
     fig = plot_torsion_cost(tab, title="torsion-cost: torsion-free model inside the controller, "
                             "torsional plant (fig5; colour: relative rotation)")
     s1 = summary["gj_x1"]
@@ -265,8 +273,9 @@ spurious force median {s1['spurious_force_rigid_median_N'] * 1e3:.0f} mN, max
 Torsional model: force-ratio error ≤ {s1['force_ratio_error_torsional_max_1']:.1e},
 offset ≤ {s1['tracking_error_torsional_max_m']:.1e} m, ρ ≤ {s1['rho_torsional_max_1']:.4f}.
 Median spurious force by transmission length (nominal GJ):
-{', '.join(f'{k} m: {v * 1e3:.0f} mN' for k, v in by_tr.items())}. Stability is barely
-affected (ρ changes in the 3rd decimal); the cost is in force fidelity and position:
+{', '.join(f'{k} m: {v * 1e3:.0f} mN' for k, v in by_tr.items())}; by relative rotation
+α1 − α2: {', '.join(f'{float(k):.2f} rad: {v * 1e3:.0f} mN' for k, v in by_rel.items())}.
+Stability is unaffected to about 1e-4 in ρ; the cost is in force fidelity and position:
 the model's tip error is multiplied by the model's tip stiffness `C_m⁻¹`, which is large
 along the tube axis.
 
