@@ -89,3 +89,33 @@ def test_ctr5_unreachable_target_is_limited_and_flagged(fig5):  # type: ignore[n
     assert float(np.linalg.norm(cmd.q_desired - r.tip)) < 0.05
     beta = fig5.tube_translations(cmd.joints.theta_d[3:])
     fig5.check_joints(cmd.joints.theta_d[:3], beta)   # inside the joint limits
+
+
+def test_ctr5_unstable_target_is_limited_and_flagged() -> None:
+    """A supercritical two-tube pair (κ = 1.5 × the snap threshold of Dupont et al. 2010 /
+    Gilbert et al. 2016 for Lc = 60 mm, Ls = 100 mm) near Δα = π: the equilibrium there is
+    unstable (Jacobi test); the controller must not send it."""
+    from flexteleop.mechanics.tubes.torsional import PrecurvedSection, Tube, TubeRobot
+
+    lc, ls, kappa = 0.06, 0.1, 16.5
+    tubes = tuple(Tube(outer_radius_m=ro, inner_radius_m=ri, length_m=lc + ls,
+                       youngs_modulus_Pa=50e9, poisson_ratio=0.3,
+                       sections=(PrecurvedSection(lc, (0.0, kappa)),))
+                  for ro, ri in ((0.0005, 0.0004), (0.0006, 0.0005)))
+    robot = TubeRobot(tubes, translation_groups=((0, 1),), max_step_m=1e-3)
+    from flexteleop.ctr5.controllers import Ctr5Gains
+
+    theta = np.array([0.0, 3.0, -ls])
+    sol = robot.solve(theta[:2], [-ls, -ls])
+    assert not sol.stable                                  # the premise
+    s = np.linspace(0.0, float(sol.s[-1]), 6)
+    pos = np.stack([np.interp(s, sol.s, sol.positions[:, k]) for k in range(3)], axis=1)
+    reading = ShapeReading(0.0, s, pos, None, theta)
+    ctrl = Ctr5PositionExchange(robot, Ctr5Gains(kc3=(1e3, 1e3, 1e6), kc4=(5.0, 5.0, 5e3)),
+                                stability_every=1)
+    m = MasterReading(0.0, pos[-1] + np.array([0.0, 1e-3, 0.0]))
+    ctrl.reset(reading, m)
+    cmd = ctrl.step(reading, m)
+    assert cmd.unstable_limited and ctrl.counters.unstable_limited == 1
+    assert cmd.stability_margin <= 0.0
+    np.testing.assert_array_equal(cmd.joints.theta_d, theta)   # held, not passed through
