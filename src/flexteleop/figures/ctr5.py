@@ -249,6 +249,8 @@ def torsion_cost(config: FigureConfig) -> FigureResult:
         (np.abs(tab["rel_rotation_rad"] - rel) < 1e-9) & (tab["gj_factor_1"] == 1.0)]))
         for rel in REL_ROTATIONS}
     summary["spurious_force_rigid_median_by_rel_rotation_N"] = by_rel
+    summary["rho_max_pointwise_difference_1"] = float(
+        np.max(np.abs(tab["rho_rigid_1"] - tab["rho_torsional_1"])))
     fig = plot_torsion_cost(tab, title="torsion-cost: torsion-free model inside the controller, "
                             "torsional plant (fig5; colour: relative rotation)")
     s1 = summary["gj_x1"]
@@ -275,7 +277,10 @@ offset ≤ {s1['tracking_error_torsional_max_m']:.1e} m, ρ ≤ {s1['rho_torsion
 Median spurious force by transmission length (nominal GJ):
 {', '.join(f'{k} m: {v * 1e3:.0f} mN' for k, v in by_tr.items())}; by relative rotation
 α1 − α2: {', '.join(f'{float(k):.2f} rad: {v * 1e3:.0f} mN' for k, v in by_rel.items())}.
-Stability is unaffected to about 1e-4 in ρ; the cost is in force fidelity and position:
+Stability is not at stake: the largest ρ is the same to about 1e-4 for both models and
+all stay below 1 (pointwise ρ differs by up to
+{summary['rho_max_pointwise_difference_1']:.3f}, a change in the convergence rate of the
+slowest mode); the cost is in force fidelity and position:
 the model's tip error is multiplied by the model's tip stiffness `C_m⁻¹`, which is large
 along the tube axis.
 
