@@ -85,4 +85,30 @@ def suite(repeats: int) -> list[BenchRow]:
                                  med, None, None, 300e-6))
         rows_out.append(BenchRow(_SUITE, f"ctr5 controller tick, {label} (p99)", p99, None,
                                  None, 600e-6))
+    rows_out.extend(_parts(rows, repeats))
     return rows_out
+
+
+def _parts(rows: list[tuple[Any, Any]], repeats: int) -> list[BenchRow]:
+    """Where a tick's time goes: one warm model solve and one loaded Jacobian +
+    compliance at the recorded joints (no targets: the breakdown of the tick)."""
+    from ..ctr5.plant import loop_sensitivity
+    from ..mechanics.tubes.torsional import TubeRobot
+    from .registry import time_call
+
+    robot = TubeRobot.from_toml("fig5")
+    loop = robot.solver()
+    joints = [np.asarray(r.joints) for r, _ in rows]
+    n = robot.n_tubes
+    state = {"k": 0}
+
+    def warm() -> None:
+        state["k"] = (state["k"] + 1) % len(joints)
+        th = joints[state["k"]]
+        loop.solve(th[:n], robot.tube_translations(th[n:]), (0.01, 0.0, -0.02))
+
+    warm()
+    return [BenchRow(_SUITE, "ctr5 tick part: one warm model solve (recorded joints)",
+                     time_call(warm, repeats)),
+            BenchRow(_SUITE, "ctr5 tick part: loaded Jacobian + compliance",
+                     time_call(lambda: loop_sensitivity(loop), repeats))]
