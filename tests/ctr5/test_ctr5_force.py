@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from flexteleop.ctr.environment import PlaneTissue
 from flexteleop.ctr.master import PositionSourceMaster
@@ -11,6 +12,13 @@ from flexteleop.ctr5.controllers import Ctr5PositionExchange
 from flexteleop.ctr5.plant import Ctr5Slave
 from flexteleop.ctr5.sensor import TubeShapeSensor
 from flexteleop.ctr5.simulate import simulate_ctr5_teleop
+from flexteleop.mechanics.tubes.torsional import TubeRobot
+
+
+@pytest.fixture(scope="module")
+def fig5() -> TubeRobot:
+    return TubeRobot.from_toml("fig5")
+
 
 THETA0 = np.array([0.0, 0.3, 2.8132741228718345, -0.17, -0.12])
 

@@ -2,11 +2,25 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from flexteleop.ctr5.controllers import Ctr5PositionExchange
 from flexteleop.mechanics.tubes.pair import forward_kinematics, tip_jacobian
+from flexteleop.mechanics.tubes.torsional import TubeRobot
+
+
+@pytest.fixture(scope="module")
+def fig5() -> TubeRobot:
+    return TubeRobot.from_toml("fig5")
+
+
+@pytest.fixture(scope="module")
+def pair_rigid() -> TubeRobot:
+    return TubeRobot.from_toml(Path(__file__).with_name("pair_rigid.toml"))
+
 
 #: The ctr5 scenario's start (fig5 joints: α1, α2, α3 rad, β1, β23 m).
 THETA0 = np.array([0.0, 0.3, 2.8132741228718345, -0.17, -0.12])

@@ -10,6 +10,13 @@ from flexteleop.ctr5.analysis.stability import (
     operating_point,
     simulate_check,
 )
+from flexteleop.mechanics.tubes.torsional import TubeRobot
+
+
+@pytest.fixture(scope="module")
+def fig5() -> TubeRobot:
+    return TubeRobot.from_toml("fig5")
+
 
 #: The ctr5 scenario's start (fig5 joints: α1, α2, α3 rad, β1, β23 m).
 THETA0 = np.array([0.0, 0.3, 2.8132741228718345, -0.17, -0.12])
