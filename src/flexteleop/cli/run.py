@@ -122,6 +122,9 @@ def _compute(sc: Any) -> tuple[Mapping[str, Any], dict[str, Any], bytes, str]:
             res = sc.run(progress=cb)
         msg = f"{res.message}; {res.n_steps} steps in {res.wall_time_s:.3g} s"
         return res.to_columns(), _summary_1dof(sc, res), _png(plot_run(res, title=title)), msg
+    if hasattr(sc, "compute_outputs"):  # kinds that build their own outputs (ctr5)
+        out: tuple[Mapping[str, Any], dict[str, Any], bytes, str] = sc.compute_outputs()
+        return out
     from flexteleop.ctr.scenario import ctr_result_columns
     from flexteleop.plotting.ctr_run import plot_ctr_run
 
@@ -160,7 +163,7 @@ def _npz_arrays(columns: Mapping[str, Any]) -> dict[str, Any]:
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 def run(scenario_file: str, out: Path, duration_s: float | None, as_json: bool) -> None:
     """Run a scenario FILE.toml, or a shipped one by NAME (fig3, fig4, palpation: 1-DOF;
-    fig11, ctr_press: concentric tube robot)."""
+    fig11, ctr_press: concentric tube robot; ctr5: the 5-DOF robot)."""
     check_out(out)
     with recording_scenario_reads() as reads:
         sc = load_scenario(scenario_file)

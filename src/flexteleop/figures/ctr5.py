@@ -1,0 +1,389 @@
+"""Figures of the 5-DOF CTR teleoperator (issue 11, ``docs/ctr5-teleop.md``).
+
+``ctr5-tracking``: the shipped ``ctr5`` scenario (step, then a 0.5 Hz circle in a plane
+tilted 45° from the base axis) with the eq. (19) controller on the torsional model.
+``ctr5-stability``: spectral radius of the linearised sampled loop over ``Kc1`` and the
+controller rate (``flexteleop.ctr5.analysis.stability``), free space and against a
+50 N/m tissue, checked by simulation on both sides of the boundary.
+``torsion-cost``: the controller with the torsion-free model inside vs the torsional
+model inside, against the torsional plant.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .registry import FigureConfig, FigureResult, register
+
+__all__ = ["ctr5_palpation", "ctr5_stability", "ctr5_tracking", "torsion_cost"]
+
+#: Operating points of the stability map (fig5 joints α1, α2, α3 rad, β1, β23 m).
+STABILITY_POINTS = (
+    (0.0, 0.3, 2.8132741228718345, -0.17, -0.12),   # the ctr5 scenario's start
+    (0.0, 0.0, np.pi, -0.10, -0.05),                # pair straight, long extension
+    (1.0, 0.0, 2.0, -0.25, -0.19),                  # short, rotated
+    (0.0, 0.0, 0.0, -0.15, -0.10),                  # pair curved, aligned
+)
+SCALES = np.geomspace(0.1, 30.0, 25)
+RATES_HZ = np.geomspace(100.0, 1e4, 17)
+TISSUE_K = 50.0
+
+
+def _fmt(x: float, unit: str = "mm", scale: float = 1e3) -> str:
+    return f"{x * scale:.3g} {unit}"
+
+
+@register("ctr5-tracking", "5-DOF CTR: step then 0.5 Hz circle in an oblique plane")
+def ctr5_tracking(config: FigureConfig) -> FigureResult:
+    """Run the shipped ``ctr5`` scenario and summarise its tracking."""
+    from ..ctr5.scenario import ctr5_metrics
+    from ..plotting.ctr5 import plot_ctr5_tracking
+    from ..scenarios import load_scenario
+
+    sc = load_scenario("ctr5", kind="ctr5")
+    res = sc.run()
+    m = ctr5_metrics(res, sc.master["t_circle_s"], sc.settling_fraction)
+    summary: dict[str, Any] = {
+        "rms_tracking_error_m": m["rms_tracking_error_m"],
+        "max_tracking_error_m": m["max_tracking_error_m"],
+        "final_tip_error_m": m["final_tip_error_m"],
+        "settling_time_s": m["settling_time_s"],
+        "step_m": m["step_m"], "settling_band_m": m["settling_band_m"],
+        "step_error_before_circle_m": m["step_error_m"],
+        "saturated_ticks": m["saturated_ticks"],
+        "unstable_limited_ticks": m["unstable_limited_ticks"],
+        "rate_hz": sc.rate_hz, "duration_s": float(res.t[-1]), "counters": res.counters,
+    }
+    fig = plot_ctr5_tracking(res, title="ctr5-tracking: fig5 robot, eq. (19) on the "
+                             "torsional model, free space")
+    st = m["settling_time_s"]
+    report = f"""## ctr5-tracking: the 5-DOF robot follows a 3-D master (issue 11)
+
+**Method.** `flexteleop run ctr5` (`scenarios/ctr5.toml`): the three-tube `fig5` robot
+(torsionally compliant tubes, massless joint drives, 5 joints), the eq. (19) controller
+with the torsional model inside (`Ctr5PositionExchange`, Kc1 = diag(8, 8, 80) N/m,
+1 kHz), an ideal position-source master: a step of {_fmt(m['step_m'])} at t = 0, held
+until t = {sc.master['t_circle_s']} s, then one 0.5 Hz circle of 5 mm radius in a plane
+tilted 45° from the base axis, then held to t = {res.t[-1]:.2f} s. Noise-free sensor.
+
+**Results (this run).** Settling to 2 % of the step ({_fmt(m['settling_band_m'])}):
+{f'{st:.3f} s' if st is not None else 'not settled'}; error just before the circle
+{_fmt(m['step_error_m'])}; during the circle RMS {_fmt(m['rms_tracking_error_m'])}, max
+{_fmt(m['max_tracking_error_m'])} (a lag: the loop acts as a per-tick integrator through
+the model compliance, slowest along the stiff tube axis); final error
+{_fmt(m['final_tip_error_m'])} (< 0.1 mm, asserted by `tests/ctr5/test_ctr5_tracking.py`).
+The step was limited by the per-tick step cap on {m['saturated_ticks']} ticks (flagged).
+
+**Range.** One trajectory from one start; noise-free. The numbers are for this run only.
+"""
+    return FigureResult("ctr5-tracking", fig, res.to_columns(), summary, report)
+
+
+def _check_points(robot: Any, op0: Any) -> list[dict[str, Any]]:
+    """Simulation checks on both sides of the boundary at the scenario's start, 1 kHz."""
+    from ..ctr5.analysis.stability import loop_spectral_radius, simulate_check
+
+    base = np.array([8.0, 8.0, 80.0])
+    out = []
+    for env, k, scales in (("free", 0.0, (4.0, 5.5)), ("tissue", TISSUE_K, (4.0, 7.0))):
+        for s in scales:
+            rho = loop_spectral_radius(op0, s * base, 1000.0, tissue_stiffness=k)
+            c = simulate_check(robot, op0.theta, s * base, 1000.0, tissue_stiffness=k)
+            out.append({"environment": env, "scale": s, "rate_hz": 1000.0, "rho": rho,
+                        "predicted_stable": rho < 1.0, "sim_stable": c.stable,
+                        "sim_tail_error_m": c.final_error_m, "sim_initial_error_m":
+                        c.initial_error_m, "diverged": c.diverged})
+    return out
+
+
+@register("ctr5-stability", "5-DOF CTR: stable region over Kc1 and rate, checked by simulation")
+def ctr5_stability(config: FigureConfig) -> FigureResult:
+    """Stability map of the linearised sampled loop and its simulation checks."""
+    from ..ctr5.analysis.stability import ctr5_stability_map, operating_point
+    from ..mechanics.tubes.torsional import TubeRobot
+    from ..plotting.ctr5 import plot_ctr5_stability
+
+    robot = TubeRobot.from_toml("fig5")
+    ops = [operating_point(robot, th) for th in STABILITY_POINTS]
+    free = ctr5_stability_map(ops, SCALES, RATES_HZ)
+    tissue = ctr5_stability_map(ops, SCALES, RATES_HZ, tissue_stiffness=TISSUE_K)
+    checks = _check_points(robot, ops[0])
+    agree = all(c["predicted_stable"] == c["sim_stable"] for c in checks)
+
+    def boundary(rho: np.ndarray) -> list[float | None]:
+        out: list[float | None] = []
+        for j in range(RATES_HZ.size):
+            bad = np.nonzero(rho[:, j] >= 1.0)[0]
+            out.append(float(SCALES[bad[0]]) if bad.size else None)
+        return out
+
+    b_free, b_tis = boundary(free), boundary(tissue)
+    j1k = int(np.argmin(np.abs(RATES_HZ - 1000.0)))
+    summary: dict[str, Any] = {
+        "rates_hz": RATES_HZ.tolist(), "kc1_scales": SCALES.tolist(),
+        "kc1_base_N_per_m": [8.0, 8.0, 80.0],
+        "first_unstable_scale_free": b_free, "first_unstable_scale_tissue": b_tis,
+        "rate_nearest_1khz_hz": float(RATES_HZ[j1k]),
+        "first_unstable_scale_free_at_1khz": b_free[j1k],
+        "first_unstable_scale_tissue_at_1khz": b_tis[j1k],
+        "rho_default_gains_free_1khz": float(free[int(np.argmin(np.abs(SCALES - 1.0))), j1k]),
+        "tissue_stiffness_N_per_m": TISSUE_K, "n_operating_points": len(ops),
+        "checks": checks, "map_predicts_simulation": agree,
+    }
+    grid = np.meshgrid(SCALES, RATES_HZ, indexing="ij")
+    table = {"kc1_scale_1": grid[0].ravel(), "rate_Hz": grid[1].ravel(),
+             "rho_free_1": free.ravel(), "rho_tissue_1": tissue.ravel()}
+    fig = plot_ctr5_stability({"scale": SCALES, "rate_hz": RATES_HZ, "rho_free": free,
+                               "rho_tissue": tissue}, checks,
+                              title="ctr5-stability: linearised sampled loop, fig5, max over "
+                              f"{len(ops)} operating points")
+    lines = "\n".join(
+        f"| {c['environment']} | {c['scale']:g} | {c['rho']:.3f} | "
+        f"{'stable' if c['predicted_stable'] else 'unstable'} | "
+        f"{'stable' if c['sim_stable'] else 'unstable'} |" for c in checks)
+    report = f"""## ctr5-stability: where the sampled 3-D loop is stable (issue 11)
+
+**Method.** `flexteleop.ctr5.analysis.stability`: linearisation of the closed loop
+(plant: loaded Jacobian and tip compliance of the torsional model; controller: DLS step
+on the model's loaded Jacobian and compliance; exact zero-order-hold massless joint
+drives, joint lag Kc4/Kc3 = 5 ms; eq. (19) with its backward-difference Kc2 term) about
+{len(ops)} operating points of `fig5` (`STABILITY_POINTS`), spectral radius of the 6-state
+tip recursion, maximised over the points, on a grid Kc1 = s · diag(8, 8, 80) N/m,
+s ∈ [0.1, 30] (25 log-spaced), rate ∈ [100, 10⁴] Hz (17 log-spaced); free space and a
+{TISSUE_K:g} N/m plane beside the tip. The J − 3 = 2 null-space joint modes are
+marginal (eigenvalue 1) in this linearisation and are not counted.
+
+**Results.** At 1 kHz the first unstable grid scale is s = {b_free[j1k]:.3g} in free space
+and s = {b_tis[j1k]:.3g} against tissue (grid resolution: neighbouring scales differ by 27 %);
+the default gains (s = 1) give ρ = {summary['rho_default_gains_free_1khz']:.4f} (a slow
+axial mode: convergence, but slow). The boundary is that of the tube pair,
+ρ(I − γ C Kc1) < 1, with γ = 1 − exp(−h Kc3/Kc4) the joint motion per tick: at low rates
+γ → 1 and the admissible Kc1 shrinks to about 2/λmax(C Kc1); at high rates γ ≈ h Kc3/Kc4
+and the admissible Kc1 grows in proportion to the rate. Tissue beside the tip lowers
+the effective gain (``(I + C Ke)⁻¹``) and enlarges the region.
+
+Simulation checks (full nonlinear loop, 0.25 s, at the start of the `ctr5` scenario,
+whose own ρ is given — the map is the maximum over all points, so a check point may lie
+above its boundary; 1 kHz; stable = the tail error is below 5 % of the initial error):
+
+| environment | s | ρ | predicted | simulated |
+|---|---|---|---|---|
+{lines}
+
+**Range and limits.** Linearisation about {len(ops)} points only (not the whole
+workspace); the map ignores the step cap and the secondary objective; the simulation
+check covers one point each side of the boundary per environment, at 1 kHz only.
+Against a 200 N/m tissue (checked by hand, not in this figure) s = 6 (ρ = 1.38)
+simulated stable over 0.25 s while s = 8 was unstable: there the map is conservative by
+less than 33 % in Kc1 (`docs/ctr5-teleop.md`).
+"""
+    return FigureResult("ctr5-stability", fig, table, summary, report)
+
+
+#: torsion-cost grid: GJ scale factors, transmission lengths of tube 1 (m, = −β1),
+#: relative rotations α1 − α2 (rad). The inner tube extends 50 mm beyond the pair.
+GJ_FACTORS = (0.5, 1.0, 2.0)
+TRANSMISSIONS_M = (0.10, 0.15, 0.20, 0.24)
+REL_ROTATIONS = tuple(np.linspace(-np.pi, np.pi, 9)[:-1])
+
+
+@register("torsion-cost", "5-DOF CTR: torsion-free vs torsional model inside the controller")
+def torsion_cost(config: FigureConfig) -> FigureResult:
+    """First-order costs of the torsion-rigid model over the workspace grid."""
+    from ..ctr5.analysis.torsion_cost import scaled_torsion, torsion_cost_point, torsion_free
+    from ..mechanics.tubes.torsional import TubeRobot
+    from ..plotting.ctr5 import plot_torsion_cost
+
+    base = TubeRobot.from_toml("fig5")
+    cols: dict[str, list[float]] = {k: [] for k in (
+        "gj_factor_1", "gj_over_ei_inner_1", "transmission_m", "rel_rotation_rad",
+        "force_ratio_rigid_1", "force_ratio_error_rigid_1", "force_ratio_error_torsional_1",
+        "spurious_force_rigid_N", "felt_stiffness_rigid_N_per_m",
+        "felt_stiffness_exact_N_per_m", "tracking_error_rigid_m",
+        "tracking_error_torsional_m", "rho_rigid_1", "rho_torsional_1", "plant_stable_bool")}
+    for f in GJ_FACTORS:
+        plant = scaled_torsion(base, f)
+        rigid = torsion_free(plant)
+        t0 = plant.tubes[0]
+        for tr in TRANSMISSIONS_M:
+            for rel in REL_ROTATIONS:
+                th = np.array([0.3 + rel, 0.3, 0.3 + 0.8 * np.pi, -tr, -tr + 0.05])
+                r = torsion_cost_point(plant, rigid, th)
+                e = torsion_cost_point(plant, plant, th)
+                vals = (f, t0.torsional_stiffness / t0.bending_stiffness, tr, rel,
+                        r["force_ratio_1"], abs(r["force_ratio_1"] - 1.0),
+                        abs(e["force_ratio_1"] - 1.0), r["spurious_force_N"],
+                        r["felt_stiffness_N_per_m"], r["felt_stiffness_exact_N_per_m"],
+                        r["static_offset_m"], e["static_offset_m"], r["rho_1"], e["rho_1"],
+                        r["plant_stable"])
+                for k, v in zip(cols, vals, strict=True):
+                    cols[k].append(float(v))
+    tab = {k: np.asarray(v) for k, v in cols.items()}
+    summary: dict[str, Any] = {"n_points": int(tab["gj_factor_1"].size),
+                               "gj_factors_1": list(GJ_FACTORS),
+                               "transmissions_m": list(TRANSMISSIONS_M),
+                               "rel_rotations_rad": [float(x) for x in REL_ROTATIONS]}
+    for f in GJ_FACTORS:
+        sel = tab["gj_factor_1"] == f
+        key = f"gj_x{f:g}"
+        fre = tab["force_ratio_error_rigid_1"][sel]
+        summary[key] = {
+            "force_ratio_error_rigid_median_1": float(np.median(fre)),
+            "force_ratio_error_rigid_max_1": float(np.max(tab["force_ratio_error_rigid_1"][sel])),
+            "force_ratio_error_torsional_max_1":
+                float(np.max(tab["force_ratio_error_torsional_1"][sel])),
+            "spurious_force_rigid_median_N": float(np.median(tab["spurious_force_rigid_N"][sel])),
+            "spurious_force_rigid_max_N": float(np.max(tab["spurious_force_rigid_N"][sel])),
+            "tracking_error_rigid_median_m": float(np.median(tab["tracking_error_rigid_m"][sel])),
+            "tracking_error_torsional_max_m":
+                float(np.max(tab["tracking_error_torsional_m"][sel])),
+            "rho_rigid_max_1": float(np.max(tab["rho_rigid_1"][sel])),
+            "rho_torsional_max_1": float(np.max(tab["rho_torsional_1"][sel])),
+        }
+    by_tr = {f"{tr:g}": float(np.median(tab["spurious_force_rigid_N"][
+        (tab["transmission_m"] == tr) & (tab["gj_factor_1"] == 1.0)])) for tr in TRANSMISSIONS_M}
+    summary["spurious_force_rigid_median_by_transmission_N"] = by_tr
+    by_rel = {f"{rel:.3f}": float(np.median(tab["spurious_force_rigid_N"][
+        (np.abs(tab["rel_rotation_rad"] - rel) < 1e-9) & (tab["gj_factor_1"] == 1.0)]))
+        for rel in REL_ROTATIONS}
+    summary["spurious_force_rigid_median_by_rel_rotation_N"] = by_rel
+    summary["rho_max_pointwise_difference_1"] = float(
+        np.max(np.abs(tab["rho_rigid_1"] - tab["rho_torsional_1"])))
+    fig = plot_torsion_cost(tab, title="torsion-cost: torsion-free model inside the controller, "
+                            "torsional plant (fig5; colour: relative rotation)")
+    s1 = summary["gj_x1"]
+    report = f"""## torsion-cost: what the torsion-rigid model costs the controller (issue 11)
+
+**Method.** `flexteleop.ctr5.analysis.torsion_cost`, first order at rest: plant = the
+torsional `fig5` robot with every shear modulus scaled by {list(GJ_FACTORS)} (inner tube
+GJ/EI = {', '.join(f'{v:.2f}' for v in sorted(set(tab['gj_over_ei_inner_1'])))}); model
+inside the controller = the same robot (torsional) or its torsion-free variant (GJ × 1e6,
+θ_i ≡ α_i). Grid: transmission length of tube 1 −β1 ∈ {list(TRANSMISSIONS_M)} m (inner
+tube 50 mm beyond the pair), α1 − α2 ∈ [−π, π) in 8 steps, α2 = 0.3, α3 = 0.3 + 0.8π rad;
+{summary['n_points']} points. At rest `fs = M fe + C_m⁻¹ (FK_p − FK_m)`, `M = C_m⁻¹ C_p`:
+force ratio `nᵀMn` along a lateral tissue normal, spurious free-space force
+`|C_m⁻¹ (FK_p − FK_m)|`, static tip offset `|Kc1⁻¹ fs|`, felt stiffness of a 50 N/m
+tissue, and the spectral radius of the loop (1 kHz, default gains).
+
+**Results (nominal GJ).** Torsion-free model: force-ratio error median
+{s1['force_ratio_error_rigid_median_1']:.2f}, max {s1['force_ratio_error_rigid_max_1']:.2f};
+spurious force median {s1['spurious_force_rigid_median_N'] * 1e3:.0f} mN, max
+{s1['spurious_force_rigid_max_N'] * 1e3:.0f} mN; static tip offset median
+{s1['tracking_error_rigid_median_m'] * 1e3:.1f} mm; ρ ≤ {s1['rho_rigid_max_1']:.4f}.
+Torsional model: force-ratio error ≤ {s1['force_ratio_error_torsional_max_1']:.1e},
+offset ≤ {s1['tracking_error_torsional_max_m']:.1e} m, ρ ≤ {s1['rho_torsional_max_1']:.4f}.
+Median spurious force by transmission length (nominal GJ):
+{', '.join(f'{k} m: {v * 1e3:.0f} mN' for k, v in by_tr.items())}; by relative rotation
+α1 − α2: {', '.join(f'{float(k):.2f} rad: {v * 1e3:.0f} mN' for k, v in by_rel.items())}.
+Stability is not at stake: the largest ρ is the same to about 1e-4 for both models and
+all stay below 1 (pointwise ρ differs by up to
+{summary['rho_max_pointwise_difference_1']:.3f}, a change in the convergence rate of the
+slowest mode); the cost is in force fidelity and position:
+the model's tip error is multiplied by the model's tip stiffness `C_m⁻¹`, which is large
+along the tube axis.
+
+**Range and limits.** First-order (linear in the forces, at fixed joints): where the
+spurious force exceeds ~0.1 N or the offset ~1 mm the numbers are qualitative (the
+real loop moves the joints). One set of outer-pair angles; the grid is coarse and the
+verdict holds only on it. Not checked by closed-loop simulation.
+"""
+    return FigureResult("torsion-cost", fig, tab, summary, report)
+
+
+#: ctr5-palpation: scan positions along u (m), the inclusion (centre on the scan line).
+SCAN_M = (-4e-3, -1e-3, 2e-3, 5e-3, 8e-3)
+INCLUSION_CENTER_M = 2e-3
+#: Soft tissue comparable to the lateral coupling (Kc1_x = 8 N/m) and the robot's lateral
+#: tip stiffness (~10 N/m): a much stiffer tissue is masked by them in series.
+INCLUSION = {"k_soft": 5.0, "k_hard": 20.0, "radius": 2e-3, "edge": 5e-4}
+
+
+def _peak(x: np.ndarray, y: np.ndarray) -> float:
+    """Parabolic-interpolated location of the maximum of y(x) (uniform x)."""
+    i = int(np.argmax(y))
+    if i == 0 or i == x.size - 1:
+        return float(x[i])
+    a, b, c = y[i - 1], y[i], y[i + 1]
+    den = a - 2 * b + c
+    off = 0.0 if den == 0 else 0.5 * (a - c) / den
+    return float(x[i] + off * (x[1] - x[0]))
+
+
+@register("ctr5-palpation", "5-DOF CTR: palpation of a stiff inclusion, proposed vs conventional")
+def ctr5_palpation(config: FigureConfig) -> FigureResult:
+    """Felt stiffness along a 5-point scan; detection, localisation, force ratio."""
+    from ..ctr.environment import InclusionStiffness
+    from ..ctr5.analysis.palpation import palpation_point, scan_geometry
+    from ..mechanics.tubes.torsional import TubeRobot
+    from ..plotting.ctr5 import plot_ctr5_palpation
+
+    robot = TubeRobot.from_toml("fig5")
+    th0 = np.array(STABILITY_POINTS[0])
+    q0, n, u = scan_geometry(robot, th0)
+    stiff = InclusionStiffness(center=q0 + INCLUSION_CENTER_M * u, **INCLUSION)
+    cols: dict[str, list[float]] = {k: [] for k in (
+        "scan_m", "local_stiffness_N_per_m", "felt_proposed_N_per_m",
+        "felt_conventional_N_per_m", "true_proposed_N_per_m", "true_conventional_N_per_m",
+        "force_ratio_proposed_1", "force_ratio_conventional_1")}
+    for x in SCAN_M:
+        pt = q0 + x * u
+        pr = palpation_point(robot, th0, pt, n, stiff, "proposed", t_phase=0.25)
+        # the conventional loop settles in ~5 ms (Kc2/Kc1): 0.1 s per phase suffices
+        cv = palpation_point(robot, th0, pt, n, stiff, "conventional", t_phase=0.1)
+        for k, v in zip(cols, (x, pr["local_stiffness_N_per_m"], pr["felt_stiffness_N_per_m"],
+                               cv["felt_stiffness_N_per_m"], pr["true_stiffness_N_per_m"],
+                               cv["true_stiffness_N_per_m"], pr["force_ratio_1"],
+                               cv["force_ratio_1"]), strict=True):
+            cols[k].append(float(v))
+    tab = {k: np.asarray(v) for k, v in cols.items()}
+    xs = tab["scan_m"]
+    summary: dict[str, Any] = {"scan_m": list(SCAN_M), "inclusion_center_m": INCLUSION_CENTER_M,
+                               **{f"inclusion_{k}": v for k, v in INCLUSION.items()}}
+    for name in ("proposed", "conventional"):
+        felt = tab[f"felt_{name}_N_per_m"]
+        bg = float(np.median(np.r_[felt[0], felt[-1]]))
+        contrast = float(felt.max() / bg) if bg > 0 else float("inf")
+        loc = _peak(xs, felt)
+        summary[name] = {"felt_stiffness_N_per_m": felt.tolist(),
+                         "contrast_1": contrast, "detected": bool(contrast > 1.3),
+                         "localisation_error_m": abs(loc - INCLUSION_CENTER_M),
+                         "force_ratio_median_1": float(np.median(tab[f"force_ratio_{name}_1"]))}
+    fig = plot_ctr5_palpation(tab, title="ctr5-palpation: fig5 robot pressing a tissue beside "
+                              f"the tip (soft {INCLUSION['k_soft']:g} N/m, inclusion "
+                              f"{INCLUSION['k_hard']:g} N/m)")
+    p, c = summary["proposed"], summary["conventional"]
+    report = f"""## ctr5-palpation: finding a stiff inclusion with the 5-DOF robot (issue 11)
+
+**Method.** `flexteleop.ctr5.analysis.palpation`: a plane tissue beside the tip of the
+`fig5` robot (ctr5 scenario start; outward normal perpendicular to the tip tangent),
+stiffness {INCLUSION['k_soft']:g} N/m with a {INCLUSION['k_hard']:g} N/m inclusion of radius
+2 mm (logistic edge 0.5 mm,
+`ctr.environment.InclusionStiffness`; the conservative tissue model of issue 9 is not on
+this branch). At 5 points along a line ({', '.join(f'{x * 1e3:g}' for x in SCAN_M)} mm;
+inclusion centre at {INCLUSION_CENTER_M * 1e3:g} mm) the robot starts 0.2 mm off the
+surface and the master presses 1 mm then 2 mm in (0.25 s each for the proposed, 0.1 s
+for the conventional controller, 1 kHz); felt stiffness
+= Δ(fs·n)/Δd of the master, force ratio = fs·n / fe·n at 2 mm. Detection: peak felt
+stiffness > 1.3 × the scan ends; localisation: parabolic peak.
+
+**Results.** Proposed: felt {', '.join(f'{v:.1f}' for v in p['felt_stiffness_N_per_m'])} N/m,
+contrast {p['contrast_1']:.2f} ({'detected' if p['detected'] else 'not detected'}),
+localisation error {p['localisation_error_m'] * 1e3:.2f} mm, force ratio median
+{p['force_ratio_median_1']:.2f}. Conventional: felt
+{', '.join(f'{v:.2f}' for v in c['felt_stiffness_N_per_m'])} N/m, contrast
+{c['contrast_1']:.2f} ({'detected' if c['detected'] else 'not detected'}), force ratio
+median {c['force_ratio_median_1']:.2f}: the conventional coupling feels the robot's
+lateral compliance (≈ 0.1 m/N) in series with the tissue. With a 50/200 N/m tissue
+(checked by hand, not in this figure) neither controller detected the inclusion: the
+lateral Kc1 (8 N/m) and the robot's compliance in series mask stiff tissue. The
+proposed controller's force ratio is not 1: with the paper's −fs model load the rest state carries a
+second-order force error that the stiff tube axis amplifies (`docs/ctr5-teleop.md`,
+"Which load").
+
+**Range and limits.** One scan line, 5 points, one start configuration; 0.25 s per
+phase is about 3 time constants of the slowest (axial) mode, so the steady values carry
+a few per cent of transient; frictionless tissue (the contact point slides along it).
+"""
+    return FigureResult("ctr5-palpation", fig, tab, summary, report)
