@@ -78,18 +78,21 @@ def test_bridged_K_equals_operator_form(controller: str, case: dict) -> None:
     p = TeleoperatorParams.paper()
     if controller == "conventional" and case.get("derivative") == "filtered":
         # the option has no effect there: both paths refuse it (issue 9)
-        for f in (controller_matrix, bridged_controller_matrix):
-            with pytest.raises(ParameterError, match="derivative"):
-                f(p, OMEGA, controller=controller, **case)
+        with pytest.raises(ParameterError, match="derivative"):
+            LoopSpec.from_options(p, controller=controller, **case)
         return
-    a = controller_matrix(p, OMEGA, controller=controller, **case)
-    b = bridged_controller_matrix(p, OMEGA, controller=controller, **case)
+    spec = LoopSpec.from_options(p, controller=controller, **case)
+    a = controller_matrix(spec, OMEGA)
+    b = bridged_controller_matrix(spec, OMEGA)
     # entrywise, relative to each frequency's largest entry; a digital K sums FIR terms
     # of size Σ|G_j| that cancel at low frequency, so that sum is the rounding scale.
     scale = np.max(np.abs(a), axis=(-2, -1), keepdims=True)
     if "rate_hz" in case:
-        G = controller_fir(p, controller=controller, rate_hz=case["rate_hz"],
-                           delay_s=case.get("delay_s", 0.0))
+        G = controller_fir(
+            LoopSpec.from_options(
+                p, controller=controller, rate_hz=case["rate_hz"], delay_s=case.get("delay_s", 0.0)
+            )
+        )
         scale = np.maximum(scale, np.max(np.sum(np.abs(G), axis=0)))
     assert np.all(np.abs(a - b) <= 1e-10 * scale)
 
@@ -98,9 +101,12 @@ def test_bridged_K_equals_operator_form(controller: str, case: dict) -> None:
 def test_bridged_K_broadcasts_over_overrides(controller: str) -> None:
     p = TeleoperatorParams.paper()
     ov = {"kc1": np.array([[1e3], [4e3]]), "kc4": np.array([0.0, 50.0, 300.0])}
-    a = controller_matrix(p, OMEGA, controller=controller, overrides=ov, rate_hz=2000.0)
-    b = bridged_controller_matrix(p, OMEGA, controller=controller, overrides=ov,
-                                  rate_hz=2000.0)
+    a = controller_matrix(
+        LoopSpec.from_options(p, controller=controller, rate_hz=2000.0), OMEGA, overrides=ov
+    )
+    b = bridged_controller_matrix(
+        LoopSpec.from_options(p, controller=controller, rate_hz=2000.0), OMEGA, overrides=ov
+    )
     assert a.shape == b.shape == (2, 3, OMEGA.size, 2, 3)
     assert _rel(b, a) < 1e-10
 
@@ -112,9 +118,13 @@ def test_bridged_continuous_closed_loop_matches(controller: str, derivative: str
     p = TeleoperatorParams.paper()
     if controller == "conventional" and derivative == "filtered":
         with pytest.raises(ParameterError, match="derivative"):
-            continuous_matrices(p, controller=controller, derivative=derivative, ke=500.0)
+            continuous_matrices(
+                LoopSpec.from_options(p, controller=controller, derivative=derivative), ke=500.0
+            )
         return
-    op = continuous_matrices(p, controller=controller, derivative=derivative, ke=500.0)[0]
+    op = continuous_matrices(
+        LoopSpec.from_options(p, controller=controller, derivative=derivative), ke=500.0
+    )[0]
     import dataclasses
 
     import flexteleop.onedof.linear as lin
@@ -134,7 +144,9 @@ def test_bridged_fir_matches(controller: str, n_delay: int) -> None:
 
     import flexteleop.onedof.linear as lin
     p = TeleoperatorParams.paper()
-    G_op = controller_fir(p, controller=controller, rate_hz=1000.0, delay_s=n_delay * 1e-3)
+    G_op = controller_fir(
+        LoopSpec.from_options(p, controller=controller, rate_hz=1000.0, delay_s=n_delay * 1e-3)
+    )
     model = dataclasses.replace(lin.get_linear_controller(controller),
                                 derived_from=CONTROLLERS[controller])
     G_br = lin._bridged_fir(model, param_arrays(p), 1000.0, n_delay * 1e-3)
@@ -172,9 +184,8 @@ def test_user_controller_passivity_and_stability() -> None:
     for case in CASES:
         if "delay_s" in case:
             continue
-        ku = controller_matrix(p, OMEGA, controller=USER, **case)
-        kp = controller_matrix(p, OMEGA, controller="proposed", **case)
-        kf = controller_matrix(p, OMEGA, controller="feedforward", **case)
+        ku, kp, kf = (controller_matrix(LoopSpec.from_options(p, controller=c, **case), OMEGA)
+                      for c in (USER, "proposed", "feedforward"))
         assert _rel(ku, 0.5 * (kp + kf)) < 1e-10
     tp = twoport_response(LoopSpec.from_options(p, controller=USER), OMEGA[1:])
     assert tp is not None
@@ -182,7 +193,9 @@ def test_user_controller_passivity_and_stability() -> None:
         LoopSpec.from_options(p, controller=USER, rate_hz=20_000.0, delay_s=1e-4)
     )
     assert poles.discrete
-    A = digital_matrices(p, controller=USER, rate_hz=20_000.0, delay_s=1e-4, ke=500.0)[0]
+    A = digital_matrices(
+        LoopSpec.from_options(p, controller=USER, rate_hz=20_000.0, delay_s=1e-4), ke=500.0
+    )[0]
     assert A.shape[-1] == 6 + 3 * (2 * 2 + 2)
 
 
@@ -204,16 +217,18 @@ def test_user_controller_stability_map_per_parameter_set() -> None:
 def test_unknown_controller_still_raises() -> None:
     p = TeleoperatorParams.paper()
     with pytest.raises(UnknownNameError):
-        controller_matrix(p, OMEGA, controller="no-such-controller")
+        controller_matrix(LoopSpec.from_options(p, controller="no-such-controller"), OMEGA)
     with pytest.raises(UnknownNameError):
         transparency(LoopSpec.from_options(p, controller="no-such-controller"))
     with pytest.raises(UnknownNameError):
-        bridged_controller_matrix(p, OMEGA, controller="no-such-controller")
+        bridged_controller_matrix(LoopSpec.from_options(p, controller="no-such-controller"), OMEGA)
 
 
 def test_bridged_continuous_delay_is_refused() -> None:
     with pytest.raises(ParameterError, match="delay_s"):
-        controller_matrix(TeleoperatorParams.paper(), OMEGA, controller=USER, delay_s=1e-3)
+        controller_matrix(
+            LoopSpec.from_options(TeleoperatorParams.paper(), controller=USER, delay_s=1e-3), OMEGA
+        )
 
 
 @register_controller

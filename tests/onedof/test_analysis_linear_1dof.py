@@ -5,7 +5,7 @@ import pytest
 import scipy.signal
 
 from flexteleop.errors import ParameterError, UnknownNameError
-from flexteleop.onedof import TeleoperatorParams
+from flexteleop.onedof import LoopSpec, TeleoperatorParams
 from flexteleop.onedof.linear import (
     continuous_model,
     controller_fir,
@@ -29,11 +29,15 @@ def test_state_space_matches_dynamic_stiffness(controller, derivative):
     # space, and the 3x3 dynamic stiffness from the operator form.
     if controller == "conventional" and derivative == "filtered":
         with pytest.raises(ParameterError, match="derivative"):  # no effect: refused
-            continuous_model(P, controller=controller, derivative=derivative)
+            continuous_model(LoopSpec.from_options(P, controller=controller, derivative=derivative))
         return
-    m = continuous_model(P, controller=controller, derivative=derivative, ke=500.0, be=2.0)
+    m = continuous_model(
+        LoopSpec.from_options(P, controller=controller, derivative=derivative), ke=500.0, be=2.0
+    )
     H = np.squeeze(m.to_control().frequency_response(W).complex)  # (8, n)
-    dyn = dynamic_stiffness(P, W, controller=controller, derivative=derivative, ke=500.0, be=2.0)
+    dyn = dynamic_stiffness(
+        LoopSpec.from_options(P, controller=controller, derivative=derivative), W, ke=500.0, be=2.0
+    )
     G = np.linalg.inv(dyn)[:, :, 0]  # x / fh
     np.testing.assert_allclose(H[0], G[:, 0], rtol=1e-8)
     np.testing.assert_allclose(H[2], G[:, 2], rtol=1e-8)
@@ -41,7 +45,7 @@ def test_state_space_matches_dynamic_stiffness(controller, derivative):
 
 
 def test_open_port_model_has_two_inputs_and_translation_mode():
-    m = continuous_model(P)
+    m = continuous_model(LoopSpec.from_options(P))
     assert m.B.shape == (6, 2)
     ev = np.sort_complex(m.poles())
     red = np.sort_complex(np.linalg.eigvals(translation_deflated(m.A, False)))
@@ -52,13 +56,13 @@ def test_open_port_model_has_two_inputs_and_translation_mode():
 
 
 def test_filtered_derivative_tends_to_exact():
-    e = dynamic_stiffness(P, W, derivative="exact")
-    f = dynamic_stiffness(P, W, derivative="filtered", tau_d_s=1e-7)
+    e = dynamic_stiffness(LoopSpec.from_options(P, derivative="exact"), W)
+    f = dynamic_stiffness(LoopSpec.from_options(P, derivative="filtered", tau_d_s=1e-7), W)
     np.testing.assert_allclose(f, e, rtol=1e-4, atol=1e-6)
 
 
 def test_zoh_matches_scipy():
-    m = continuous_model(P, ke=300.0)
+    m = continuous_model(LoopSpec.from_options(P), ke=300.0)
     T = 1e-3
     Ad, Bd = zoh_discretize(m.A, m.B, T)
     ref = scipy.signal.cont2discrete((m.A, m.B, m.C, m.D), T, method="zoh")
@@ -96,7 +100,9 @@ def _spec_controller(name, ys, T, N, g, kl):
 @pytest.mark.parametrize("n_delay", [0, 2])
 def test_fir_matches_spec_transcription(controller, n_delay):
     rate = 2000.0
-    G = controller_fir(P, controller=controller, rate_hz=rate, delay_s=n_delay / rate)
+    G = controller_fir(
+        LoopSpec.from_options(P, controller=controller, rate_hz=rate, delay_s=n_delay / rate)
+    )
     rng = np.random.default_rng(1)
     ys = np.zeros((40, 3))
     ys[10:] = rng.normal(scale=1e-3, size=(30, 3))  # starts at rest: history rule irrelevant
@@ -109,7 +115,7 @@ def test_fir_matches_spec_transcription(controller, n_delay):
 
 def test_digital_dc_gain_equals_continuous():
     # x_ss = (I − A)^{-1} B fh: the tip spring's steady state is rate independent
-    dm = digital_model(P, rate_hz=20000.0, ke=500.0)
+    dm = digital_model(LoopSpec.from_options(P, rate_hz=20000.0), ke=500.0)
     xss = np.linalg.solve(np.eye(dm.A.shape[0]) - dm.A, dm.B[:, 0])
     kt = 1.0 / xss[0]
     # (I − A) is ill-conditioned (poles near z = 1): agreement to ~1e-6
@@ -118,19 +124,19 @@ def test_digital_dc_gain_equals_continuous():
 
 def test_bad_inputs():
     with pytest.raises(UnknownNameError, match="controller"):
-        continuous_model(P, controller="nope")
+        continuous_model(LoopSpec.from_options(P, controller="nope"))
     with pytest.raises(UnknownNameError, match="derivative"):
-        continuous_model(P, derivative="magic")
+        continuous_model(LoopSpec.from_options(P, derivative="magic"))
     with pytest.raises(ParameterError, match="delay_s"):
         delay_samples(0.0015, 1000.0)
     with pytest.raises(ParameterError, match="omega"):
-        dynamic_stiffness(P, [-1.0, 2.0])
+        dynamic_stiffness(LoopSpec.from_options(P), [-1.0, 2.0])
     with pytest.raises(ParameterError, match="ke"):
-        continuous_model(P, ke=-5.0)
+        continuous_model(LoopSpec.from_options(P), ke=-5.0)
     with pytest.raises(ParameterError, match="kc1"):
-        dynamic_stiffness(P, W, overrides={"kc1": np.array([1.0, -2.0])})
+        dynamic_stiffness(LoopSpec.from_options(P), W, overrides={"kc1": np.array([1.0, -2.0])})
     with pytest.raises(UnknownNameError):
-        dynamic_stiffness(P, W, overrides={"kzz": 1.0})
+        dynamic_stiffness(LoopSpec.from_options(P), W, overrides={"kzz": 1.0})
 
 
 def test_inverse_entries_match_numpy():

@@ -26,7 +26,9 @@ def eta_control(params: TeleoperatorParams, w: np.ndarray, controller: str = "pr
     """η from python-control's frequency response of the state space [ṗ, q̇2] / [fh, fe]."""
     import control
 
-    m = continuous_model(params, controller=controller, derivative=derivative)
+    m = continuous_model(
+        LoopSpec.from_options(params, controller=controller, derivative=derivative)
+    )
     sys = control.ss(m.A, m.B, m.C[[3, 5], :], m.D[[3, 5], :])
     resp = sys.frequency_response(w)
     Y = np.moveaxis(np.asarray(resp.complex), -1, 0)  # (n, 2, 2)

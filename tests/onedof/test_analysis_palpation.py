@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flexteleop.errors import ParameterError, UnknownNameError
-from flexteleop.onedof import TeleoperatorParams
+from flexteleop.onedof import LoopSpec, TeleoperatorParams
 from flexteleop.onedof.analysis.crosscheck import steady_stiffness
 from flexteleop.onedof.analysis.palpation import InclusionTissue, min_detectable_ratio, palpation
 from flexteleop.onedof.linear import continuous_model
@@ -63,18 +63,20 @@ pos = st.floats(min_value=10.0, max_value=1e5)
 def test_feedforward_steady_state_force_ratio_one(kc1, kc3, kc4, kl, ke):
     # steady state of the linear model under fh = 1 N: solve A x + B = 0
     p = P.with_overrides({"kc1": kc1, "kc3": kc3, "kc4": kc4, "kl": kl})
-    m = continuous_model(p, controller="feedforward", ke=ke)
+    m = continuous_model(LoopSpec.from_options(p, controller="feedforward"), ke=ke)
     x = np.linalg.solve(m.A, -m.B[:, 0])
     fe = -ke * x[2]
     np.testing.assert_allclose(1.0 / -fe, 1.0, rtol=1e-7)               # fh/(−fe) = 1
     np.testing.assert_allclose(1.0 / x[0], 1 / (1 / kc1 + 1 / ke), rtol=1e-7)  # kt
     # the proposed law keeps eq. (8)'s scale
-    mp = continuous_model(p, controller="proposed", ke=ke)
+    mp = continuous_model(LoopSpec.from_options(p, controller="proposed"), ke=ke)
     xp = np.linalg.solve(mp.A, -mp.B[:, 0])
     np.testing.assert_allclose(1.0 / (ke * xp[2]), 1 + kl / kc3, rtol=1e-7)
 
 
 def test_feedforward_steady_state_by_simulation():
-    kt, ratio, _ = steady_stiffness(P, 500.0, controller="feedforward", duration_s=30.0)
+    kt, ratio, _ = steady_stiffness(
+        LoopSpec.from_options(P, controller="feedforward"), 500.0, duration_s=30.0
+    )
     np.testing.assert_allclose(ratio, 1.0, rtol=1e-4)
     np.testing.assert_allclose(kt, 1 / (1 / 5000 + 1 / 500), rtol=1e-4)

@@ -127,8 +127,12 @@ def test_verdict_consistent_with_passive_terminations(controller):
     n = 3000
     mh, ch = 10 ** rng.uniform(-1, 2, n), 10 ** rng.uniform(-3, 3, n)
     ke, be = 10 ** rng.uniform(0, 7, n), 10 ** rng.uniform(-3, 3, n)
-    st_, _ = stable_batch(P, controller=controller, ke=ke, be=be,
-                          overrides={"m": P.master.m + mh, "c": P.master.c + ch})
+    st_, _ = stable_batch(
+        LoopSpec.from_options(P, controller=controller),
+        ke=ke,
+        be=be,
+        overrides={"m": P.master.m + mh, "c": P.master.c + ch},
+    )
     assert r.absolutely_stable == bool(np.all(st_))
 
 

@@ -30,7 +30,7 @@ def char_poly(params, controller="proposed", ke=500.0):
     from numpy.polynomial import polynomial as Pn
 
     w = np.array([1.0, 2.0, 3.0])
-    D = dynamic_stiffness(params, w, controller=controller, ke=ke)
+    D = dynamic_stiffness(LoopSpec.from_options(params, controller=controller), w, ke=ke)
     sj = 1j * w
     V = np.stack([np.ones(3), sj, sj**2], axis=1)
     coef = np.real(np.linalg.solve(V, D.reshape(3, 9))).reshape(3, 3, 3)  # (k, i, j)
@@ -60,7 +60,9 @@ def routh_stable(c):
 
 def test_routh_boundary_equals_eigenvalue_boundary():
     kc4 = 2.0
-    ok_eig = lambda k: bool(stable_batch(P, ke=500.0, overrides={"kc3": k, "kc4": kc4})[0])  # noqa: E731
+    def ok_eig(k):
+        return bool(stable_batch(LoopSpec(P), ke=500.0, overrides={"kc3": k, "kc4": kc4})[0])
+
     ok_rh = lambda k: routh_stable(char_poly(P.with_overrides({"kc3": k, "kc4": kc4})))  # noqa: E731
 
     def boundary(ok, lo=1e3, hi=1e5):
@@ -94,7 +96,7 @@ def _simulated_growth(params, t_end=10.0):
 
         from flexteleop.onedof.linear import continuous_model
 
-        m = continuous_model(params, ke=500.0)
+        m = continuous_model(LoopSpec.from_options(params), ke=500.0)
         t = np.arange(0.0, t_end, 1e-3)
         _, y, _ = scipy.signal.lsim((m.A, m.B, m.C[:1], m.D[:1]), np.ones_like(t), t)
         p = np.asarray(y).ravel()
@@ -131,9 +133,12 @@ def test_digital_slowest_rate_checked_by_simulation():
     assert not closed_loop_poles(
         LoopSpec.from_options(P, controller="conventional", rate_hz=0.98 * r0)
     ).stable
-    assert diverges(P, 500.0, controller="conventional", rate_hz=0.9 * r0, duration_s=1.0)[0]
-    assert not diverges(P, 500.0, controller="conventional", rate_hz=1.1 * r0,
-                        duration_s=1.0)[0]
+    assert diverges(
+        LoopSpec.from_options(P, controller="conventional", rate_hz=0.9 * r0), 500.0, duration_s=1.0
+    )[0]
+    assert not diverges(
+        LoopSpec.from_options(P, controller="conventional", rate_hz=1.1 * r0), 500.0, duration_s=1.0
+    )[0]
 
 
 @pytest.mark.parametrize("rate_hz", [None, 20000.0])

@@ -68,8 +68,9 @@ def test_twoport_terminated_by_spring_equals_closed_loop(controller):
 def test_frequency_response_agrees_with_time_simulation(controller):
     # steady sinusoid fh = sin(ωt): amplitude and phase of p from the simulator
     for w in (0.7, 4.0, 25.0):
-        fit = steady_sine_response(P, w, ke=500.0, controller=controller, settle_s=12.0,
-                                   n_periods=3)
+        fit = steady_sine_response(
+            LoopSpec.from_options(P, controller=controller), w, ke=500.0, settle_s=12.0, n_periods=3
+        )
         zt = transmitted_impedance(LoopSpec.from_options(P, controller=controller), [w], ke=500.0)[
             0
         ]
@@ -107,8 +108,13 @@ def test_digital_frequency_response_agrees_with_digital_simulation(controller, d
     # sampled-data approximation (ZOH, aliasing neglected) vs the simulator's digital loop
     rate = 20000.0
     for w in (1.5, 12.0):
-        fit = steady_sine_response(P, w, ke=500.0, controller=controller, rate_hz=rate,
-                                   delay_s=delay_s, settle_s=12.0, n_periods=2)
+        fit = steady_sine_response(
+            LoopSpec.from_options(P, controller=controller, rate_hz=rate, delay_s=delay_s),
+            w,
+            ke=500.0,
+            settle_s=12.0,
+            n_periods=2,
+        )
         zt = transmitted_impedance(
             LoopSpec.from_options(P, controller=controller, rate_hz=rate, delay_s=delay_s),
             [w],

@@ -32,7 +32,9 @@ def growth_by_control(params, term, controller="proposed"):
 
     pm = params.with_overrides({"m": params.master.m + term["mh"],
                                 "c": params.master.c + term["bh"]})
-    m = continuous_model(pm, controller=controller)  # tip port open: inputs [fh, fe]
+    m = continuous_model(
+        LoopSpec.from_options(pm, controller=controller)
+    )  # tip port open: inputs [fh, fe]
     sys = control.ss(m.A, m.B, m.C, m.D)
     K = np.zeros((2, 8))  # u = -K y with y = [p, q1, q2, v, v1, v2, fm, fs]
     K[0, 0] = term["kh"]

@@ -8,7 +8,7 @@ The operator form (``ControllerBase.operator_form``) and the law (``_ct_output``
 import numpy as np
 import pytest
 
-from flexteleop.onedof import TeleoperatorParams
+from flexteleop.onedof import LoopSpec, TeleoperatorParams
 from flexteleop.onedof.controllers import CONTROLLERS, ProposedController
 from flexteleop.onedof.linear import (
     bridged_controller_matrix,
@@ -28,8 +28,12 @@ def test_every_builtin_controller_has_an_operator_form() -> None:
 @pytest.mark.parametrize("name", WITH_FORM)
 @pytest.mark.parametrize(("rate_hz", "delay_s"), [(None, 0.0), (2000.0, 0.0), (2000.0, 0.0015)])
 def test_operator_form_agrees_with_the_time_domain_law(name, rate_hz, delay_s) -> None:
-    form = controller_matrix(P, W, controller=name, rate_hz=rate_hz, delay_s=delay_s)
-    law = bridged_controller_matrix(P, W, controller=name, rate_hz=rate_hz, delay_s=delay_s)
+    form = controller_matrix(
+        LoopSpec.from_options(P, controller=name, rate_hz=rate_hz, delay_s=delay_s), W
+    )
+    law = bridged_controller_matrix(
+        LoopSpec.from_options(P, controller=name, rate_hz=rate_hz, delay_s=delay_s), W
+    )
     assert np.max(np.abs(form - law)) <= 1e-9 * np.max(np.abs(form))
 
 
@@ -44,6 +48,8 @@ def test_a_subclass_that_changes_the_law_does_not_inherit_the_form() -> None:
     assert not Louder.has_operator_form()
     model = get_linear_controller(Louder)
     assert not model.closed_form
-    form = controller_matrix(P, W[1:], controller="proposed", rate_hz=2000.0)
-    law = bridged_controller_matrix(P, W[1:], controller=Louder, rate_hz=2000.0)
+    form = controller_matrix(LoopSpec.from_options(P, controller="proposed", rate_hz=2000.0), W[1:])
+    law = bridged_controller_matrix(
+        LoopSpec.from_options(P, controller=Louder, rate_hz=2000.0), W[1:]
+    )
     assert np.allclose(law, 2.0 * form, rtol=1e-9)

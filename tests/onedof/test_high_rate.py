@@ -28,12 +28,17 @@ KT = 1.0 / (1.0 / 5000.0 + 1.0 / (500.0 * (1.0 + 200.0 / 300.0)))  # 714.2857 N/
 
 
 def continuous_poles(controller: str) -> np.ndarray:
-    return np.asarray(continuous_model(P, controller=controller, ke=500.0).to_control()
-                      .poles())
+    return np.asarray(
+        continuous_model(LoopSpec.from_options(P, controller=controller), ke=500.0)
+        .to_control()
+        .poles()
+    )
 
 
 def slow_error(controller: str, rate: float) -> float:
-    z, discrete = closed_loop_eigenvalues(P, controller=controller, rate_hz=rate, ke=500.0)
+    z, discrete = closed_loop_eigenvalues(
+        LoopSpec.from_options(P, controller=controller, rate_hz=rate), ke=500.0
+    )
     assert discrete
     lam = (z - 1.0) * rate
     s = continuous_poles(controller)
@@ -52,8 +57,10 @@ def test_delta_poles_tend_to_continuous_poles(controller):
 
 def test_delta_form_agrees_with_the_sample_form_at_moderate_rates():
     for rate, delay in ((5000.0, 0.0), (10000.0, 5e-4), (20000.0, 5e-4)):
-        z_new, _ = closed_loop_eigenvalues(P, rate_hz=rate, delay_s=delay, ke=500.0)
-        A = digital_matrices(P, rate_hz=rate, delay_s=delay, ke=500.0)[0]
+        z_new, _ = closed_loop_eigenvalues(
+            LoopSpec.from_options(P, rate_hz=rate, delay_s=delay), ke=500.0
+        )
+        A = digital_matrices(LoopSpec.from_options(P, rate_hz=rate, delay_s=delay), ke=500.0)[0]
         assert np.max(np.abs(z_new)) == pytest.approx(np.max(np.abs(np.linalg.eigvals(A))),
                                                       abs=1e-9)
 
@@ -86,7 +93,7 @@ def test_simulation_refuses_rates_above_its_accurate_range(capsys):
 def test_sample_form_spectral_radius_is_bounded_to_its_accurate_range():
     from flexteleop.onedof.analysis.digital_rate import closed_loop_spectral_radius
 
-    z, _ = closed_loop_eigenvalues(P, rate_hz=1e6, ke=500.0)
+    z, _ = closed_loop_eigenvalues(LoopSpec.from_options(P, rate_hz=1e6), ke=500.0)
     assert closed_loop_spectral_radius(P, 500.0, "proposed", 1e6) == pytest.approx(
         float(np.max(np.abs(z))), abs=1e-10)
     with pytest.raises(ParameterError, match="rate_hz"):

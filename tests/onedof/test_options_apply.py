@@ -21,23 +21,36 @@ from flexteleop.onedof.linear import closed_loop_eigenvalues, dynamic_stiffness
 P = TeleoperatorParams.paper()
 
 
-@pytest.mark.parametrize("call", [
-    lambda: LoopSpec.from_options(P, rate_hz=20000.0, derivative="filtered"),
-    lambda: transparency(LoopSpec.from_options(P, controller="conventional",
-                                               derivative="filtered"), ke=500.0),
-    lambda: closed_loop_poles(LoopSpec.from_options(P, controller="conventional",
-                                                    derivative="filtered"), ke=500.0),
-    lambda: absolute_stability(LoopSpec.from_options(P, controller="conventional",
-                                                     derivative="filtered"), n_omega=50),
-    lambda: dynamic_stiffness(P, [1.0], rate_hz=20000.0, derivative="filtered"),
-    lambda: closed_loop_eigenvalues(P, rate_hz=20000.0, derivative="filtered"),
-    lambda: make_controller("proposed", P, rate_hz=1000.0, derivative="filtered"),
-    lambda: make_controller("conventional", P, derivative="filtered"),
-    lambda: simulate_1dof(LoopSpec.from_options(P, controller="conventional",
-                                                derivative="filtered",
-                                                environment=LinearSpring(500.0)),
-                          Constant(1.0), duration_s=0.01),
-])
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: LoopSpec.from_options(P, rate_hz=20000.0, derivative="filtered"),
+        lambda: transparency(
+            LoopSpec.from_options(P, controller="conventional", derivative="filtered"), ke=500.0
+        ),
+        lambda: closed_loop_poles(
+            LoopSpec.from_options(P, controller="conventional", derivative="filtered"), ke=500.0
+        ),
+        lambda: absolute_stability(
+            LoopSpec.from_options(P, controller="conventional", derivative="filtered"), n_omega=50
+        ),
+        lambda: dynamic_stiffness(
+            LoopSpec.from_options(P, rate_hz=20000.0, derivative="filtered"), [1.0]
+        ),
+        lambda: closed_loop_eigenvalues(
+            LoopSpec.from_options(P, rate_hz=20000.0, derivative="filtered")
+        ),
+        lambda: make_controller("proposed", P, rate_hz=1000.0, derivative="filtered"),
+        lambda: make_controller("conventional", P, derivative="filtered"),
+        lambda: simulate_1dof(
+            LoopSpec.from_options(
+                P, controller="conventional", derivative="filtered", environment=LinearSpring(500.0)
+            ),
+            Constant(1.0),
+            duration_s=0.01,
+        ),
+    ],
+)
 def test_filtered_where_it_has_no_effect_is_refused(call):
     with pytest.raises(ParameterError, match="derivative"):
         call()

@@ -163,7 +163,9 @@ gains {PASSIVE_GAINS} give {_fmt(s['proposed_passive_gains']['bandwidth_rad_s'])
     checks = []
     for c in ("proposed", "feedforward"):
         for om in (1.0, PAPER_OMEGA, 10.0):
-            f = steady_sine_response(p, om, ke=KE, controller=c, settle_s=10.0, n_periods=3)
+            f = steady_sine_response(
+                LoopSpec.from_options(p, controller=c), om, ke=KE, settle_s=10.0, n_periods=3
+            )
             zt = [r for r in res if r.controller == c and r.rate_hz is None][0]
             z_lin = complex(np.interp(om, w, zt.zt_N_per_m.real)
                             + 1j * np.interp(om, w, zt.zt_N_per_m.imag))
@@ -323,7 +325,9 @@ def figure_gain_tradeoff(config: FigureConfig) -> FigureResult:
     ok = np.empty(n, dtype=bool)
     for i in range(0, n, 500):
         sub = {k: v[i:i + 500] for k, v in g.items()}
-        me[i:i + 500], ok[i:i + 500] = min_eta_batch(p, w, sub, controller="proposed")
+        me[i : i + 500], ok[i : i + 500] = min_eta_batch(
+            LoopSpec.from_options(p, controller="proposed"), w, sub
+        )
     kt = get_linear_controller("proposed").kt_formula(param_arrays(p, g), KE)
     err = np.abs(kt / KE - 1.0)
     # The grid is a screen only: every set that passes it is re-checked for all ω.
@@ -334,8 +338,8 @@ def figure_gain_tradeoff(config: FigureConfig) -> FigureResult:
             p.with_overrides({k: float(v[i]) for k, v in g.items()})), n_omega=200)
         ok[i] = ri.absolutely_stable
         n_high_fail += int(bool(ri.violations) and ri.violations[-1][1] == math.inf)
-    ref = min_eta_batch(p, w, {}, controller="proposed")
-    pas = min_eta_batch(p, w, PASSIVE_GAINS, controller="proposed")
+    ref = min_eta_batch(LoopSpec.from_options(p, controller="proposed"), w, {})
+    pas = min_eta_batch(LoopSpec.from_options(p, controller="proposed"), w, PASSIVE_GAINS)
     pas_all = absolute_stability(LoopSpec.from_options(p.with_overrides(PASSIVE_GAINS)))
     kt_p = float(get_linear_controller("proposed").kt_formula(param_arrays(p), KE))
     kt_g = float(get_linear_controller("proposed").kt_formula(
@@ -515,8 +519,12 @@ def figure_digital_stability(config: FigureConfig) -> FigureResult:
     sim = {}
     for c in ("proposed", "conventional"):
         r0 = slow[c]
-        inside, be = diverges(p, KE, controller=c, rate_hz=1.05 * r0, duration_s=1.0)
-        outside, _ = diverges(p, KE, controller=c, rate_hz=0.95 * r0, duration_s=1.0)
+        inside, be = diverges(
+            LoopSpec.from_options(p, controller=c, rate_hz=1.05 * r0), KE, duration_s=1.0
+        )
+        outside, _ = diverges(
+            LoopSpec.from_options(p, controller=c, rate_hz=0.95 * r0), KE, duration_s=1.0
+        )
         sim[c] = {"rate_just_inside_hz": 1.05 * r0, "diverged_inside": inside,
                   "rate_just_outside_hz": 0.95 * r0, "diverged_outside": outside,
                   "backend": be}
@@ -591,7 +599,7 @@ def figure_palpation(config: FigureConfig) -> FigureResult:
     for x in (r.sites_m[0], r.tissue.center + r.tissue.radius, r.tissue.center):
         ke = float(r.tissue.stiffness(x))
         for c in ("proposed", "feedforward"):
-            kt, ratio, be = steady_stiffness(p, ke, controller=c)
+            kt, ratio, be = steady_stiffness(LoopSpec.from_options(p, controller=c), ke)
             checks.append({"site_m": float(x), "ke_N_per_m": ke, "controller": c,
                            "kt_sim_N_per_m": kt,
                            "kt_formula_N_per_m": float(
@@ -670,7 +678,10 @@ def figure_force_scale_free(config: FigureConfig) -> FigureResult:
     ax.set_title("Steady-state transmitted stiffness (feed-forward: no force scale)")
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
-    sims = {c: steady_stiffness(p, KE, controller=c) for c in ("proposed", "feedforward")}
+    sims = {
+        c: steady_stiffness(LoopSpec.from_options(p, controller=c), KE)
+        for c in ("proposed", "feedforward")
+    }
     ab = {
         c: absolute_stability(LoopSpec.from_options(p, controller=c))
         for c in ("proposed", "feedforward")

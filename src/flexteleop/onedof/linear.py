@@ -73,7 +73,7 @@ from flexteleop.onedof.controllers.base import (
 )
 from flexteleop.onedof.params import PAPER_PARAMETER_NAMES, ControllerGains, TeleoperatorParams
 from flexteleop.onedof.plant import STATE_NAMES
-from flexteleop.onedof.spec import delay_samples
+from flexteleop.onedof.spec import LoopSpec, delay_samples
 
 __all__ = [
     "OUTPUT_NAMES",
@@ -184,6 +184,25 @@ def get_linear_controller(controller: str | type[ControllerBase]) -> LinearContr
         cls.steady_state_force_ratio,
         cls.max_degree_s,
     )
+
+
+def _continuous_spec(spec: LoopSpec) -> LoopSpec:
+    """``spec`` for a continuous-time state-space builder (no rate, no delay)."""
+    if LoopSpec.check(spec).is_digital:
+        raise ParameterError("spec", "this is the continuous-time model; the spec has a "
+                             "digital controller (use digital_model / digital_matrices)")
+    if spec.delay_s > 0.0:
+        raise ParameterError("delay_s", "the continuous state space has no delay (the "
+                             "frequency-domain functions take e^{-jωτ} exactly)")
+    return spec
+
+
+def _digital_spec(spec: LoopSpec) -> LoopSpec:
+    """``spec`` for a digital builder (a rate is needed)."""
+    if not LoopSpec.check(spec).is_digital:
+        raise ParameterError("spec", "this is the digital model; give the spec a digital "
+                             "controller (LoopSpec.from_options(..., rate_hz=...))")
+    return spec
 
 
 def _check_derivative(derivative: str) -> None:
@@ -358,14 +377,9 @@ def _omega(omega: ArrayLike) -> NDArray[np.float64]:
 
 
 def controller_matrix(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     omega: ArrayLike,
     *,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     overrides: Mapping[str, ArrayLike] | None = None,
 ) -> NDArray[Any]:
     """Frequency response of the controller, ``[fm, fs] = K(jω) [p, q1, q2]``.
@@ -377,20 +391,10 @@ def controller_matrix(
 
     Parameters
     ----------
-    params : TeleoperatorParams
-        Plant and gains.
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
     omega : array_like, shape (n,)
         Angular frequencies, rad/s (>= 0).
-    controller : str
-        A registered name, a ``module:Class`` path or a controller class.
-    rate_hz : float, optional
-        Controller rate, Hz; ``None`` selects the continuous controller.
-    delay_s : float
-        Communication delay, s (a whole number of periods when digital).
-    derivative : {"exact", "filtered"}
-        Continuous-time form of ``ḟm`` (ignored when digital).
-    tau_d_s : float
-        Time constant of the filtered derivative, s.
     overrides : mapping, optional
         Parameter arrays, see :func:`param_arrays`.
 
@@ -400,6 +404,8 @@ def controller_matrix(
         Rows ``fm, fs`` (N), columns ``p, q1, q2`` (m); ``G`` is the broadcast shape of
         ``overrides`` (empty without them).
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     model = get_linear_controller(controller)
     w = _omega(omega)
     pa = param_arrays(params, overrides)
@@ -407,14 +413,9 @@ def controller_matrix(
 
 
 def dynamic_stiffness(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     omega: ArrayLike,
     *,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     ke: ArrayLike | None = None,
     be: ArrayLike = 0.0,
     overrides: Mapping[str, ArrayLike] | None = None,
@@ -430,6 +431,8 @@ def dynamic_stiffness(
     -------
     ndarray, shape (*G, n, 3, 3), complex, N/m
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     model = get_linear_controller(controller)
     w = _omega(omega)
     pa = param_arrays(params, overrides, ke=ke, be=be)
@@ -592,14 +595,9 @@ def _bridged_K(
 
 
 def bridged_controller_matrix(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     omega: ArrayLike,
     *,
-    controller: str | type[ControllerBase],
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     overrides: Mapping[str, ArrayLike] | None = None,
 ) -> NDArray[Any]:
     """:func:`controller_matrix` computed from the *time-domain* controller's structure.
@@ -620,6 +618,8 @@ def bridged_controller_matrix(
     ndarray, shape (*G, n, 2, 3), complex
         Rows ``fm, fs`` (N), columns ``p, q1, q2`` (m).
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     model = bridged_controller_model(controller)
     w = _omega(omega)
     pa = param_arrays(params, overrides)
@@ -811,16 +811,15 @@ class ContinuousModel:
 
 
 def continuous_matrices(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
-    controller: str = "proposed",
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     ke: ArrayLike | None = None,
     be: ArrayLike = 0.0,
     overrides: Mapping[str, ArrayLike] | None = None,
 ) -> tuple[Any, Any, Any, Any]:
     """Batched ``A, B, C, D`` of :func:`continuous_model`, shapes (*G, n, n) etc."""
+    params = _continuous_spec(spec).params
+    controller, _, _, derivative, tau_d_s = spec.unpack()
     model = get_linear_controller(controller)
     _check_derivative_applies(model, None, derivative)
     pa = param_arrays(params, overrides, ke=ke, be=be)
@@ -880,11 +879,8 @@ def continuous_matrices(
 
 
 def continuous_model(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
-    controller: str = "proposed",
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     ke: float | None = None,
     be: float = 0.0,
 ) -> ContinuousModel:
@@ -897,12 +893,8 @@ def continuous_model(
 
     Parameters
     ----------
-    params : TeleoperatorParams
-    controller : str
-        A registered name, a ``module:Class`` path or a controller class.
-    derivative : {"exact", "filtered"}
-    tau_d_s : float
-        Filter time constant, s (> 0).
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
     ke : float, optional
         Environment stiffness, N/m (>= 0): closes the tip port with
         ``fe = −ke q2 − be q̇2``. ``None`` leaves it open (inputs ``[fh, fe]``).
@@ -916,14 +908,20 @@ def continuous_model(
     Examples
     --------
     >>> from flexteleop.onedof import TeleoperatorParams
-    >>> m = continuous_model(TeleoperatorParams.paper(), ke=500.0)
+    >>> m = continuous_model(LoopSpec(), ke=500.0)
     >>> m.A.shape, m.B.shape
     ((6, 6), (6, 1))
     >>> bool(max(m.poles().real) < 0)
     True
     """
+    params = _continuous_spec(spec).params
+    controller, _, _, derivative, tau_d_s = spec.unpack()
     A, B, C, D = continuous_matrices(
-        params, controller=controller, derivative=derivative, tau_d_s=tau_d_s, ke=ke, be=be
+        LoopSpec.from_options(
+            params, controller=controller, derivative=derivative, tau_d_s=tau_d_s
+        ),
+        ke=ke,
+        be=be,
     )
     return ContinuousModel(
         A, B, C, D, controller, derivative,
@@ -955,22 +953,14 @@ def _fir(
 
 
 def controller_fir(
-    params: TeleoperatorParams,
-    *,
-    controller: str = "proposed",
-    rate_hz: float,
-    delay_s: float = 0.0,
+    spec: LoopSpec,
 ) -> NDArray[np.float64]:
     """Coefficients of the digital controller ``[fm_k, fs_k] = Σ_j G_j y_{k−j}``.
 
     Parameters
     ----------
-    params : TeleoperatorParams
-    controller : str
-    rate_hz : float
-        Controller rate, Hz (> 0).
-    delay_s : float
-        Communication delay, s (a whole number of periods).
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
 
     Returns
     -------
@@ -981,11 +971,13 @@ def controller_fir(
     Examples
     --------
     >>> from flexteleop.onedof import TeleoperatorParams
-    >>> G = controller_fir(TeleoperatorParams.paper(), controller="conventional",
-    ...                    rate_hz=1000.0)
+    >>> G = controller_fir(LoopSpec.from_options(controller="conventional", rate_hz=1000.0))
     >>> G.shape, float(G[0, 0, 0])   # fm_k = -(kc1 + kc2/T) p_k + ...
     ((2, 2, 3), -5005000.0)
     """
+    params = _digital_spec(spec).params
+    controller, rate_hz, delay_s, _, _ = spec.unpack()
+    assert rate_hz is not None  # _digital_spec checked it (narrowing for the type checker)
     model = get_linear_controller(controller)
     n = delay_samples(delay_s, rate_hz)
     if model.derived_from is not None:
@@ -1048,16 +1040,16 @@ def zoh_discretize(
 
 
 def digital_matrices(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
-    controller: str = "proposed",
-    rate_hz: float = 1000.0,
-    delay_s: float = 0.0,
     ke: ArrayLike | None = None,
     be: ArrayLike = 0.0,
     overrides: Mapping[str, ArrayLike] | None = None,
 ) -> tuple[Any, Any]:
     """Batched ``A, B`` of :func:`digital_model`, shapes (*G, n, n), (*G, n, n_in)."""
+    params = _digital_spec(spec).params
+    controller, rate_hz, delay_s, _, _ = spec.unpack()
+    assert rate_hz is not None  # _digital_spec checked it (narrowing for the type checker)
     model = get_linear_controller(controller)
     rate_hz = check_positive("rate_hz", rate_hz)
     n_delay = delay_samples(delay_s, rate_hz)
@@ -1108,11 +1100,8 @@ def digital_matrices(
 
 
 def digital_model(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
-    controller: str = "proposed",
-    rate_hz: float = 1000.0,
-    delay_s: float = 0.0,
     ke: float | None = None,
     be: float = 0.0,
 ) -> DigitalModel:
@@ -1125,12 +1114,8 @@ def digital_model(
 
     Parameters
     ----------
-    params : TeleoperatorParams
-    controller : str
-    rate_hz : float
-        Controller rate, Hz (> 0).
-    delay_s : float
-        Communication delay, s (a whole number of periods).
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
     ke : float, optional
         Environment stiffness, N/m; ``None`` leaves the tip port open.
     be : float
@@ -1139,13 +1124,14 @@ def digital_model(
     Examples
     --------
     >>> from flexteleop.onedof import TeleoperatorParams
-    >>> dm = digital_model(TeleoperatorParams.paper(), rate_hz=20000.0, ke=500.0)
+    >>> dm = digital_model(LoopSpec.from_options(rate_hz=20000.0), ke=500.0)
     >>> bool(max(abs(dm.poles())) < 1)
     True
     """
-    A, B = digital_matrices(
-        params, controller=controller, rate_hz=rate_hz, delay_s=delay_s, ke=ke, be=be
-    )
+    _digital_spec(spec)
+    controller, rate_hz, delay_s, _, _ = spec.unpack()
+    assert rate_hz is not None  # _digital_spec checked it (narrowing for the type checker)
+    A, B = digital_matrices(spec, ke=ke, be=be)
     return DigitalModel(
         A, B, float(rate_hz), float(delay_s), controller,
         None if ke is None else float(ke), None if ke is None else float(be),
@@ -1504,13 +1490,8 @@ def refuse_continuous_delay(rate_hz: float | None, delay_s: float) -> None:
 
 
 def closed_loop_eigenvalues(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     ke: ArrayLike | None = None,
     be: ArrayLike = 0.0,
     overrides: Mapping[str, ArrayLike] | None = None,
@@ -1529,10 +1510,18 @@ def closed_loop_eigenvalues(
         ``s`` (rad/s) or ``z``.
     discrete : bool
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     discrete = rate_hz is not None
     if rate_hz is None:
-        A = continuous_matrices(params, controller=controller, derivative=derivative,
-                                tau_d_s=tau_d_s, ke=ke, be=be, overrides=overrides)[0]
+        A = continuous_matrices(
+            LoopSpec.from_options(
+                params, controller=controller, derivative=derivative, tau_d_s=tau_d_s
+            ),
+            ke=ke,
+            be=be,
+            overrides=overrides,
+        )[0]
     else:
         model = get_linear_controller(controller)
         _check_derivative_applies(model, rate_hz, derivative)
@@ -1545,8 +1534,12 @@ def closed_loop_eigenvalues(
                 F, E = _pencil_translation_deflated(F, E, t)
             lam = _pencil_eigenvalues(F, E)
             return np.asarray(1.0 + lam / rate_hz, dtype=np.complex128), discrete
-        A = digital_matrices(params, controller=controller, rate_hz=rate_hz,
-                             delay_s=delay_s, ke=ke, be=be, overrides=overrides)[0]
+        A = digital_matrices(
+            LoopSpec.from_options(params, controller=controller, rate_hz=rate_hz, delay_s=delay_s),
+            ke=ke,
+            be=be,
+            overrides=overrides,
+        )[0]
     if deflate_translation:
         A = translation_deflated(A, discrete)
     return np.asarray(np.linalg.eigvals(A), dtype=np.complex128), discrete

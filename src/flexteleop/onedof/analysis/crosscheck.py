@@ -20,7 +20,7 @@ import scipy.signal
 from numpy.typing import NDArray
 
 from flexteleop._validation import check_positive
-from flexteleop.errors import SimulationDivergedError, UnknownNameError
+from flexteleop.errors import ParameterError, SimulationDivergedError, UnknownNameError
 from flexteleop.onedof.linear import Derivative, continuous_model, digital_model
 from flexteleop.onedof.params import TeleoperatorParams
 from flexteleop.onedof.spec import LoopSpec
@@ -91,13 +91,20 @@ def _simulate(
             fh, duration_s=t_end, output_dt_s=dt)
         return r.t_s, r.fh_N, r.p_m, be
     if rate_hz is None:
-        m = continuous_model(params, controller=controller, derivative=derivative,
-                             tau_d_s=tau_d_s, ke=ke)
+        m = continuous_model(
+            LoopSpec.from_options(
+                params, controller=controller, derivative=derivative, tau_d_s=tau_d_s
+            ),
+            ke=ke,
+        )
         t = np.arange(0.0, t_end + 0.5 * dt, dt)
         u = np.asarray(fh(t))  # type: ignore[operator]
         _, y, _ = scipy.signal.lsim((m.A, m.B, m.C[:1], m.D[:1]), u, t)
         return t, u, np.asarray(y).ravel(), be
-    dm = digital_model(params, controller=controller, rate_hz=rate_hz, delay_s=delay_s, ke=ke)
+    dm = digital_model(
+        LoopSpec.from_options(params, controller=controller, rate_hz=rate_hz, delay_s=delay_s),
+        ke=ke,
+    )
     T = 1.0 / rate_hz
     n = int(round(t_end / T))
     t = np.arange(n + 1) * T
@@ -152,15 +159,10 @@ class SineFit:
 
 
 def steady_sine_response(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     omega_rad_s: float,
     *,
     ke: float = 500.0,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     amplitude_N: float = 1.0,
     settle_s: float = 12.0,
     n_periods: int = 4,
@@ -171,6 +173,8 @@ def steady_sine_response(
     ``p(t) ≈ a sin ωt + b cos ωt + c`` by least squares over the last ``n_periods``
     after ``settle_s``; the phasor ratio is ``(a + j b)/A``.
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     w = check_positive("omega_rad_s", omega_rad_s)
     period = 2.0 * math.pi / w
     t_end = settle_s + n_periods * period
@@ -190,13 +194,11 @@ def steady_sine_response(
 
 
 def steady_stiffness(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     ke: float,
     *,
-    controller: str = "proposed",
     force_N: float = 1.0,
     duration_s: float = 30.0,
-    rate_hz: float | None = None,
     backend: Backend = "auto",
 ) -> tuple[float, float, str]:
     """Steady ``kt = fh/p`` and force ratio ``fh/(−fe)`` after a constant push.
@@ -209,6 +211,8 @@ def steady_stiffness(
         ``fh/(ke q2)`` at the end (dimensionless).
     backend : str
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, _, _, _ = spec.unpack()
     be = _backend(backend)
     if be == "simulator":
         from flexteleop.onedof import simulate_1dof  # type: ignore[attr-defined]
@@ -224,7 +228,7 @@ def steady_stiffness(
             _operator("constant", force_N, 0.0, be),  # type: ignore[arg-type]
             duration_s=duration_s, output_dt_s=0.01 if rate_hz is None else None)
         return float(r.fh_N[-1] / r.p_m[-1]), float(r.fh_N[-1] / -r.fe_N[-1]), be
-    m = continuous_model(params, controller=controller, ke=ke)
+    m = continuous_model(LoopSpec.from_options(params, controller=controller), ke=ke)
     t = np.linspace(0.0, duration_s, 3001)
     _, y, _ = scipy.signal.lsim((m.A, m.B, m.C[:3], m.D[:3]), np.full_like(t, force_N), t)
     p, q2 = y[-1, 0], y[-1, 2]
@@ -232,12 +236,9 @@ def steady_stiffness(
 
 
 def diverges(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     ke: float,
     *,
-    controller: str = "proposed",
-    rate_hz: float,
-    delay_s: float = 0.0,
     duration_s: float = 2.0,
     backend: Backend = "auto",
 ) -> tuple[bool, str]:
@@ -246,6 +247,11 @@ def diverges(
     Returns ``(diverged, backend)``; divergence is the simulator's
     :class:`~flexteleop.errors.SimulationDivergedError`.
     """
+    params = LoopSpec.check(spec).params
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
+    if rate_hz is None:
+        raise ParameterError("spec", "the divergence check runs the digital loop; give the "
+                             "spec a digital controller (rate_hz)")
     try:
         _simulate(params, ke, _operator("constant", 1.0, 0.0, backend), duration_s,
                   1.0 / rate_hz, controller=controller,

@@ -32,11 +32,9 @@ from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.analysis.twoport import twoport_admittance
 from flexteleop.onedof.linear import (
-    Derivative,
     closed_loop_eigenvalues,
     is_stable,
 )
-from flexteleop.onedof.params import TeleoperatorParams
 from flexteleop.onedof.spec import LoopSpec
 
 __all__ = [
@@ -243,13 +241,7 @@ def violation_bands(
 
 
 def open_port_stable(
-    params: TeleoperatorParams,
-    *,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
+    spec: LoopSpec,
 ) -> bool:
     """Condition 1: the teleoperator with both ports force-free is stable.
 
@@ -258,9 +250,9 @@ def open_port_stable(
     the delay is ignored here (the delay-free loop is checked): poles of a continuous
     loop with delay are not computed by this package.
     """
-    ev, discrete = closed_loop_eigenvalues(
-        params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-        derivative=derivative, tau_d_s=tau_d_s, deflate_translation=True)
+    LoopSpec.check(spec)
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
+    ev, discrete = closed_loop_eigenvalues(spec, deflate_translation=True)
     return bool(is_stable(ev, discrete, period_s=_period(rate_hz)))
 
 
@@ -390,8 +382,17 @@ def absolute_stability(
     check_below_nyquist("omega_max", float(w0[-1]), rate_hz)
 
     def admittance(w: NDArray[np.float64]) -> NDArray[np.complex128]:
-        return twoport_admittance(params, w, controller=controller, rate_hz=rate_hz,
-                                  delay_s=delay_s, derivative=derivative, tau_d_s=tau_d_s)
+        return twoport_admittance(
+            LoopSpec.from_options(
+                params,
+                controller=controller,
+                rate_hz=rate_hz,
+                delay_s=delay_s,
+                derivative=derivative,
+                tau_d_s=tau_d_s,
+            ),
+            w,
+        )
 
     bands, w, _ = violation_bands(lambda x: llewellyn_margins(admittance(x)), w0,
                                   refine=refine)
@@ -400,8 +401,7 @@ def absolute_stability(
     herm = Y + np.conj(np.swapaxes(Y, -1, -2))
     passive = bool(np.all(np.linalg.eigvalsh(herm) >= -ETA_TOL * np.abs(herm).max(
         axis=(-2, -1))[:, None]))
-    ops = open_port_stable(params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-                           derivative=derivative, tau_d_s=tau_d_s)
+    ops = open_port_stable(spec)
     notes = []
     if rate_hz is None and delay_s > 0.0:
         notes.append("open-port stability checked without the delay (continuous time)")
@@ -481,20 +481,16 @@ def _with_asymptotes(bands: list[tuple[float, float]], w: NDArray[np.float64], l
 
 
 def min_eta_batch(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     omega: ArrayLike,
     overrides: Mapping[str, ArrayLike],
-    *,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Minimum ``η`` over ``omega`` and conditions 2–3 on that grid, for many gain sets.
 
     Parameters
     ----------
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
     omega : array_like, shape (n,)
         Frequencies, rad/s.
     overrides : dict
@@ -507,9 +503,9 @@ def min_eta_batch(
     ok : ndarray of bool, shape G
         Conditions 2 and 3 hold at every grid frequency.
     """
-    Y = twoport_admittance(params, omega, controller=controller, rate_hz=rate_hz,
-                           delay_s=delay_s, derivative=derivative, tau_d_s=tau_d_s,
-                           overrides=overrides)
+    LoopSpec.check(spec)
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
+    Y = twoport_admittance(spec, omega, overrides=overrides)
     _, _, eta = llewellyn(Y)
     ok = np.all(llewellyn_margins(Y) >= 0.0, axis=(0, -1))
     eta = np.where(eta_resolved(Y), eta, ETA_CAP)
@@ -567,9 +563,13 @@ def terminated_growth_rate(
     shape = np.broadcast_shapes(*(v.shape for v in t.values()))
     t = {k: np.broadcast_to(v, shape) for k, v in t.items()}
     A, B, _, _ = continuous_matrices(
-        params, controller=controller, derivative=derivative, tau_d_s=tau_d_s,
-        ke=t["ke"], be=t["be"],
-        overrides={"m": params.master.m + t["mh"], "c": params.master.c + t["bh"]})
+        LoopSpec.from_options(
+            params, controller=controller, derivative=derivative, tau_d_s=tau_d_s
+        ),
+        ke=t["ke"],
+        be=t["be"],
+        overrides={"m": params.master.m + t["mh"], "c": params.master.c + t["bh"]},
+    )
     A = np.array(np.broadcast_to(A, (*shape, *A.shape[-2:])))
     B = np.broadcast_to(B, (*shape, *B.shape[-2:]))
     A[..., :, 0] -= t["kh"][..., None] * B[..., :, 0]  # fh = −kh p (state 0 is p)

@@ -74,13 +74,8 @@ class PoleResult:
 
 
 def stable_batch(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     ke: ArrayLike = 500.0,
     be: ArrayLike = 0.0,
     overrides: Mapping[str, ArrayLike] | None = None,
@@ -89,7 +84,8 @@ def stable_batch(
 
     Parameters
     ----------
-    params : TeleoperatorParams
+    spec : LoopSpec
+        Parameters, controller and timing (continuous, or digital with its delay).
     controller, rate_hz, delay_s, derivative, tau_d_s
         See :func:`~flexteleop.onedof.linear.controller_matrix`; in continuous
         time ``delay_s`` must be 0 (poles of a delayed continuous loop are not computed).
@@ -104,10 +100,10 @@ def stable_batch(
     margin : ndarray, shape G
         Spectral abscissa (1/s) or spectral radius.
     """
+    LoopSpec.check(spec)
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     refuse_continuous_delay(rate_hz, delay_s)
-    ev, discrete = closed_loop_eigenvalues(
-        params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-        derivative=derivative, tau_d_s=tau_d_s, ke=ke, be=be, overrides=overrides)
+    ev, discrete = closed_loop_eigenvalues(spec, ke=ke, be=be, overrides=overrides)
     stable = is_stable(ev, discrete, period_s=_period(rate_hz))
     return stable, stability_margin(ev, discrete)
 
@@ -127,13 +123,11 @@ def closed_loop_poles(
     >>> r.discrete, r.stable
     (True, False)
     """
-    params = LoopSpec.check(spec).params
+    LoopSpec.check(spec)
     controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     ke = check_nonnegative("ke", ke)
     refuse_continuous_delay(rate_hz, delay_s)
-    ev, discrete = closed_loop_eigenvalues(
-        params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-        derivative=derivative, tau_d_s=tau_d_s, ke=ke, be=be)
+    ev, discrete = closed_loop_eigenvalues(spec, ke=ke, be=be)
     stable = bool(is_stable(ev, discrete, period_s=_period(rate_hz)))
     return PoleResult(ev, discrete, stable,
                       float(stability_margin(ev, discrete)))
@@ -268,13 +262,10 @@ def stability_map(
     for j in range(ny):
         ov: dict[str, ArrayLike] = {xn: xv, yn: np.full(nx, yv[j])}
         env = {"ke": ov.pop("ke", ke), "be": ov.pop("be", be)}
-        st, mg = stable_batch(params, controller=controller, rate_hz=rate_hz,
-                              delay_s=delay_s, derivative=derivative, tau_d_s=tau_d_s,
-                              overrides=ov, **env)  # type: ignore[arg-type]
+        st, mg = stable_batch(spec, overrides=ov, **env)  # type: ignore[arg-type]
         stable[j], margin[j] = st, mg
         if absolute and w is not None and abs_ok is not None and min_eta is not None:
-            me, ok = min_eta_batch(params, w, ov, controller=controller, rate_hz=rate_hz,
-                                   delay_s=delay_s, derivative=derivative, tau_d_s=tau_d_s)
+            me, ok = min_eta_batch(spec, w, ov)
             ops = _open_port_batch(params, ov, controller, rate_hz, delay_s, derivative,
                                    tau_d_s)
             min_eta[j], abs_ok[j] = np.broadcast_to(me, (nx,)), np.broadcast_to(ok & ops, (nx,))
@@ -294,8 +285,17 @@ def _open_port_batch(
     tau_d_s: float,
 ) -> NDArray[np.bool_]:
     ev, discrete = closed_loop_eigenvalues(
-        params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-        derivative=derivative, tau_d_s=tau_d_s, overrides=ov, deflate_translation=True)
+        LoopSpec.from_options(
+            params,
+            controller=controller,
+            rate_hz=rate_hz,
+            delay_s=delay_s,
+            derivative=derivative,
+            tau_d_s=tau_d_s,
+        ),
+        overrides=ov,
+        deflate_translation=True,
+    )
     return is_stable(ev, discrete, period_s=_period(rate_hz))
 
 
@@ -318,15 +318,13 @@ def max_stable_stiffness(
         N/m. ``0.0`` if already unstable at ``ke_lo``; ``inf`` if stable over the whole
         range.
     """
-    params = LoopSpec.check(spec).params
+    LoopSpec.check(spec)
     controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     lo, hi = (check_positive("ke_range", v) for v in ke_range)
     if not lo < hi:
         raise ParameterError("ke_range", f"must be increasing, got {ke_range}")
     kes = np.logspace(math.log10(lo), math.log10(hi), n_scan)
-    kw = dict(controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-              derivative=derivative, tau_d_s=tau_d_s, be=be)
-    st, _ = stable_batch(params, ke=kes, **kw)  # type: ignore[arg-type]
+    st, _ = stable_batch(spec, ke=kes, be=be)
     if not st[0]:
         return 0.0
     bad = np.nonzero(~st)[0]
@@ -335,7 +333,7 @@ def max_stable_stiffness(
     a, b = math.log(kes[bad[0] - 1]), math.log(kes[bad[0]])
     while b - a > rtol:
         mid = 0.5 * (a + b)
-        ok, _ = stable_batch(params, ke=math.exp(mid), **kw)  # type: ignore[arg-type]
+        ok, _ = stable_batch(spec, ke=math.exp(mid), be=be)
         if bool(ok):
             a = mid
         else:
@@ -485,15 +483,20 @@ def rate_stability_threshold(
                                  f" lies in rate_range {rate_range} Hz")
         found = math.inf
         for n in reversed(ns):
-            st, _ = stable_batch(params, controller=controller, rate_hz=n / d, ke=ke, be=be,
-                                 delay_s=d)
+            st, _ = stable_batch(
+                LoopSpec.from_options(params, controller=controller, rate_hz=n / d, delay_s=d),
+                ke=ke,
+                be=be,
+            )
             if not bool(st):
                 break
             found = n / d
         return found
 
     def ok(r: float) -> bool:
-        st, _ = stable_batch(params, controller=controller, rate_hz=r, ke=ke, be=be)
+        st, _ = stable_batch(
+            LoopSpec.from_options(params, controller=controller, rate_hz=r), ke=ke, be=be
+        )
         return bool(st)
 
     if not ok(float(rates[0])):

@@ -32,7 +32,6 @@ from flexteleop.onedof.analysis.passivity import (
     frequency_grid,
 )
 from flexteleop.onedof.linear import (
-    Derivative,
     _omega,
     closed_loop_eigenvalues,
     dynamic_stiffness,
@@ -80,14 +79,11 @@ def transmitted_impedance(
     -------
     ndarray, shape (*G, n), complex, N/m
     """
-    params = LoopSpec.check(spec).params
+    LoopSpec.check(spec)
     controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     if np.any(np.asarray(ke, dtype=np.float64) <= 0.0):
         raise ParameterError("ke", "must be > 0 for a transmitted stiffness")
-    dyn = dynamic_stiffness(
-        params, omega, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-        derivative=derivative, tau_d_s=tau_d_s, ke=ke, be=be, overrides=overrides,
-    )
+    dyn = dynamic_stiffness(spec, omega, ke=ke, be=be, overrides=overrides)
     return 1.0 / inv3_entries(dyn)[..., 0, 0]
 
 
@@ -112,22 +108,17 @@ def transmitted_stiffness_dc(
 
 
 def closed_loop_stable(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     *,
     ke: float,
     be: float = 0.0,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
 ) -> bool | None:
     """Poles of the loop closed by the environment; ``None`` for continuous + delay."""
+    LoopSpec.check(spec)
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     if rate_hz is None and delay_s > 0.0:
         return None
-    ev, discrete = closed_loop_eigenvalues(
-        params, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-        derivative=derivative, tau_d_s=tau_d_s, ke=ke, be=be)
+    ev, discrete = closed_loop_eigenvalues(spec, ke=ke, be=be)
     return bool(is_stable(ev, discrete, period_s=_period(rate_hz)))
 
 
@@ -233,7 +224,7 @@ def transparency(
     >>> round(r.kt_dc_N_per_m, 4), r.stable
     (138.8889, True)
     """
-    params = LoopSpec.check(spec).params
+    LoopSpec.check(spec)
     controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     ke = check_positive("ke", ke)
     be = check_nonnegative("be", be)
@@ -268,8 +259,7 @@ def transparency(
     return TransparencyResult(
         omega_rad_s=w, zt_N_per_m=zt, ze_N_per_m=ze, kt_dc_N_per_m=kt0, ratio_dc=ratio0,
         bandwidth_rad_s=bw, bandwidth_within_grid=within, tolerance_db=tol,
-        stable=closed_loop_stable(params, ke=ke, be=be, controller=controller, rate_hz=rate_hz,
-                                  delay_s=delay_s, derivative=derivative, tau_d_s=tau_d_s),
+        stable=closed_loop_stable(spec, ke=ke, be=be),
         ke_N_per_m=ke, be_Ns_per_m=be, controller=controller, rate_hz=rate_hz,
         delay_s=float(delay_s),
     )

@@ -31,8 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexteleop.core.reprs import short_repr
-from flexteleop.onedof.linear import Derivative, _omega, dynamic_stiffness, inv3_entries
-from flexteleop.onedof.params import TeleoperatorParams
+from flexteleop.onedof.linear import _omega, dynamic_stiffness, inv3_entries
 from flexteleop.onedof.spec import LoopSpec
 
 __all__ = [
@@ -129,22 +128,16 @@ class TwoPortResponse:
 
 
 def twoport_admittance(
-    params: TeleoperatorParams,
+    spec: LoopSpec,
     omega: ArrayLike,
     *,
-    controller: str = "proposed",
-    rate_hz: float | None = None,
-    delay_s: float = 0.0,
-    derivative: Derivative = "exact",
-    tau_d_s: float = 1e-3,
     overrides: Mapping[str, ArrayLike] | None = None,
 ) -> NDArray[Any]:
     """Admittance matrices, batched over ``overrides``: shape (*G, n, 2, 2)."""
+    LoopSpec.check(spec)
+    controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     w = _omega(omega)
-    dyn = dynamic_stiffness(
-        params, w, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-        derivative=derivative, tau_d_s=tau_d_s, overrides=overrides,
-    )
+    dyn = dynamic_stiffness(spec, w, overrides=overrides)
     return (1j * w)[:, None, None] * inv3_entries(dyn)
 
 
@@ -177,11 +170,8 @@ def twoport_response(
     >>> r.Y.shape, r.H.shape
     ((2, 2, 2), (2, 2, 2))
     """
-    params = LoopSpec.check(spec).params
+    LoopSpec.check(spec)
     controller, rate_hz, delay_s, derivative, tau_d_s = spec.unpack()
     w = _omega(omega)
-    Y = twoport_admittance(
-        params, w, controller=controller, rate_hz=rate_hz, delay_s=delay_s,
-        derivative=derivative, tau_d_s=tau_d_s,
-    )
+    Y = twoport_admittance(spec, w)
     return TwoPortResponse(w, Y, controller, rate_hz, float(delay_s))
