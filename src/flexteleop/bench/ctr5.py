@@ -1,9 +1,9 @@
-"""Benchmark of the ctr5 controller tick (issue 11): warm solves + loaded Jacobian + IK.
+"""Benchmark of the ctr5 controller tick: warm solves + loaded Jacobian + IK.
 
 The readings are recorded from a closed-loop run of the shipped ``ctr5`` scenario (the
 step phase, 0.4 s at 1 kHz, noise-free), then replayed through a fresh
 :class:`~flexteleop.ctr5.controllers.Ctr5PositionExchange`; each tick is timed with
-``time.perf_counter_ns``. Target (issue 11): median <= 300 µs and p99 <= 600 µs.
+``time.perf_counter_ns``. Target: median <= 300 µs and p99 <= 600 µs.
 Each tick includes two warm-started model solves (unloaded and loaded with −fs), the
 loaded Jacobian (every tick with ``jacobian_every = 1``), the DLS step and, every 100th
 tick, the Jacobi stability check of the target.

@@ -1,6 +1,6 @@
 """Benchmark suite ``tubes``: the N-tube torsional model at loop rate.
 
-Load case (issue 10): the shipped ``fig5`` robot (three tubes, five joints) with a loaded
+Load case: the shipped ``fig5`` robot (three tubes, five joints) with a loaded
 tip (|F| = 0.06 N, base frame), integration step chosen so that the tip is within 1e-8 m
 of a converged (fine-grid) solution; the row names report the measured error.
 

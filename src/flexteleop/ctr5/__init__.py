@@ -1,4 +1,4 @@
-"""Teleoperation of the three-tube, 5-DOF concentric tube robot (issue 11, paper Fig. 5).
+"""Teleoperation of the three-tube, 5-DOF concentric tube robot (paper Fig. 5).
 
 The paper's eq. (19) position exchange (Fig. 9 flow) generalised to an N-tube robot with
 torsionally compliant tubes (:mod:`flexteleop.mechanics.tubes.torsional`). The parts use the

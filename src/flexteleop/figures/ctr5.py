@@ -1,4 +1,4 @@
-"""Figures of the 5-DOF CTR teleoperator (issue 11, ``docs/ctr5-teleop.md``).
+"""Figures of the 5-DOF CTR teleoperator (``docs/ctr5-teleop.md``).
 
 ``ctr5-tracking``: the shipped ``ctr5`` scenario (step, then a 0.5 Hz circle in a plane
 tilted 45° from the base axis) with the eq. (19) controller on the torsional model.
@@ -59,7 +59,7 @@ def ctr5_tracking(config: FigureConfig) -> FigureResult:
     fig = plot_ctr5_tracking(res, title="ctr5-tracking: fig5 robot, eq. (19) on the "
                              "torsional model, free space")
     st = m["settling_time_s"]
-    report = f"""## ctr5-tracking: the 5-DOF robot follows a 3-D master (issue 11)
+    report = f"""## ctr5-tracking: the 5-DOF robot follows a 3-D master
 
 **Method.** `flexteleop run ctr5` (`scenarios/ctr5.toml`): the three-tube `fig5` robot
 (torsionally compliant tubes, massless joint drives, 5 joints), the eq. (19) controller
@@ -143,7 +143,7 @@ def ctr5_stability(config: FigureConfig) -> FigureResult:
         f"| {c['environment']} | {c['scale']:g} | {c['rho']:.3f} | "
         f"{'stable' if c['predicted_stable'] else 'unstable'} | "
         f"{'stable' if c['sim_stable'] else 'unstable'} |" for c in checks)
-    report = f"""## ctr5-stability: where the sampled 3-D loop is stable (issue 11)
+    report = f"""## ctr5-stability: where the sampled 3-D loop is stable
 
 **Method.** `flexteleop.ctr5.analysis.stability`: linearisation of the closed loop
 (plant: loaded Jacobian and tip compliance of the torsional model; controller: DLS step
@@ -254,7 +254,7 @@ def torsion_cost(config: FigureConfig) -> FigureResult:
     fig = plot_torsion_cost(tab, title="torsion-cost: torsion-free model inside the controller, "
                             "torsional plant (fig5; colour: relative rotation)")
     s1 = summary["gj_x1"]
-    report = f"""## torsion-cost: what the torsion-rigid model costs the controller (issue 11)
+    report = f"""## torsion-cost: what the torsion-rigid model costs the controller
 
 **Method.** `flexteleop.ctr5.analysis.torsion_cost`, first order at rest: plant = the
 torsional `fig5` robot with every shear modulus scaled by {list(GJ_FACTORS)} (inner tube
@@ -354,14 +354,15 @@ def ctr5_palpation(config: FigureConfig) -> FigureResult:
                               f"the tip (soft {INCLUSION['k_soft']:g} N/m, inclusion "
                               f"{INCLUSION['k_hard']:g} N/m)")
     p, c = summary["proposed"], summary["conventional"]
-    report = f"""## ctr5-palpation: finding a stiff inclusion with the 5-DOF robot (issue 11)
+    report = f"""## ctr5-palpation: finding a stiff inclusion with the 5-DOF robot
 
 **Method.** `flexteleop.ctr5.analysis.palpation`: a plane tissue beside the tip of the
 `fig5` robot (ctr5 scenario start; outward normal perpendicular to the tip tangent),
 stiffness {INCLUSION['k_soft']:g} N/m with a {INCLUSION['k_hard']:g} N/m inclusion of radius
 2 mm (logistic edge 0.5 mm,
-`ctr.environment.InclusionStiffness`; the conservative tissue model of issue 9 is not on
-this branch). At 5 points along a line ({', '.join(f'{x * 1e3:g}' for x in SCAN_M)} mm;
+`ctr.environment.InclusionStiffness`; the contact takes the normal force only, not the
+energy-based tangential force of the tube-pair palpation). At 5 points along a line
+({', '.join(f'{x * 1e3:g}' for x in SCAN_M)} mm;
 inclusion centre at {INCLUSION_CENTER_M * 1e3:g} mm) the robot starts 0.2 mm off the
 surface and the master presses 1 mm then 2 mm in (0.25 s each for the proposed, 0.1 s
 for the conventional controller, 1 kHz); felt stiffness

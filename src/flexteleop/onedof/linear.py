@@ -212,7 +212,7 @@ def _check_derivative(derivative: str) -> None:
 
 def _check_derivative_applies(model: LinearControllerModel, rate_hz: float | None,
                               derivative: str) -> None:
-    """Refuse ``derivative="filtered"`` where it has no effect (issue 9: no silent option).
+    """Refuse ``derivative="filtered"`` where it has no effect (no silent option).
 
     It applies only to a continuous-time controller that differentiates ``fm``
     (``fm_derivative_gain`` not identically 0); a bridged controller is checked by its

@@ -280,7 +280,7 @@ class ControllerBase:
         if derivative not in DERIVATIVES:
             raise UnknownNameError("derivative", str(derivative), DERIVATIVES)
         if derivative == "filtered" and (rate_hz is not None or not self.uses_fm_derivative):
-            # an option without effect is refused rather than recorded (issue 9)
+            # an option without effect is refused rather than recorded
             raise ParameterError(
                 "derivative", "'filtered' applies only to a continuous-time controller that "
                 f"differentiates fm (the proposed family); {self.name!r} "
