@@ -40,10 +40,15 @@ def growth_by_control(params, term, controller="proposed"):
     K[0, 0] = term["kh"]
     K[1, 2] = term["ke"]
     K[1, 5] = term["be"]
-    cl = control.feedback(sys, K)
+    # the static termination as a state space with no states (a bare array is not always
+    # taken as a gain by every python-control/numpy pairing)
+    gain = control.ss(np.zeros((0, 0)), np.zeros((0, 8)), np.zeros((2, 0)), K)
+    cl = control.feedback(sys, gain)
     return float(np.max(control.poles(cl).real))
 
 
+# python-control 0.10.2 sets the shape of an empty state array, which numpy 2.5 deprecates
+@pytest.mark.filterwarnings("ignore:Setting the shape on a NumPy array:DeprecationWarning")
 def test_worst_termination_is_passive_and_matches_control():
     w = worst_passive_termination(S, n_starts=1)
     for k, v in w.termination.items():

@@ -429,9 +429,9 @@ class CtrSlave:
             jac = np.eye(3) - comp @ hess
             # jac = C (C^-1 + Hess U): similar to a symmetric matrix, real eigenvalues; all
             # > 0 iff the rest state there is stable (rod + tissue energy at a minimum).
-            eig, vec = np.linalg.eig(jac)
-            eig, vec = eig.real, vec.real
-            stable = bool(eig.min() > 0.0)
+            eig_c, vec_c = np.linalg.eig(jac)
+            eig, vec = np.real(eig_c), np.real(vec_c)
+            stable = bool(np.min(eig) > 0.0)
             if float(np.linalg.norm(h)) <= tol:
                 if stable:
                     return f

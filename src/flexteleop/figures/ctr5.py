@@ -344,7 +344,7 @@ def ctr5_palpation(config: FigureConfig) -> FigureResult:
     for name in ("proposed", "conventional"):
         felt = tab[f"felt_{name}_N_per_m"]
         bg = float(np.median(np.r_[felt[0], felt[-1]]))
-        contrast = float(felt.max() / bg) if bg > 0 else float("inf")
+        contrast = float(np.max(felt) / bg) if bg > 0 else float("inf")
         loc = _peak(xs, felt)
         summary[name] = {"felt_stiffness_N_per_m": felt.tolist(),
                          "contrast_1": contrast, "detected": bool(contrast > 1.3),

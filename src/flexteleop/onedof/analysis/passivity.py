@@ -574,8 +574,8 @@ def terminated_growth_rate(
     B = np.broadcast_to(B, (*shape, *B.shape[-2:]))
     A[..., :, 0] -= t["kh"][..., None] * B[..., :, 0]  # fh = −kh p (state 0 is p)
     ev = np.linalg.eigvals(A)
-    k = np.argmax(ev.real, axis=-1)
-    top = np.take_along_axis(ev, k[..., None], axis=-1)[..., 0]
+    i_top = np.argmax(ev.real, axis=-1)
+    top = np.take_along_axis(ev, i_top[..., None], axis=-1)[..., 0]
     return top.real, np.abs(top.imag)
 
 

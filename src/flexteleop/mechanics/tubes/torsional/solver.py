@@ -246,8 +246,8 @@ def _stability(pb: _Problem, x: NDArray[np.float64], RL0: NDArray[np.float64]
                                     N_TRANSMISSION_SAMPLES, dets, s, lam)
     d = dets[:m].copy()
     if crossings < 0 or m == 0:
-        return False, float("nan") if m == 0 else float(d.min()), s[:m].copy(), d
-    return int(crossings) == 0, float(d.min()), s[:m].copy(), d
+        return False, float("nan") if m == 0 else float(np.min(d)), s[:m].copy(), d
+    return int(crossings) == 0, float(np.min(d)), s[:m].copy(), d
 
 
 @short_repr
