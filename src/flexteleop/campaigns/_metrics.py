@@ -217,26 +217,29 @@ def _tip_force(o: RunOutcome) -> np.ndarray:
 
 
 _BOTH = ("1dof", "ctr")
+# The metrics that read only the common run record (times, master and tip positions,
+# tip force) hold for every kind, the 5-DOF robot's included.
+_ALL = ("1dof", "ctr", "ctr5")
 _DEFINED_WHEN_DIVERGED = ("stable_bool", "diverged_bool", "stable_poles_bool", "contrast_1")
 
 _LIST = [
-    Metric("stable_bool", _BOTH, bool,
+    Metric("stable_bool", _ALL, bool,
            "stable by simulation: finished without divergence and growth_ratio_1 <= 2",
            _stable),
-    Metric("diverged_bool", _BOTH, bool, "the run stopped with SimulationDivergedError",
+    Metric("diverged_bool", _ALL, bool, "the run stopped with SimulationDivergedError",
            lambda o: o.diverged is not None),
-    Metric("growth_ratio_1", _BOTH, float,
+    Metric("growth_ratio_1", _ALL, float,
            "max speed (1-DOF: |(ṗ, q̇2)|; CTR: tip speed) over the last quarter / "
            "over the second quarter of the run", _growth),
-    Metric("tracking_rms_m", _BOTH, float, "rms of |p - q| (1-DOF: p - q2) over the run",
+    Metric("tracking_rms_m", _ALL, float, "rms of |p - q| (1-DOF: p - q2) over the run",
            lambda o: float(np.sqrt(np.mean(_tracking(o) ** 2)))),
-    Metric("tracking_max_m", _BOTH, float, "max of |p - q| over the run",
+    Metric("tracking_max_m", _ALL, float, "max of |p - q| over the run",
            lambda o: float(np.max(_tracking(o)))),
-    Metric("tracking_final_m", _BOTH, float, "|p - q| at the end of the run",
+    Metric("tracking_final_m", _ALL, float, "|p - q| at the end of the run",
            lambda o: float(_tracking(o)[-1])),
-    Metric("max_tip_force_N", _BOTH, float, "max of |fe| over the run",
+    Metric("max_tip_force_N", _ALL, float, "max of |fe| over the run",
            lambda o: float(np.max(_tip_force(o)))),
-    Metric("final_tip_force_N", _BOTH, float, "|fe| at the end of the run",
+    Metric("final_tip_force_N", _ALL, float, "|fe| at the end of the run",
            lambda o: float(_tip_force(o)[-1])),
     # 1-DOF
     Metric("spectral_radius_1", ("1dof",), float,
@@ -270,7 +273,7 @@ _LIST = [
            lambda o: _ctr_metrics(o).tip_settling_time_s),
     Metric("final_master_force_N", ("ctr",), float, "|fs| at the end of the run",
            lambda o: _ctr_metrics(o).final_master_force_N),
-    Metric("saturated_ticks_1", ("ctr",), float, "ticks where qd was saturated",
+    Metric("saturated_ticks_1", ("ctr", "ctr5"), float, "ticks where qd was saturated",
            lambda o: float(np.sum(o.result.saturated))),
 ]
 

@@ -50,10 +50,11 @@ def _run_scenario(case: Case, data: dict[str, Any]) -> RunOutcome:
         return RunOutcome(case.kind, scenario, None, str(exc))
 
 
-#: Scenario kind -> runner ``(case, data) -> RunOutcome``. The 5-DOF robot adds "5dof".
+#: Scenario kind -> runner ``(case, data) -> RunOutcome``.
 KIND_RUNNERS: dict[str, Callable[[Case, dict[str, Any]], RunOutcome]] = {
     "1dof": _run_scenario,
     "ctr": _run_scenario,
+    "ctr5": _run_scenario,
 }
 
 

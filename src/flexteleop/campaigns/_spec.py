@@ -74,7 +74,8 @@ _CAMPAIGN_KEYS = ("name", "description", "scenario", "metrics", "seeds", "repeat
                   "seed_key", "runner", "runner_options")
 _PLOT_KEYS = ("metric", "x", "y", "boundary", "log_x", "log_y")
 #: Default ``seed_key`` per scenario kind (None: the kind has no randomness).
-DEFAULT_SEED_KEYS: dict[str, str | None] = {"1dof": None, "ctr": "sensor.seed"}
+DEFAULT_SEED_KEYS: dict[str, str | None] = {"1dof": None, "ctr": "sensor.seed",
+                                             "ctr5": "sensor.seed"}
 #: Analytic boundaries a ``[plot] boundary`` may name.
 BOUNDARIES = ("digital-stability",)
 _MAX_CASES = 2_000_000
