@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from flexteleop.core.progress import Progress
+from flexteleop.core.registry import Registry, import_object
 from flexteleop.ctr.controllers.position_exchange import (
     ConventionalCtrController,
     CtrGains,
@@ -31,7 +32,7 @@ from flexteleop.ctr.master import DynamicMaster, PositionSourceMaster, step_traj
 from flexteleop.ctr.plant import CtrSlave, JointDynamics, MasslessJoints, RodMethod
 from flexteleop.ctr.sensor import MIN_STATIONS, BackboneShapeSensor
 from flexteleop.ctr.simulate import CtrSimulationResult, settling_time, simulate_ctr_teleop
-from flexteleop.errors import ParameterError
+from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.mechanics.tubes.pair import JointLimits, PairTube, TubePair
 from flexteleop.operators import OperatorForce
 from flexteleop.scenarios import SCENARIO_KINDS
@@ -39,6 +40,7 @@ from flexteleop.scenarios._reader import ScenarioReader, read_operator, scenario
 
 __all__ = [
     "CTR_CONTROLLERS",
+    "resolve_ctr_controller",
     "FIG11_COLUMNS",
     "CtrRunMetrics",
     "CtrScenario",
@@ -54,7 +56,30 @@ __all__ = [
 ]
 
 #: Controller names of ``[controller] name``.
-CTR_CONTROLLERS = ("proposed", "conventional")
+#: CTR controller name -> class, built as ``cls(pair, gains, rate_hz=..., **options)``. A
+#: scenario may also name a user's class as ``package.module:ClassName``.
+CTR_CONTROLLERS: Registry[type] = Registry("CTR controller")
+CTR_CONTROLLERS.add("proposed", PositionExchangeCtrController)
+CTR_CONTROLLERS.add("conventional", ConventionalCtrController)
+
+
+def resolve_ctr_controller(name: str) -> type:
+    """The CTR controller class named by a registered name or ``package.module:ClassName``.
+
+    Raises
+    ------
+    UnknownNameError
+        Unknown name, or a path that does not import to a class.
+    """
+    if ":" in name:
+        obj = import_object(name, kind="CTR controller")
+        if not isinstance(obj, type):
+            raise UnknownNameError("CTR controller", name, ["a controller class"])
+        return obj
+    if name not in CTR_CONTROLLERS:
+        raise UnknownNameError("CTR controller", name,
+                               [*CTR_CONTROLLERS, "or your own class as package.module:ClassName"])
+    return CTR_CONTROLLERS[name]
 #: Tube-pair presets of ``[tubes] preset``.
 TUBE_PRESETS = ("paper_sec4e",)
 #: Columns of the paper's Fig. 11 table (the first columns of :func:`ctr_result_columns`).
@@ -261,10 +286,10 @@ class CtrScenario:
 
     def make_controller(self) -> CtrController:
         """A fresh controller (it only knows the tube model, gains and rate)."""
-        if self.controller == "conventional":
-            return ConventionalCtrController(self.pair, self.gains, rate_hz=self.rate_hz)
-        return PositionExchangeCtrController(self.pair, self.gains, rate_hz=self.rate_hz,
-                                             **self.controller_options)
+        cls = resolve_ctr_controller(self.controller)
+        controller: CtrController = cls(self.pair, self.gains, rate_hz=self.rate_hz,
+                                        **self.controller_options)
+        return controller
 
     def build(self) -> CtrSetup:
         """Fresh slave, sensor, master and controller for one run."""
@@ -432,9 +457,14 @@ def _slave(rd: _CtrReader, pair: TubePair) -> dict[str, Any]:
 def _controller(rd: _CtrReader, pair: TubePair) -> dict[str, Any]:
     gain_keys = ("kc1", "kc2", "kc3", "kc4")
     sec = rd.section("controller", ("name", "rate_hz", *gain_keys, *_PROPOSED_ONLY))
-    name = rd.string("controller", "name", sec.get("name", "proposed"), CTR_CONTROLLERS)
+    name = rd.string("controller", "name", sec.get("name", "proposed"))
+    try:
+        cls = resolve_ctr_controller(name)
+    except UnknownNameError as exc:
+        raise rd.fail("controller", "name", str(exc)) from None
     rate = rd.positive("controller", "rate_hz", sec.get("rate_hz", 1000.0))
-    defaults = CtrGains.paper_sec4e() if name == "proposed" else CtrGains.conventional()
+    conventional = issubclass(cls, ConventionalCtrController)
+    defaults = CtrGains.conventional() if conventional else CtrGains.paper_sec4e()
     gains_kw: dict[str, Any] = dict(defaults.as_dict())
     gains_kw.update({k: rd.numbers("controller", k, sec[k]) for k in gain_keys if k in sec})
     gains = rd.construct("controller", CtrGains, **gains_kw)
@@ -442,8 +472,8 @@ def _controller(rd: _CtrReader, pair: TubePair) -> dict[str, Any]:
     for key in _PROPOSED_ONLY:
         if key not in sec:
             continue
-        if name != "proposed":
-            raise rd.fail("controller", key, 'only for name = "proposed"')
+        if not issubclass(cls, PositionExchangeCtrController):
+            raise rd.fail("controller", key, 'only for name = "proposed" (or its subclasses)')
         value = sec[key]
         if key == "bias_correction":
             options[key] = rd.boolean("controller", key, value)
