@@ -207,14 +207,7 @@ class SimDevice:
             if self.silent_after_s is None:
                 self.transport.send(encode_state_command(seq, "disable"), self.server)
                 seq += 1
-        t = np.arange(k_done, dtype=np.float64) * h
-        log = {"t_s": t}
-        for i, ax in enumerate("xyz"):
-            log[f"p_{ax}_m"] = p_log[:k_done, i]
-        for i, ax in enumerate("xyz"):
-            log[f"f_{ax}_N"] = f_log[:k_done, i]
-        log["state_1"] = st_log[:k_done]
-        return DeviceRun(log, seq, replies, bad, state)
+        return DeviceRun(_device_log(k_done, h, p_log, f_log, st_log), seq, replies, bad, state)
 
     def _run_sync(self, should_stop: Any) -> DeviceRun:
         import time
@@ -277,11 +270,15 @@ class SimDevice:
         finally:
             self.transport.send(encode_state_command(seq, "disable"), self.server)
             seq += 1
-        t = np.arange(k, dtype=np.float64) * h
-        log = {"t_s": t}
-        for i, ax in enumerate("xyz"):
-            log[f"p_{ax}_m"] = p_log[:k, i]
-        for i, ax in enumerate("xyz"):
-            log[f"f_{ax}_N"] = f_log[:k, i]
-        log["state_1"] = st_log[:k]
-        return DeviceRun(log, seq, replies, bad, state)
+        return DeviceRun(_device_log(k, h, p_log, f_log, st_log), seq, replies, bad, state)
+
+
+def _device_log(n: int, h: float, p_log: Any, f_log: Any, st_log: Any) -> dict[str, Any]:
+    """The first ``n`` ticks of a device run as unit-suffixed columns (period ``h``, s)."""
+    log: dict[str, Any] = {"t_s": np.arange(n, dtype=np.float64) * h}
+    for i, ax in enumerate("xyz"):
+        log[f"p_{ax}_m"] = p_log[:n, i]
+    for i, ax in enumerate("xyz"):
+        log[f"f_{ax}_N"] = f_log[:n, i]
+    log["state_1"] = st_log[:n]
+    return log
