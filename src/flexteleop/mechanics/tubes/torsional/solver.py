@@ -470,7 +470,9 @@ def _make_solution(pb: _Problem, x: FloatArray, RL0: FloatArray, st: int,
         margin = -1.0
     names = ("s", "positions", "rotations", "tube_angles", "tube_torsions", "tube_present",
              "curvature", "internal_force", "internal_moment", "tip_position_m", "tip_rotation")
-    return TubeSolution(**dict(zip(names, arrays, strict=True)), converged=converged,
+    # Any: mypy cannot match one value type of this dict to eleven differently typed fields.
+    fields: dict[str, Any] = dict(zip(names, arrays, strict=True))
+    return TubeSolution(**fields, converged=converged,
                         stable=stable, stability_margin=margin,
                         iterations=it, residual=float(np.linalg.norm(res)),
                         n_integrations=passes, message=msg, stability_s=_ro(ss),
