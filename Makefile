@@ -27,7 +27,7 @@ demo: $(STAMP)
 	$(BIN)/flexteleop reproduce --out $(OUT)
 
 test: $(STAMP)
-	$(BIN)/ruff check src tests examples
+	$(BIN)/ruff check src tests examples docs/_hooks
 	$(BIN)/mypy
 	$(BIN)/python -m pytest
 
@@ -35,7 +35,7 @@ bench: $(STAMP)
 	$(BIN)/flexteleop bench
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests examples
+	$(BIN)/ruff check src tests examples docs/_hooks
 	$(BIN)/mypy
 
 docs: $(STAMP)

@@ -86,9 +86,8 @@ def stable_batch(
     ----------
     spec : LoopSpec
         Parameters, controller and timing (continuous, or digital with its delay).
-    controller, rate_hz, delay_s, derivative, tau_d_s
-        See :func:`~flexteleop.onedof.linear.controller_matrix`; in continuous
-        time ``delay_s`` must be 0 (poles of a delayed continuous loop are not computed).
+        In continuous time its ``delay_s`` must be 0 (poles of a delayed continuous loop
+        are not computed); see :func:`~flexteleop.onedof.linear.controller_matrix`.
     ke, be : array_like
         Environment stiffness (N/m) and damping (N·s/m), broadcast with ``overrides``.
     overrides : mapping, optional
@@ -215,8 +214,6 @@ def stability_map(
         ``("kc3", np.logspace(1, 4, 200))``.
     ke, be : float
         Environment (N/m, N·s/m) unless swept.
-    controller, rate_hz, delay_s, derivative, tau_d_s
-        As elsewhere.
     absolute : bool
         Also evaluate Llewellyn's criterion (independent of ``ke``).
     omega : array_like, optional

@@ -71,8 +71,6 @@ def transmitted_impedance(
         Environment stiffness, N/m (> 0).
     be : array_like
         Environment damping, N·s/m (>= 0).
-    controller, rate_hz, delay_s, derivative, tau_d_s
-        See :func:`~flexteleop.onedof.linear.controller_matrix`.
     overrides : mapping, optional
         Parameter arrays (batched evaluation).
 
@@ -204,8 +202,6 @@ def transparency(
         Environment stiffness, N/m (> 0). Paper value 500 N/m.
     be : float
         Environment damping, N·s/m (>= 0).
-    controller, rate_hz, delay_s, derivative, tau_d_s
-        See :func:`~flexteleop.onedof.linear.controller_matrix`.
     omega : array_like, shape (n,), optional
         Increasing frequencies > 0, rad/s (default: log grid over
         :func:`~flexteleop.onedof.analysis.passivity.default_omega_range`).
