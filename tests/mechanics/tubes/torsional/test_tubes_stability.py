@@ -152,3 +152,31 @@ def test_tubes_solve_from_rest_avoids_the_unstable_branch() -> None:
     assert sol.converged and sol.stable
     psi_tip = sol.tube_angles[-1, 1] - sol.tube_angles[-1, 0]
     assert abs(np.mod(psi_tip, 2 * np.pi) - np.pi) > 0.5
+
+
+@pytest.mark.parametrize(("rotations", "groups", "force"), [
+    ([0.0, 0.5, 3.0], [-0.15, -0.12], [0.0, 0.05, 0.0]),   # the 0.99446 vs 1.0 report
+    ([0.0, 0.5, 3.0], [-0.15, -0.12], [0.0, 0.0, 0.0]),
+    ([1.0, -2.0, 0.7], [-0.12, -0.10], [0.03, 0.0, -0.02]),
+])
+def test_tubes_margin_is_one_quantity_for_solve_and_loop_solver(
+        rotations: list[float], groups: list[float], force: list[float]) -> None:
+    """``solve().stability_margin`` and ``solver().stability()`` are one definition.
+
+    The one-off solve keeps a tip rotation vector ω ≠ 0 among its unknowns, the loop
+    solver folds it into the tip frame; the margin used to carry the exponential map's
+    Jacobian determinant ``2(1 − cos|ω|)/|ω|²`` of the first (0.99446 against 1.0).
+    Normalised, det U is exactly 1 at the tip (U(tip) = I) for both, and the two margins
+    agree to the equilibrium tolerance.
+    """
+    robot = TubeRobot.from_toml("fig5")
+    beta = robot.tube_translations(groups)
+    sol = robot.solve(rotations, beta, force)
+    loop = robot.solver()
+    loop.solve(rotations, beta, force)
+    stable, margin = loop.stability()
+    assert stable == sol.stable
+    assert margin == pytest.approx(sol.stability_margin, rel=1e-7)
+    assert sol.stability_det[0] == pytest.approx(1.0, abs=1e-9)   # s = tip: U = I (FD)
+    assert sol.stability_s[0] == pytest.approx(float(sol.s[-1]))
+    assert sol.stability_margin == pytest.approx(float(np.min(sol.stability_det)))

@@ -242,6 +242,19 @@ def _solve_cold_grid(pb: _Problem, tol: float, max_iter: int,
 
 def _stability(pb: _Problem, x: FloatArray, RL0: FloatArray
                ) -> tuple[bool, float, FloatArray, FloatArray]:
+    """Jacobi test at ``(x, RL0)``: verdict, margin, stations (m) and det U along them.
+
+    The Jacobi fields are derivatives with respect to the unknowns; with a tip-frame
+    rotation vector ω ≠ 0 in ``x`` the rotation columns carry the SO(3) exponential's
+    Jacobian, whose determinant ``2(1 − cos|ω|)/|ω|²`` scales det U(s) at every station.
+    The conjugate points do not move, but the margin would depend on how the tip frame
+    happens to be split between ``x`` and ``RL0`` (a one-off solve keeps ω, the loop
+    solver folds it into R_L0). Folding ω first makes U(tip) = I, so the margin is
+    det U(s) normalised to 1 at the tip for every caller.
+    """
+    x = x.copy()
+    RL0 = RL0.copy()
+    K.rebase(x, RL0)
     cap = pb.n_nodes + N_TRANSMISSION_SAMPLES + 1
     dets = np.empty(cap)
     s = np.empty(cap)
