@@ -24,7 +24,9 @@ from flexteleop.ctr5.analysis.palpation import Ctr5PalpationScan
 from flexteleop.ctr5.analysis.stability import OperatingPoint, SimulationCheck
 from flexteleop.ctr5.simulate import Ctr5SimulationResult
 from flexteleop.files.tables import UNIT_SUFFIXES
+from flexteleop.mechanics.rod import RodSolution
 from flexteleop.mechanics.tubes.pair import IKResult
+from flexteleop.mechanics.tubes.torsional.solver import TubeSolution
 from flexteleop.onedof.simulate import SimulationResult
 from flexteleop.runtime.loop import LoopResult, TickTiming
 
@@ -65,6 +67,25 @@ ALLOWED: dict[type, frozenset[str]] = {
     }),
     SimulationCheck: frozenset({"stable", "diverged", "message", "health"}),
     Ctr5PalpationScan: frozenset({"scan", "converged"}),  # a PalpationScan; bool per site
+    TubeSolution: frozenset({
+        "rotations", "tip_rotation", "stability_det", "stability_margin",  # dimensionless
+        "tube_present", "converged", "stable",                            # bool
+        "iterations", "n_integrations", "message", "_ctx",                # counts, text
+        "compliance", "jacobian",                                         # mixed units
+        # deprecated aliases of the unit-suffixed fields (kept for one release)
+        "s", "positions", "tube_angles", "tube_torsions", "curvature", "internal_force",
+        "internal_moment", "residual", "stability_s",
+    }),
+    RodSolution: frozenset({
+        "rotations", "tip_rotation",                                      # dimensionless
+        "converged", "stable", "iterations", "n_integrations", "method", "message",
+        "status", "stability_index", "n_continuation_steps", "n_rejected_steps",
+        "n_bifurcations", "bifurcation_load_fraction",                   # load ratio
+        # deprecated aliases of the unit-suffixed fields (kept for one release)
+        "s", "positions", "internal_force", "internal_moment", "curvature", "residual",
+        "max_rotation_per_element", "tip_position", "internal_force_body",
+        "internal_moment_body", "n", "m", "u",
+    }),
 }
 
 

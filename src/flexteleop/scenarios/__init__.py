@@ -15,9 +15,16 @@ from typing import Any
 
 from flexteleop.core.registry import Registry
 from flexteleop.errors import ScenarioError
-from flexteleop.scenarios._reader import read_scenario_file, scenario_kind, shipped_scenarios
+from flexteleop.scenarios._reader import (
+    ScenarioReader,
+    did_you_mean,
+    read_scenario_file,
+    scenario_kind,
+    shipped_scenarios,
+)
 
-__all__ = ["SCENARIO_KINDS", "load_scenario", "parse_scenario", "shipped_scenarios"]
+__all__ = ["SCENARIO_KINDS", "ScenarioReader", "did_you_mean", "load_scenario",
+           "parse_scenario", "shipped_scenarios"]
 
 #: ``[scenario] kind`` -> ``parser(data, source, base_dir) -> scenario``.
 SCENARIO_KINDS: Registry[Callable[..., Any]] = Registry(

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import dataclasses
+import difflib
 import importlib.resources
 import math
 import os
@@ -23,6 +24,7 @@ from typing import Any
 from flexteleop.errors import FlexTeleopError, ScenarioError
 
 __all__ = [
+    "did_you_mean",
     "recording_scenario_reads",
     "ScenarioHeader",
     "ScenarioReader",
@@ -34,6 +36,20 @@ __all__ = [
 
 #: Keys of ``[scenario]`` common to every kind.
 HEADER_KEYS = ("kind", "name", "description", "duration_s")
+
+
+def did_you_mean(name: str, known: Sequence[str]) -> str:
+    """``"; did you mean 'x'?"`` for the nearest of ``known`` (difflib), else ``""``.
+
+    Examples
+    --------
+    >>> did_you_mean("poison_ratio", ["poisson_ratio", "length_m"])
+    "; did you mean 'poisson_ratio'?"
+    >>> did_you_mean("colour", ["poisson_ratio", "length_m"])
+    ''
+    """
+    close = difflib.get_close_matches(name, list(known), n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,7 +87,8 @@ class ScenarioReader:
         unknown = sorted(set(self.data) - set(allowed))
         if unknown:
             raise ScenarioError(f"{self.source}: unknown section [{unknown[0]}] "
-                                f"(known: {', '.join(allowed)})")
+                                f"(known: {', '.join(allowed)})"
+                                f"{did_you_mean(unknown[0], allowed)}")
         for name in required:
             if name not in self.data:
                 raise ScenarioError(f"{self.source}: missing section [{name}]")
@@ -85,7 +102,8 @@ class ScenarioReader:
         unknown = [] if allowed is None else sorted(set(value) - set(allowed))
         if unknown:
             raise self.fail(section, unknown[0],
-                            f"unknown key (known: {', '.join(allowed or ())})")
+                            f"unknown key (known: {', '.join(allowed or ())})"
+                            f"{did_you_mean(unknown[0], allowed or ())}")
         return dict(value)
 
     def section(self, name: str, allowed: Sequence[str]) -> dict[str, Any]:
@@ -193,7 +211,8 @@ class ScenarioReader:
         for key, value in fields.items():
             if key not in known:
                 names = ", ".join([*also_known, *known])
-                raise self.fail(section, key, f"unknown key for {cls.__name__} (known: {names})")
+                raise self.fail(section, key, f"unknown key for {cls.__name__} (known: {names})"
+                                f"{did_you_mean(key, [*also_known, *known])}")
             kind = str(known[key].type)
             if kind in ("bool", str(bool)):
                 kwargs[key] = self.boolean(section, key, value)

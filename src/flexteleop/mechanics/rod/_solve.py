@@ -13,6 +13,7 @@ from flexteleop._validation import as_finite_array, check_positive
 from flexteleop.core.reprs import short_repr
 from flexteleop.core.types import FloatArray
 from flexteleop.errors import ConvergenceError, ParameterError, UnknownNameError
+from flexteleop.mechanics._aliases import deprecated_alias
 from flexteleop.mechanics.rod import _kernels as K
 from flexteleop.mechanics.rod._rod import Rod
 
@@ -60,19 +61,20 @@ class RodSolution:
 
     Attributes
     ----------
-    s : ndarray, shape (n,), m
+    s_m : ndarray, shape (n,), m
         Node arc lengths (0 = base, L = tip).
-    positions : ndarray, shape (n, 3), m
+    positions_m : ndarray, shape (n, 3), m
         Backbone r(s) in the base frame.
-    rotations : ndarray, shape (n, 3, 3)
-        Frames R(s); columns are the body axes in base coordinates.
-    internal_force : ndarray, shape (n, 3), N
+    rotations : ndarray, shape (n, 3, 3), dimensionless
+        Frames R(s) (orthonormal, no unit); columns are the body axes in base
+        coordinates.
+    internal_force_N : ndarray, shape (n, 3), N
         n(s) in the **base frame**: the force the distal part (σ > s) exerts on the
-        proximal part. ``internal_force[-1]`` is the tip force applied by the
+        proximal part. ``internal_force_N[-1]`` is the tip force applied by the
         environment (exactly, for the exact method).
-    internal_moment : ndarray, shape (n, 3), N·m
+    internal_moment_Nm : ndarray, shape (n, 3), N·m
         m(s) in the **base frame**, same sign convention; ``m = R K (u − û)`` (eq. 17).
-    curvature : ndarray, shape (n, 3), 1/m
+    curvature_per_m : ndarray, shape (n, 3), 1/m
         u(s) in the body frame.
     iterations : int
         Newton iterations on the tip frame, all continuation steps together (0 for
@@ -81,7 +83,7 @@ class RodSolution:
         True if the returned shape is an equilibrium to within ``tol``: the tip-frame
         residual is below ``tol`` and nothing failed. False for a one pass under load (an
         approximation, see :attr:`status`), and for every failure.
-    residual : float
+    residual_rad : float
         Tip-frame inconsistency, rad: the angle between the tip frame in which the
         base-frame load was expressed and the tip frame of the computed shape. The
         one pass reports its own (non-zero under load) inconsistency here.
@@ -91,7 +93,7 @@ class RodSolution:
         Human-readable status.
     n_integrations : int
         Number of tip-to-base integrations used (work counter).
-    max_rotation_per_element : float
+    max_rotation_per_element_rad : float
         Largest frame rotation across one element, rad (resolution diagnostic).
     status : str
         One of :data:`STATUSES`: ``"converged"`` (an equilibrium on the branch of the
@@ -117,21 +119,28 @@ class RodSolution:
         crossed along the branch), each localised to 1e-3 of the load.
     bifurcation_load_fraction : float or None
         λ at the first of them (the load there is λ times the given load), else None.
+
+    Notes
+    -----
+    The names without a unit (``s``, ``positions``, ``internal_force``,
+    ``internal_moment``, ``curvature``, ``residual``, ``max_rotation_per_element``,
+    ``tip_position``, ``internal_force_body``, ``internal_moment_body``) are deprecated
+    read-only aliases of the fields and properties with a unit.
     """
 
-    s: FloatArray
-    positions: FloatArray
+    s_m: FloatArray
+    positions_m: FloatArray
     rotations: FloatArray
-    internal_force: FloatArray
-    internal_moment: FloatArray
-    curvature: FloatArray
+    internal_force_N: FloatArray
+    internal_moment_Nm: FloatArray
+    curvature_per_m: FloatArray
     iterations: int
     converged: bool
-    residual: float
+    residual_rad: float
     method: str
     message: str
     n_integrations: int = 0
-    max_rotation_per_element: float = 0.0
+    max_rotation_per_element_rad: float = 0.0
     status: str = "converged"
     stable: bool | None = None
     stability_index: int | None = None
@@ -140,10 +149,19 @@ class RodSolution:
     n_bifurcations: int = 0
     bifurcation_load_fraction: float | None = None
 
+    s = deprecated_alias("s_m")
+    positions = deprecated_alias("positions_m")
+    internal_force = deprecated_alias("internal_force_N")
+    internal_moment = deprecated_alias("internal_moment_Nm")
+    curvature = deprecated_alias("curvature_per_m")
+    residual = deprecated_alias("residual_rad")
+    max_rotation_per_element = deprecated_alias("max_rotation_per_element_rad")
+    tip_position = deprecated_alias("tip_position_m")
+
     @property
-    def tip_position(self) -> FloatArray:
+    def tip_position_m(self) -> FloatArray:
         """r(L), shape (3,), m."""
-        return self.positions[-1]
+        return self.positions_m[-1]
 
     @property
     def tip_rotation(self) -> FloatArray:
@@ -152,28 +170,31 @@ class RodSolution:
 
     @property
     def n(self) -> FloatArray:
-        """Alias of :attr:`internal_force` (base frame, N)."""
-        return self.internal_force
+        """Alias of :attr:`internal_force_N` (base frame, N)."""
+        return self.internal_force_N
 
     @property
     def m(self) -> FloatArray:
-        """Alias of :attr:`internal_moment` (base frame, N·m)."""
-        return self.internal_moment
+        """Alias of :attr:`internal_moment_Nm` (base frame, N·m)."""
+        return self.internal_moment_Nm
 
     @property
     def u(self) -> FloatArray:
-        """Alias of :attr:`curvature` (body frame, 1/m)."""
-        return self.curvature
+        """Alias of :attr:`curvature_per_m` (body frame, 1/m)."""
+        return self.curvature_per_m
+
+    internal_force_body = deprecated_alias("internal_force_body_N")
+    internal_moment_body = deprecated_alias("internal_moment_body_Nm")
 
     @property
-    def internal_force_body(self) -> FloatArray:
+    def internal_force_body_N(self) -> FloatArray:
         """Rᵀ n, shape (n, 3), N (body frame, as in eq. 16)."""
-        return np.einsum("nji,nj->ni", self.rotations, self.internal_force)
+        return np.einsum("nji,nj->ni", self.rotations, self.internal_force_N)
 
     @property
-    def internal_moment_body(self) -> FloatArray:
+    def internal_moment_body_Nm(self) -> FloatArray:
         """Rᵀ m = K (u − û), shape (n, 3), N·m (body frame, eq. 17)."""
-        return np.einsum("nji,nj->ni", self.rotations, self.internal_moment)
+        return np.einsum("nji,nj->ni", self.rotations, self.internal_moment_Nm)
 
 
 def _check_rotation(name: str, value: ArrayLike) -> FloatArray:
@@ -231,7 +252,7 @@ class RodSolver:
     >>> rod = Rod.constant_curvature(0.05, [3e-4, 3e-4, 3e-4], [0.0, 10.0, 0.0], n_nodes=50)
     >>> solver = RodSolver(rod)
     >>> sol = solver.solve([0.0, 0.0, -0.01])
-    >>> sol.converged, sol.positions.shape
+    >>> sol.converged, sol.positions_m.shape
     (True, (50, 3))
     """
 
@@ -536,14 +557,15 @@ def _make_solution(
         if not check_stability:
             msg += "; stability not assessed"
     return RodSolution(
-        s=rod.s if h == 0.0 or abs(rod.length - h * (n - 1)) <= 1e-12 * rod.length
+        s_m=rod.s if h == 0.0 or abs(rod.length - h * (n - 1)) <= 1e-12 * rod.length
         else np.linspace(0.0, h * (n - 1), n),
-        positions=packed[:, 9:12].copy(),
+        positions_m=packed[:, 9:12].copy(),
         rotations=packed[:, 0:9].reshape(n, 3, 3).copy(),
-        internal_force=packed[:, 12:15].copy(), internal_moment=packed[:, 15:18].copy(),
-        curvature=packed[:, 18:21].copy(), iterations=int(it), converged=ok,
-        residual=float(res), method=method, message=msg, n_integrations=int(n_int),
-        max_rotation_per_element=float(max_rot), status=status, stable=stable,
+        internal_force_N=packed[:, 12:15].copy(),
+        internal_moment_Nm=packed[:, 15:18].copy(),
+        curvature_per_m=packed[:, 18:21].copy(), iterations=int(it), converged=ok,
+        residual_rad=float(res), method=method, message=msg, n_integrations=int(n_int),
+        max_rotation_per_element_rad=float(max_rot), status=status, stable=stable,
         stability_index=index, n_continuation_steps=n_steps, n_rejected_steps=n_rej,
         n_bifurcations=n_bif,
         bifurcation_load_fraction=float(info[5]) if (info is not None and n_bif > 0) else None,
@@ -634,7 +656,7 @@ def solve_rod(
 
     >>> rod = Rod.straight(0.1, [1.0, 1.0, 1.0], n_nodes=21)
     >>> sol = solve_rod(rod, [1e-3, 0.0, 0.0])
-    >>> bool(abs(sol.tip_position[0] - 1e-3 * 0.1**3 / 3) < 1e-9)
+    >>> bool(abs(sol.tip_position_m[0] - 1e-3 * 0.1**3 / 3) < 1e-9)
     True
     """
     if not isinstance(rod, Rod):
@@ -771,12 +793,12 @@ def compare_one_pass(
     for fm in mags:
         ex = solve_rod(rod, fm * d, method="exact", **kwargs)  # type: ignore[arg-type]
         op = solve_rod(rod, fm * d, method="one_pass", **kwargs)  # type: ignore[arg-type]
-        dd = float(np.linalg.norm(ex.tip_position - op.tip_position))
-        df = float(np.linalg.norm(ex.tip_position - base.tip_position))
+        dd = float(np.linalg.norm(ex.tip_position_m - op.tip_position_m))
+        df = float(np.linalg.norm(ex.tip_position_m - base.tip_position_m))
         dist.append(dd)
         defl.append(df)
         rel.append(dd / df if df > 0 else 0.0)
-        resid.append(op.residual)
+        resid.append(op.residual_rad)
         its.append(ex.iterations)
     return OnePassComparison(
         force_magnitude=mags, load_parameter=np.abs(mags) * rod.length**2 / kb,

@@ -24,8 +24,11 @@ poisson_ratio = 0.3
 """
 
 
-def test_tubes_issue_example_parses_with_extra_keys() -> None:
-    r = TubeRobot.from_toml_text(TUBE + "colour = 'blue'\n", "x.toml")
+def test_tubes_issue_example_parses_and_extra_keys_are_refused() -> None:
+    # robot files are as strict as scenario files (issue 17): an unknown key is an error
+    with pytest.raises(ScenarioError, match=r"x\.toml: tube\[1\]\.colour: unknown key"):
+        TubeRobot.from_toml_text(TUBE + "colour = 'blue'\n", "x.toml")
+    r = TubeRobot.from_toml_text(TUBE, "x.toml")
     t = r.tubes[0]
     assert r.n_tubes == 1 and r.n_joints == 2
     assert t.bending_stiffness == pytest.approx(58e9 * np.pi * (0.000762**4 - 0.00065**4) / 4)
@@ -191,8 +194,8 @@ def test_tubes_dataclasses_replace_leaves_the_original_robot_alone() -> None:
     t0 = r.tubes[0]
     stiffer = dataclasses.replace(t0, youngs_modulus_Pa=10.0 * t0.youngs_modulus_Pa)
     r2 = dataclasses.replace(r, tubes=(stiffer, *r.tubes[1:]))
-    assert r2._arrays["kb"][0] == pytest.approx(stiffer.bending_stiffness)
-    assert r._arrays["kb"][0] == pytest.approx(t0.bending_stiffness)
+    assert r2.packed.bending_stiffness_Nm2[0] == pytest.approx(stiffer.bending_stiffness)
+    assert r.packed.bending_stiffness_Nm2[0] == pytest.approx(t0.bending_stiffness)
     np.testing.assert_array_equal(r.solve([0.0, 0.0, 0.0], beta).tip_position_m, before)
 
 

@@ -3,14 +3,16 @@
 Public names: :class:`TubeRobot` (robot description, TOML loading, ``solve``,
 ``solver``), :class:`Tube`, :class:`PrecurvedSection`, :class:`TubeSolution`,
 :class:`TubeLoopSolver`, :func:`solve_tubes`, :func:`shipped_robots`,
-:func:`inverse_kinematics_tubes`, :class:`TubeIKResult`. See ``docs/tubes.md``.
+:func:`inverse_kinematics_tubes`, :class:`TubeIKResult`, :class:`PackedTubes` (the
+robot's constants as the solver reads them, ``TubeRobot.packed``). See ``docs/tubes.md``.
 
 numba is imported only when a solve is first made (the kernels live in ``_kernels``).
 """
 
-from .robot import PrecurvedSection, Tube, TubeRobot, shipped_robots
+from .robot import PackedTubes, PrecurvedSection, Tube, TubeRobot, shipped_robots
 
 __all__ = [
+    "PackedTubes",
     "PrecurvedSection",
     "Tube",
     "TubeIKResult",

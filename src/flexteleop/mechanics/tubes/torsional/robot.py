@@ -5,27 +5,30 @@ See ``docs/tubes.md`` for the format, the conventions and the equations.
 
 from __future__ import annotations
 
-import importlib.resources
 import math
 import os
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
+from flexteleop.core.reprs import short_repr
 from flexteleop.core.types import FloatArray
 
 from ...._validation import as_vector, check_finite, check_nonnegative, check_positive
 from ....errors import ParameterError, ScenarioError, UnknownNameError
+from ....robots import robot_file_text, shipped_robots
+from ....scenarios import ScenarioReader, did_you_mean
 
 if TYPE_CHECKING:
     from .solver import TubeLoopSolver, TubeSolution
 
-__all__ = ["PrecurvedSection", "Tube", "TubeRobot", "shipped_robots"]
+__all__ = ["ROBOT_KEYS", "PackedTubes", "PrecurvedSection", "Tube", "TubeRobot", "read_robot_file",
+           "shipped_robots"]
 
 #: Default largest integration step, m: a tip error of about 1e-9 m on the shipped
 #: robots (fig5 loaded: 1.1e-9 m; docs/tubes.md, "Convergence").
@@ -195,13 +198,95 @@ class Tube:
         return a, b, u
 
 
-def _robots_dir() -> Any:
-    return importlib.resources.files("flexteleop.robots")
+@short_repr
+@dataclass(frozen=True, eq=False)
+class PackedTubes:
+    """The per-tube constants of a :class:`TubeRobot`, packed for the solver's kernels.
+
+    Built once by the robot (``TubeRobot.packed``); do not modify the arrays. Tubes are
+    innermost first; section tables are padded to the largest section count ``S``
+    (``S >= 1``) and only the first ``n_sections[i]`` entries of row i are used.
+
+    Attributes
+    ----------
+    bending_stiffness_Nm2 : ndarray, shape (N,), N·m²
+        EI_i.
+    torsional_stiffness_Nm2 : ndarray, shape (N,), N·m²
+        GJ_i.
+    length_m : ndarray, shape (N,), m
+        L_i.
+    section_start_m, section_end_m : ndarray, shape (N, S), m
+        Tube-local (from the actuator) start and end of each precurved section.
+    section_precurvature_per_m : ndarray, shape (N, S, 2), 1/m
+        (ux, uy) of each section in the tube's material frame.
+    n_sections : ndarray, shape (N,), int64
+        Number of precurved sections of each tube.
+    linear_density_kg_per_m : ndarray, shape (N,), kg/m
+        ρ_i A_i (used with gravity).
+    max_breaks : int
+        Upper bound on the grid's break points (tube ends, section boundaries, s = 0).
+    """
+
+    bending_stiffness_Nm2: FloatArray
+    torsional_stiffness_Nm2: FloatArray
+    length_m: FloatArray
+    section_start_m: FloatArray
+    section_end_m: FloatArray
+    section_precurvature_per_m: FloatArray
+    n_sections: NDArray[np.int64]
+    linear_density_kg_per_m: FloatArray
+    max_breaks: int
+
+    @classmethod
+    def of(cls, tubes: tuple[Tube, ...]) -> PackedTubes:
+        """Pack ``tubes`` (innermost first)."""
+        n = len(tubes)
+        smax = max(1, max(len(t.sections) for t in tubes))
+        a = np.zeros((n, smax))
+        b = np.zeros((n, smax))
+        u = np.zeros((n, smax, 2))
+        ns = np.zeros(n, dtype=np.int64)
+        for i, t in enumerate(tubes):
+            ai, bi, ui = t.section_table()
+            k = len(ai)
+            ns[i] = k
+            a[i, :k] = ai
+            b[i, :k] = bi
+            u[i, :k] = ui
+        # left writeable: numba compiles a separate specialisation for read-only arrays,
+        # and every caller of the kernels would pay for it
+        return cls(
+            bending_stiffness_Nm2=np.array([t.bending_stiffness for t in tubes]),
+            torsional_stiffness_Nm2=np.array([t.torsional_stiffness for t in tubes]),
+            length_m=np.array([t.length_m for t in tubes]),
+            section_start_m=a, section_end_m=b, section_precurvature_per_m=u, n_sections=ns,
+            linear_density_kg_per_m=np.array([t.linear_density for t in tubes]),
+            max_breaks=2 + n + 2 * int(ns.sum()) + 2)
 
 
-def shipped_robots() -> list[str]:
-    """Names of the robot files shipped in ``flexteleop/robots`` (without ``.toml``)."""
-    return sorted(p.name[:-5] for p in _robots_dir().iterdir() if p.name.endswith(".toml"))
+def read_robot_file(path: str | os.PathLike[str]) -> tuple[str, str]:
+    """The ``(source, text)`` of a robot file, or of a shipped robot given by name.
+
+    ``source`` is the path, or ``<name>.toml`` for a shipped robot (for messages and
+    provenance).
+
+    Raises
+    ------
+    UnknownNameError
+        Not a file and not a shipped robot.
+    ScenarioError
+        The file cannot be read.
+    """
+    p = Path(path)
+    if p.suffix != ".toml" and not p.exists():
+        name = str(path)
+        if name not in shipped_robots():
+            raise UnknownNameError("robot", name, shipped_robots())
+        return f"{name}.toml", robot_file_text(name)
+    try:
+        return str(p), p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"{p}: cannot read robot file ({exc.strerror})") from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,10 +318,9 @@ class TubeRobot:
     translation_groups: tuple[tuple[int, ...], ...] = ()
     max_step_m: float = DEFAULT_MAX_STEP_M
     name: str = ""
-    # derived in __post_init__; init=False so that dataclasses.replace() builds a fresh
-    # dict instead of sharing (and overwriting) the original robot's
-    _arrays: dict[str, Any] = field(default_factory=dict, init=False, repr=False,
-                                    compare=False)
+    #: The tubes' constants packed for the solver (derived; init=False, so that
+    #: dataclasses.replace() packs the new robot's tubes afresh).
+    packed: PackedTubes = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         tubes = tuple(self.tubes)
@@ -263,26 +347,7 @@ class TubeRobot:
                                      f"must partition the tube indices 0..{n - 1}, got {groups}")
         object.__setattr__(self, "translation_groups", groups)
         object.__setattr__(self, "max_step_m", check_positive("max_step_m", self.max_step_m))
-        smax = max(1, max(len(t.sections) for t in tubes))
-        a = np.zeros((n, smax))
-        b = np.zeros((n, smax))
-        u = np.zeros((n, smax, 2))
-        ns = np.zeros(n, dtype=np.int64)
-        for i, t in enumerate(tubes):
-            ai, bi, ui = t.section_table()
-            k = len(ai)
-            ns[i] = k
-            a[i, :k] = ai
-            b[i, :k] = bi
-            u[i, :k] = ui
-        self._arrays.update(
-            kb=np.array([t.bending_stiffness for t in tubes]),
-            kt=np.array([t.torsional_stiffness for t in tubes]),
-            length=np.array([t.length_m for t in tubes]),
-            sec_a=a, sec_b=b, sec_u=u, nsec=ns,
-            lin_density=np.array([t.linear_density for t in tubes]),
-            max_breaks=2 + n + 2 * int(ns.sum()) + 2,
-        )
+        object.__setattr__(self, "packed", PackedTubes.of(tubes))
 
     # ---- construction -------------------------------------------------------------
     @classmethod
@@ -304,18 +369,8 @@ class TubeRobot:
             Missing file, bad TOML, or a missing/ill-typed/non-physical key (the message
             names the file and the key, e.g. ``tube[2].outer_radius_m``).
         """
-        p = Path(path)
-        if p.suffix != ".toml" and not p.exists():
-            name = str(path)
-            if name not in shipped_robots():
-                raise UnknownNameError("robot", name, shipped_robots())
-            text = (_robots_dir() / f"{name}.toml").read_text(encoding="utf-8")
-            return cls.from_toml_text(text, source=f"{name}.toml")
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ScenarioError(f"{p}: cannot read robot file ({exc.strerror})") from None
-        return cls.from_toml_text(text, source=str(p))
+        source, text = read_robot_file(path)
+        return cls.from_toml_text(text, source=source)
 
     @classmethod
     def from_toml_text(cls, text: str, source: str = "<string>") -> TubeRobot:
@@ -328,47 +383,33 @@ class TubeRobot:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], source: str = "<mapping>") -> TubeRobot:
-        """Build from the parsed TOML mapping (see :meth:`from_toml`)."""
+        """Build from the parsed TOML mapping (see :meth:`from_toml`).
+
+        Every key is checked: an unknown key or table (a typo such as
+        ``[[tube.sectoin]]`` or ``poison_ratio``) is a :class:`ScenarioError` naming the
+        file, the table and the key, with the nearest valid name (:data:`ROBOT_KEYS`).
+        """
+        rd = _RobotReader(source, data)
+        unknown = sorted(set(data) - set(ROBOT_KEYS[""]))
+        if unknown:
+            raise rd.fail("", unknown[0], "unknown top-level key (known: "
+                          f"{', '.join(ROBOT_KEYS[''])}){did_you_mean(unknown[0], ROBOT_KEYS[''])}")
         tubes_raw = data.get("tube")
         if not isinstance(tubes_raw, list) or not tubes_raw:
             raise ScenarioError(f"{source}: tube: need at least one [[tube]] table")
-        tubes = []
-        for i, t in enumerate(tubes_raw, start=1):
-            key = f"tube[{i}]"
-            if not isinstance(t, Mapping):
-                raise ScenarioError(f"{source}: {key}: must be a table")
-            tubes.append(_tube_from_mapping(t, source, key))
-        groups_raw = data.get("translation_groups")
-        groups: tuple[tuple[int, ...], ...] = ()
-        if groups_raw is not None:
-            ok = isinstance(groups_raw, list) and all(
-                isinstance(g, list) and all(isinstance(i, int) and not isinstance(i, bool)
-                                            for i in g) for g in groups_raw)
-            if not ok:
-                raise ScenarioError(f"{source}: translation_groups: must be a list of lists "
-                                    "of 1-based tube numbers, e.g. [[1], [2, 3]]")
-            flat = sorted(i for g in groups_raw for i in g)
-            if flat != list(range(1, len(tubes) + 1)) or any(not g for g in groups_raw):
-                raise ScenarioError(f"{source}: translation_groups: must partition the tube "
-                                    f"numbers 1..{len(tubes)} (1-based), got {groups_raw}")
-            groups = tuple(tuple(i - 1 for i in g) for g in groups_raw)
-        solver = data.get("solver", {})
-        if not isinstance(solver, Mapping):
-            raise ScenarioError(f"{source}: solver: must be a table")
-        step = solver.get("max_step_m", DEFAULT_MAX_STEP_M)
-        name = data.get("name", "")
-        if not isinstance(name, str):
-            raise ScenarioError(f"{source}: name: must be a string")
+        tubes = [_tube_from_mapping(rd, t, f"tube[{i}]") for i, t in enumerate(tubes_raw, start=1)]
+        groups = _groups_from_toml(rd, data.get("translation_groups"), len(tubes))
+        solver = rd.table("solver", _as_dict(data.get("solver", {})), ROBOT_KEYS["solver"])
+        step = rd.number("solver", "max_step_m", solver.get("max_step_m", DEFAULT_MAX_STEP_M))
+        name = rd.string("", "name", data.get("name", ""))
         for i in range(1, len(tubes)):
             if tubes[i].inner_radius_m < tubes[i - 1].outer_radius_m * (1.0 - 1e-12):
                 raise ScenarioError(
                     f"{source}: tube[{i + 1}].inner_radius_m: {tubes[i].inner_radius_m} m is "
                     f"smaller than tube[{i}].outer_radius_m = {tubes[i - 1].outer_radius_m} m "
                     "(tubes are listed innermost first)")
-        try:
-            return cls(tuple(tubes), groups, _num(step, source, "solver.max_step_m"), name)
-        except ParameterError as exc:
-            raise ScenarioError(f"{source}: {exc}") from None
+        robot: TubeRobot = rd.construct("", cls, tuple(tubes), groups, step, name)
+        return robot
 
     # ---- basic properties -----------------------------------------------------------
     @property
@@ -437,7 +478,7 @@ class TubeRobot:
         tol = check_nonnegative("tol", tol)  # NaN would pass every limit
         a = as_vector("rotations_rad", rotations_rad, n)
         b = as_vector("translations_m", translations_m, n)
-        L = self._arrays["length"]
+        L = self.packed.length_m
         for i in range(n):
             if b[i] > tol:
                 raise ParameterError("translations_m",
@@ -536,66 +577,82 @@ class TubeRobot:
         return TubeLoopSolver(self, tol=tol, max_iter=max_iter)
 
 
-def _num(v: object, source: str, key: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        raise ScenarioError(f"{source}: {key}: must be a number, got {v!r}")
-    x = float(v)
-    if not math.isfinite(x):
-        raise ScenarioError(f"{source}: {key}: must be finite, got {x}")
-    return x
-
-
-def _pair(v: object, source: str, key: str) -> tuple[float, float]:
-    if not isinstance(v, list) or len(v) != 2:
-        raise ScenarioError(f"{source}: {key}: must be a list of 2 numbers [ux, uy], got {v!r}")
-    return (_num(v[0], source, key), _num(v[1], source, key))
-
+#: The keys of a robot file, by table ("" is the top level; docs/tubes.md).
+ROBOT_KEYS: dict[str, tuple[str, ...]] = {
+    "": ("name", "translation_groups", "solver", "tube"),
+    "solver": ("max_step_m",),
+    "tube": ("outer_radius_m", "inner_radius_m", "length_m", "youngs_modulus_Pa",
+             "poisson_ratio", "shear_modulus_Pa", "density_kg_m3", "precurved_length_m",
+             "precurvature_per_m", "section"),
+    "tube.section": ("length_m", "precurvature_per_m"),
+}
 
 _TUBE_REQUIRED = ("outer_radius_m", "inner_radius_m", "length_m", "youngs_modulus_Pa")
 
 
-def _tube_from_mapping(t: Mapping[str, Any], source: str, key: str) -> Tube:
-    for k in _TUBE_REQUIRED:
-        if k not in t:
-            raise ScenarioError(f"{source}: {key}.{k}: missing")
-    vals = {k: _num(t[k], source, f"{key}.{k}") for k in _TUBE_REQUIRED}
-    nu = _num(t["poisson_ratio"], source, f"{key}.poisson_ratio") if "poisson_ratio" in t \
-        else None
-    g = _num(t["shear_modulus_Pa"], source, f"{key}.shear_modulus_Pa") \
-        if "shear_modulus_Pa" in t else None
-    rho = _num(t.get("density_kg_m3", NITI_DENSITY_KG_M3), source, f"{key}.density_kg_m3")
+class _RobotReader(ScenarioReader):
+    """The scenario files' checked reader, with the robot files' dotted key paths
+    (``x.toml: tube[2].length_m: ...``)."""
+
+    def fail(self, section: str, key: str | None, msg: str) -> ScenarioError:
+        where = ".".join(part for part in (section, key) if part)
+        return ScenarioError(f"{self.source}: {where}: {msg}")
+
+
+def _as_dict(v: object) -> object:
+    # the reader's tables are dicts; a Mapping given to from_mapping is accepted too
+    return dict(v) if isinstance(v, Mapping) else v
+
+
+def _groups_from_toml(rd: _RobotReader, raw: object, n: int) -> tuple[tuple[int, ...], ...]:
+    """``translation_groups`` (1-based tube numbers in the file) as 0-based tuples."""
+    if raw is None:
+        return ()
+    ok = isinstance(raw, list) and all(
+        isinstance(g, list) and all(isinstance(i, int) and not isinstance(i, bool) for i in g)
+        for g in raw)
+    if not ok:
+        raise rd.fail("", "translation_groups", "must be a list of lists of 1-based tube "
+                      "numbers, e.g. [[1], [2, 3]]")
+    lists = cast(list[list[int]], raw)  # checked above
+    flat = sorted(i for g in lists for i in g)
+    if flat != list(range(1, n + 1)) or any(not g for g in lists):
+        raise rd.fail("", "translation_groups", f"must partition the tube numbers 1..{n} "
+                      f"(1-based), got {lists}")
+    return tuple(tuple(i - 1 for i in g) for g in lists)
+
+
+def _tube_from_mapping(rd: _RobotReader, raw: object, key: str) -> Tube:
+    t = rd.table(key, _as_dict(raw), ROBOT_KEYS["tube"])
+    vals = {k: rd.number(key, k, rd.required(key, t, k)) for k in _TUBE_REQUIRED}
+    nu = rd.number(key, "poisson_ratio", t["poisson_ratio"]) if "poisson_ratio" in t else None
+    g = (rd.number(key, "shear_modulus_Pa", t["shear_modulus_Pa"])
+         if "shear_modulus_Pa" in t else None)
+    rho = rd.number(key, "density_kg_m3", t.get("density_kg_m3", NITI_DENSITY_KG_M3))
+    short = [k for k in ("precurved_length_m", "precurvature_per_m") if k in t]
     secs: list[PrecurvedSection] = []
     if "section" in t:
-        if "precurved_length_m" in t or "precurvature_per_m" in t:
-            raise ScenarioError(f"{source}: {key}: give either [[{key}.section]] tables or "
-                                "precurved_length_m/precurvature_per_m, not both")
-        raw = t["section"]
-        if not isinstance(raw, list):
-            raise ScenarioError(f"{source}: {key}.section: must be an array of tables")
-        for j, s in enumerate(raw, start=1):
+        if short:
+            raise rd.fail(key, None, f"give either [[{key}.section]] tables or "
+                          "precurved_length_m/precurvature_per_m, not both")
+        if not isinstance(t["section"], list):
+            raise rd.fail(key, "section", "must be an array of tables ([[tube.section]])")
+        for j, raw_sec in enumerate(t["section"], start=1):
             sk = f"{key}.section[{j}]"
-            if not isinstance(s, Mapping) or "length_m" not in s or "precurvature_per_m" not in s:
-                raise ScenarioError(f"{source}: {sk}: needs length_m and precurvature_per_m")
-            try:
-                secs.append(PrecurvedSection(_num(s["length_m"], source, f"{sk}.length_m"),
-                                             _pair(s["precurvature_per_m"], source,
-                                                   f"{sk}.precurvature_per_m")))
-            except ParameterError as exc:
-                raise ScenarioError(f"{source}: {sk}.{exc}") from None
-    elif "precurved_length_m" in t or "precurvature_per_m" in t:
-        if "precurved_length_m" not in t or "precurvature_per_m" not in t:
-            raise ScenarioError(f"{source}: {key}: precurved_length_m and precurvature_per_m "
-                                "go together")
-        pl = _num(t["precurved_length_m"], source, f"{key}.precurved_length_m")
-        u = _pair(t["precurvature_per_m"], source, f"{key}.precurvature_per_m")
-        if pl < 0:
-            raise ScenarioError(f"{source}: {key}.precurved_length_m: must be >= 0, got {pl}")
+            sec = rd.table(sk, _as_dict(raw_sec), ROBOT_KEYS["tube.section"])
+            length = rd.number(sk, "length_m", rd.required(sk, sec, "length_m"))
+            u = rd.vector(sk, "precurvature_per_m",
+                          rd.required(sk, sec, "precurvature_per_m"), 2)
+            secs.append(rd.construct(sk, PrecurvedSection, length, (u[0], u[1])))
+    elif short:
+        if len(short) != 2:
+            raise rd.fail(key, None, "precurved_length_m and precurvature_per_m go together")
+        pl = rd.nonnegative(key, "precurved_length_m", t["precurved_length_m"])
+        u = rd.vector(key, "precurvature_per_m", t["precurvature_per_m"], 2)
         if pl > 0:
-            secs.append(PrecurvedSection(pl, u))
-    try:
-        return Tube(outer_radius_m=vals["outer_radius_m"], inner_radius_m=vals["inner_radius_m"],
-                    length_m=vals["length_m"], youngs_modulus_Pa=vals["youngs_modulus_Pa"],
-                    poisson_ratio=nu, shear_modulus_Pa=g, sections=tuple(secs),
-                    density_kg_m3=rho)
-    except ParameterError as exc:
-        raise ScenarioError(f"{source}: {key}.{exc}") from None
+            secs.append(PrecurvedSection(pl, (u[0], u[1])))
+    tube: Tube = rd.construct(
+        key, Tube, outer_radius_m=vals["outer_radius_m"], inner_radius_m=vals["inner_radius_m"],
+        length_m=vals["length_m"], youngs_modulus_Pa=vals["youngs_modulus_Pa"],
+        poisson_ratio=nu, shear_modulus_Pa=g, sections=tuple(secs), density_kg_m3=rho)
+    return tube

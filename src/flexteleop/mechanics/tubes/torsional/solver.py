@@ -19,6 +19,7 @@ from flexteleop.core.types import BoolArray, FloatArray
 
 from ...._validation import as_vector, check_allocation, check_positive
 from ....errors import ConvergenceError, ParameterError
+from ..._aliases import deprecated_alias
 from ...rod._solve import _check_max_iter
 from . import _kernels as K
 
@@ -50,19 +51,19 @@ class _Problem:
     """Packed arrays of one (robot, joints, loads) problem; reusable buffers."""
 
     def __init__(self, robot: TubeRobot) -> None:
-        a = robot._arrays
+        a = robot.packed
         self.robot = robot
         self.n = robot.n_tubes
-        self.kb = a["kb"]
-        self.kt = a["kt"]
-        self.length = a["length"]
-        self.sec_a = a["sec_a"]
-        self.sec_b = a["sec_b"]
-        self.sec_u = a["sec_u"]
-        self.nsec = a["nsec"]
-        self.lin_density = a["lin_density"]
+        self.kb = a.bending_stiffness_Nm2
+        self.kt = a.torsional_stiffness_Nm2
+        self.length = a.length_m
+        self.sec_a = a.section_start_m
+        self.sec_b = a.section_end_m
+        self.sec_u = a.section_precurvature_per_m
+        self.nsec = a.n_sections
+        self.lin_density = a.linear_density_kg_per_m
         self.h = float(robot.max_step_m)
-        cap = int(a["max_breaks"])
+        cap = int(a.max_breaks)
         # the backbone (TubeSolution) stores every node of the longest exposed length: a
         # tiny max_step_m is refused here instead of exhausting memory (and time)
         check_allocation("max_step_m", float(self.length.max()) / self.h + cap,
@@ -280,24 +281,27 @@ class TubeSolution:
 
     Attributes
     ----------
-    s : ndarray, shape (n,), m
+    s_m : ndarray, shape (n,), m
         Arc length of the nodes (breaks at every tube end and precurvature boundary).
-    positions : ndarray, shape (n, 3), m
+    positions_m : ndarray, shape (n, 3), m
         Backbone positions r(s), base frame.
-    rotations : ndarray, shape (n, 3, 3)
-        Backbone (Bishop) frames; columns = body axes in the base frame.
-    tube_angles : ndarray, shape (n, N), rad
+    rotations : ndarray, shape (n, 3, 3), dimensionless
+        Backbone (Bishop) frames (orthonormal, no unit); columns = body axes in the base
+        frame.
+    tube_angles_rad : ndarray, shape (n, N), rad
         θ_i(s), angle of tube i's material frame about the backbone tangent; after a
         tube's distal end the value is frozen (and ``tube_present`` is False).
-    tube_torsions : ndarray, shape (n, N), 1/m
+    tube_torsions_rad_per_m : ndarray, shape (n, N), rad/m
         u_iz(s) = θ_i'(s).
     tube_present : ndarray, shape (n, N), bool
-    curvature : ndarray, shape (n, 3), 1/m
+    curvature_per_m : ndarray, shape (n, 3), 1/m
         Backbone curvature in the backbone frame (u_z = 0 in the Bishop frame).
-    internal_force, internal_moment : ndarray, shape (n, 3), N and N·m
-        Force/moment the distal part exerts on the proximal part, base frame.
+    internal_force_N : ndarray, shape (n, 3), N
+        Force the distal part exerts on the proximal part, base frame.
+    internal_moment_Nm : ndarray, shape (n, 3), N·m
+        Moment the distal part exerts on the proximal part, base frame.
     tip_position_m : ndarray, shape (3,), m
-    tip_rotation : ndarray, shape (3, 3)
+    tip_rotation : ndarray, shape (3, 3), dimensionless
         Innermost tube's material frame at its tip (columns = body axes, base frame).
     converged : bool
     stable : bool
@@ -307,45 +311,63 @@ class TubeSolution:
         Smallest conjugate-point determinant along s (it is 1 at the tip; <= 0 means a
         conjugate point was crossed).
     iterations : int
-    residual : float
+    residual_rad : float
         Norm of the boundary residual (rad) at the returned state.
     n_integrations : int
         Tip-to-base passes used (work counter).
     message : str
+    stability_s_m : ndarray, shape (k,), m
+        Stations of the Jacobi test, tip first (then the transmission down to min β).
+    stability_det : ndarray, shape (k,), dimensionless
+        det U(s) at those stations (1 at the tip).
 
     Notes
     -----
+    The names without a unit (``s``, ``positions``, ``tube_angles``, ``tube_torsions``,
+    ``curvature``, ``internal_force``, ``internal_moment``, ``residual``,
+    ``stability_s``) are deprecated read-only aliases of the fields above.
+
     ``jacobian`` (6, 2N), ``joint_jacobian`` (6, J) and ``compliance`` (6, 6) are computed
     on first access (about 2N + 10 extra passes; ``joint_jacobian`` N + G + 10) and
     cached.
     """
 
-    s: FloatArray
-    positions: FloatArray
+    s_m: FloatArray
+    positions_m: FloatArray
     rotations: FloatArray
-    tube_angles: FloatArray
-    tube_torsions: FloatArray
+    tube_angles_rad: FloatArray
+    tube_torsions_rad_per_m: FloatArray
     tube_present: BoolArray
-    curvature: FloatArray
-    internal_force: FloatArray
-    internal_moment: FloatArray
+    curvature_per_m: FloatArray
+    internal_force_N: FloatArray
+    internal_moment_Nm: FloatArray
     tip_position_m: FloatArray
     tip_rotation: FloatArray
     converged: bool
     stable: bool
     stability_margin: float
     iterations: int
-    residual: float
+    residual_rad: float
     n_integrations: int
     message: str
-    stability_s: FloatArray = field(repr=False, default_factory=lambda: np.zeros(0))
+    stability_s_m: FloatArray = field(repr=False, default_factory=lambda: np.zeros(0))
     stability_det: FloatArray = field(repr=False, default_factory=lambda: np.zeros(0))
     _ctx: Any = field(repr=False, default=None)
 
+    s = deprecated_alias("s_m")
+    positions = deprecated_alias("positions_m")
+    tube_angles = deprecated_alias("tube_angles_rad")
+    tube_torsions = deprecated_alias("tube_torsions_rad_per_m")
+    curvature = deprecated_alias("curvature_per_m")
+    internal_force = deprecated_alias("internal_force_N")
+    internal_moment = deprecated_alias("internal_moment_Nm")
+    residual = deprecated_alias("residual_rad")
+    stability_s = deprecated_alias("stability_s_m")
+
     @property
     def backbone_m(self) -> FloatArray:
-        """Alias of :attr:`positions`, shape (n, 3), m."""
-        return self.positions
+        """Alias of :attr:`positions_m`, shape (n, 3), m."""
+        return self.positions_m
 
     @cached_property
     def _sens(self) -> tuple[FloatArray, FloatArray]:
@@ -481,14 +503,15 @@ def _make_solution(pb: _Problem, x: FloatArray, RL0: FloatArray, st: int,
             raise ConvergenceError("tube solve produced non-finite values: " + msg)
     if not np.isfinite(margin):
         margin = -1.0
-    names = ("s", "positions", "rotations", "tube_angles", "tube_torsions", "tube_present",
-             "curvature", "internal_force", "internal_moment", "tip_position_m", "tip_rotation")
+    names = ("s_m", "positions_m", "rotations", "tube_angles_rad", "tube_torsions_rad_per_m",
+             "tube_present", "curvature_per_m", "internal_force_N", "internal_moment_Nm",
+             "tip_position_m", "tip_rotation")
     # Any: mypy cannot match one value type of this dict to eleven differently typed fields.
     fields: dict[str, Any] = dict(zip(names, arrays, strict=True))
     return TubeSolution(**fields, converged=converged,
                         stable=stable, stability_margin=margin,
-                        iterations=it, residual=float(np.linalg.norm(res)),
-                        n_integrations=passes, message=msg, stability_s=_ro(ss),
+                        iterations=it, residual_rad=float(np.linalg.norm(res)),
+                        n_integrations=passes, message=msg, stability_s_m=_ro(ss),
                         stability_det=_ro(dd), _ctx=(pb, x.copy(), RL0.copy()))
 
 
