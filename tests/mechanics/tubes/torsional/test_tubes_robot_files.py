@@ -173,3 +173,46 @@ def test_tubes_fig5_says_its_gauges_are_representative() -> None:
 
     text = (files("flexteleop.robots") / "fig5.toml").read_text(encoding="utf-8")
     assert "representative" in text.lower()
+
+
+def _planar_tip(robot: TubeRobot, beta: list[float]) -> np.ndarray:
+    """Tip of aligned tubes with (ux, 0) precurvatures: an independent closed form.
+
+    With every α = 0 the precurvatures lie in one plane, nothing twists, and on each
+    interval between tube ends and section boundaries the backbone is a circular arc of
+    curvature Σ EI_i κ_i / Σ EI_i over the tubes present (Dupont et al. 2010, eq. 3 with
+    θ_i = 0; Webster & Jones 2010). A curvature about +x turns the tangent from +z
+    towards −y: t(φ) = (0, −sin φ, cos φ) with φ' = κ.
+    """
+    tubes = robot.tubes
+    ends = [b + t.length_m for b, t in zip(beta, tubes, strict=True)]
+    curved = [e - t.sections[0].length_m for e, t in zip(ends, tubes, strict=True)]
+    cuts = sorted({0.0, *(c for c in (*ends, *curved) if 0.0 < c < ends[0]), ends[0]})
+    p = np.zeros(3)
+    phi = 0.0
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        mid = 0.5 * (a + b)
+        present = [i for i, e in enumerate(ends) if mid < e]
+        ei = np.array([tubes[i].bending_stiffness for i in present])
+        k = np.array([tubes[i].sections[0].precurvature_per_m[0] if mid > curved[i] else 0.0
+                      for i in present])
+        kappa = float(ei @ k / ei.sum())
+        ds = b - a
+        if kappa == 0.0:
+            p += ds * np.array([0.0, -math.sin(phi), math.cos(phi)])
+        else:
+            phi1 = phi + kappa * ds
+            p += np.array([0.0, (math.cos(phi1) - math.cos(phi)) / kappa,
+                           (math.sin(phi1) - math.sin(phi)) / kappa])
+            phi = phi1
+    return p
+
+
+@pytest.mark.parametrize("name", ["timclab_3tube", "rucker2010"])
+def test_tubes_published_sets_unloaded_and_aligned_match_the_planar_closed_form(
+        name: str) -> None:
+    robot = TubeRobot.from_toml(name)
+    sol = robot.solve([0.0, 0.0, 0.0], HOME_M[name])
+    np.testing.assert_allclose(sol.tip_position_m, _planar_tip(robot, HOME_M[name]),
+                               rtol=0, atol=1e-8)
+    np.testing.assert_allclose(sol.tube_torsions_rad_per_m, 0.0, atol=1e-9)
