@@ -365,9 +365,12 @@ class TubeRobot:
 
         Raises
         ------
+        UnknownNameError
+            Neither a file nor a shipped robot.
         ScenarioError
-            Missing file, bad TOML, or a missing/ill-typed/non-physical key (the message
-            names the file and the key, e.g. ``tube[2].outer_radius_m``).
+            Unreadable file, bad TOML, an unknown key or table (with the nearest valid
+            name), or a missing/ill-typed/non-physical key (the message names the file,
+            the table and the key, e.g. ``tube[2].outer_radius_m``).
         """
         source, text = read_robot_file(path)
         return cls.from_toml_text(text, source=source)
