@@ -216,3 +216,17 @@ def test_tubes_published_sets_unloaded_and_aligned_match_the_planar_closed_form(
     np.testing.assert_allclose(sol.tip_position_m, _planar_tip(robot, HOME_M[name]),
                                rtol=0, atol=1e-8)
     np.testing.assert_allclose(sol.tube_torsions_rad_per_m, 0.0, atol=1e-9)
+
+
+def test_tubes_robot_and_scenario_files_share_one_typo_check() -> None:
+    """The robot reader is the scenario reader (one mechanism): a scenario-file typo gets
+    the same nearest-name hint."""
+    from flexteleop.scenarios import ScenarioReader
+
+    rd = ScenarioReader("s.toml", {})
+    with pytest.raises(ScenarioError) as info:
+        rd.table("environment", {"kee": 5.0}, ("type", "ke", "be"))
+    assert str(info.value) == ("s.toml: [environment] kee: unknown key (known: type, ke, be)"
+                               "; did you mean 'ke'?")
+    with pytest.raises(ScenarioError, match=r"unknown section \[operatr\].*'operator'\?$"):
+        ScenarioReader("s.toml", {"operatr": {}}).check_sections(("scenario", "operator"), ())
