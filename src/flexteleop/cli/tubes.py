@@ -7,10 +7,10 @@ the base z axis, innermost first) followed by one translation per translation gr
 per-tube form ``--rotations-rad a1,..,aN --translations-m b1,..,bN`` stays available.
 Loads are in the base frame.
 
-``solve --out DIR`` writes the backbone: ``tube_<i>.csv`` per tube (the nodes where the
-tube is present), ``backbone.npz`` (every array) and ``backbone.json`` (summary and
-provenance), as one group (flexteleop.files.FileSet); the folder is checked before the
-solve.
+``solve --out DIR`` writes the backbone: ``backbone_tube_<i>.csv`` per tube (the nodes
+where the tube is present), ``backbone.npz`` (every array) and ``backbone.json`` (summary
+and provenance, describing the other files: docs/outputs.md), as one group
+(flexteleop.files.FileSet); the folder is checked before the solve.
 """
 
 from __future__ import annotations
@@ -113,7 +113,8 @@ def list_robots(as_json: bool) -> None:
 @click.option("--tip-moment-Nm", "tip_moment", metavar="MX,MY,MZ", default=None,
               help="Moment on the innermost tube's tip, N·m, base frame.")
 @click.option("--out", "out", type=click.Path(path_type=Path), default=None,
-              help="Folder for the backbone: tube_<i>.csv, backbone.npz, backbone.json.")
+              help="Folder for the backbone: backbone_tube_<i>.csv, backbone.npz and "
+                   "backbone.json.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 def solve(robot: str, joints: str | None, rotations_rad: str | None,
           translations_m: str | None, tip_force: str | None, tip_moment: str | None,
@@ -191,7 +192,7 @@ def _write_backbone(out: Path, r: TubeRobot, sol: TubeSolution, summary: dict[st
                     robot_file: dict[str, str]) -> list[Path]:
     from ..files import FileSet, csv_text, dumps_json, npz_bytes
 
-    csvs = [out / f"tube_{i + 1}.csv" for i in range(r.n_tubes)]
+    csvs = [out / f"backbone_tube_{i + 1}.csv" for i in range(r.n_tubes)]
     npz, js = out / "backbone.npz", out / "backbone.json"
     prov = cli_provenance(scenario=robot_file, files=[p.name for p in (*csvs, npz, js)])
     arrays = {"s_m": sol.s_m, "positions_m": sol.positions_m, "rotations_1": sol.rotations,
