@@ -105,7 +105,7 @@ def test_analyze_checks_out_before_computing(tmp_path):
         (["stiffness", "--param", "kl=1e-300"], ["kl", "between 1e-09 and 1e+09"]),
         (["run", "fig3", "--duration-s", "1e9"], ["duration_s", "limit of 4 GiB"]),
         (["run", "fig11", "--duration-s", "1e9"], ["duration", "limit of 4 GiB"]),
-        (["stiffness", "--rate-hz", "1e9"], ["rate_hz", "accurate up to 200000 Hz"]),
+        (["stiffness", "--rate-hz", "1e9"], ["--rate-hz 1e+09: ", "accurate up to 200000 Hz"]),
     ],
 )
 def test_values_refused_before_work(tmp_path, args, needles, fake_figures):

@@ -47,8 +47,8 @@ def test_text_output():
 @pytest.mark.parametrize(
     ("args", "message"),
     [(["--param", "kx=1"], "unknown parameter 'kx'"),
-     (["--param", "ke=-1"], "ke: must be > 0"),
-     (["--param", "kl=nan"], "kl: must be finite"),
+     (["--param", "ke=-1"], "--param ke=-1: must be > 0"),
+     (["--param", "kl=nan"], "--param kl=nan: must be finite"),
      (["--param", "kl"], "expected NAME=VALUE"),
      (["--controller", "pid"], "unknown controller 'pid'"),
      (["--rate-hz", "1000"], "diverged")],
@@ -67,4 +67,4 @@ def test_bad_input_in_a_real_process():
                            "--param", "m=0", "--json"], capture_output=True, text=True,
                           check=False)
     assert proc.returncode == 1
-    assert "error: m: must be > 0" in proc.stderr and proc.stdout == ""
+    assert "error: --param m=0: must be > 0" in proc.stderr and proc.stdout == ""

@@ -25,9 +25,9 @@ def test_commands_are_registered():
 
 def test_non_loopback_needs_the_flag(capsys):
     err = _fails(["serve", "teleop_1khz", "--listen", "10.1.2.3:0"], capsys)
-    assert err.startswith("error: listen:") and "--allow-remote" in err
+    assert err.startswith("error: --listen 10.1.2.3:0: ") and "--allow-remote" in err
     err = _fails(["device", "sim", "teleop_1khz", "--connect", "10.1.2.3:5"], capsys)
-    assert err.startswith("error: connect:")
+    assert err.startswith("error: --connect 10.1.2.3:5: ")
 
 
 def test_continuous_scenario_needs_a_rate(capsys):
@@ -59,7 +59,7 @@ def test_runtime_bench_is_registered_with_a_short_default(monkeypatch):
 def test_bad_rate_is_an_error(capsys):
     for rate in ("0", "-5", "nan"):
         err = _fails(["serve", "fig11", "--listen", "127.0.0.1:0", "--rate-hz", rate], capsys)
-        assert err.startswith("error: rate_hz")
+        assert err.startswith(f"error: --rate-hz {float(rate):g}: ")
 
 
 def test_device_sim_binds_an_interface_that_can_reach_a_remote_server(monkeypatch):

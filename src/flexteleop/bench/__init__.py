@@ -1,5 +1,14 @@
 """Benchmarks (not tests): medians and ratios against a reference measured in the same run."""
 
-from flexteleop.bench.registry import BENCHMARKS, BenchRow, bench_names, run_benchmarks, time_call
+from flexteleop.bench.registry import (
+    BENCHMARKS,
+    BenchRow,
+    Timing,
+    bench_description,
+    bench_names,
+    run_benchmarks,
+    time_call,
+)
 
-__all__ = ["BENCHMARKS", "BenchRow", "bench_names", "run_benchmarks", "time_call"]
+__all__ = ["BENCHMARKS", "BenchRow", "Timing", "bench_description", "bench_names",
+           "run_benchmarks", "time_call"]

@@ -87,7 +87,8 @@ def time_ticks(rows: list[tuple[Any, Any]], **controller_kw: Any) -> np.ndarray:
     return out[1:]
 
 
-@register_suite(_SUITE)
+@register_suite(_SUITE, "the 5-DOF tube robot's controller tick on recorded readings: "
+                        "median, 99th percentile, and where the time goes")
 def suite(repeats: int) -> list[BenchRow]:
     """Median and p99 of the controller tick on recorded closed-loop readings."""
     rows = record_readings()
@@ -104,9 +105,11 @@ def suite(repeats: int) -> list[BenchRow]:
         rows_out.append(BenchRow(_SUITE, f"ctr5 controller tick, {label} "
                                  f"(median; p99 {p99 * 1e6:.0f} us, max "
                                  f"{t.max() * 1e6:.0f} us, {t.size} ticks)",
-                                 med, None, None, 300e-6))
+                                 med, None, None, 300e-6,
+                                 measured=f"median of {t.size} replayed ticks"))
         rows_out.append(BenchRow(_SUITE, f"ctr5 controller tick, {label} (p99)", p99, None,
-                                 None, 600e-6))
+                                 None, 600e-6,
+                                 measured=f"99th percentile of {t.size} replayed ticks"))
         if not kw:
             # the target-check ticks (step k with (k - 1) % stability_every == 0; the
             # timed ticks start at step 2)
@@ -115,7 +118,8 @@ def suite(repeats: int) -> list[BenchRow]:
             rows_out.append(BenchRow(_SUITE, f"ctr5 controller tick, {label}: the target-"
                                      f"check tick, every {every}th (median; max "
                                      f"{chk.max() * 1e6:.0f} us, {chk.size} ticks)",
-                                     float(np.median(chk)), None, None, 600e-6))
+                                     float(np.median(chk)), None, None, 600e-6,
+                                     measured=f"median of {chk.size} check ticks"))
     rows_out.extend(_parts(rows, repeats))
     return rows_out
 

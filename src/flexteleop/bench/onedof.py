@@ -10,15 +10,14 @@ Rows:
   radius 0.998); reference: the per-tick Python path (``controller.step()`` + exact
   plant step) that a real-time loop would run;
 * digital proposed controller with the paper's gains at 10 kHz (stable);
-* the 1 kHz run against **today's path** (the simulator before the campaign speed-up,
-  kept as the in-run reference: ``scipy.linalg.expm`` for every discretisation, no
-  setup cache, the row-by-row kernel), once for a loop seen before (a campaign's
-  repeats: the cached setup)
-  and once for a new loop every call (another stiffness each time: exponentials
-  redone, with :func:`flexteleop.onedof._expm.expm_small`). Target 2 ms (5000x real
-  time). ``scipy.linalg.expm`` runs scipy's bundled OpenBLAS, whose threads cost
-  5-20 ms per 13x13 exponential on a loaded machine; in single-threaded worker
-  processes (campaigns) both paths are close.
+* the 1 kHz run against **the simulator as it was before its speed-up** (kept as the
+  in-run reference: ``scipy.linalg.expm`` for every discretisation, nothing cached
+  between runs, the row-by-row kernel), once for a loop seen before (a campaign's
+  repeats: the cached setup) and once for a new loop every call (another stiffness
+  each time: exponentials redone, with :func:`flexteleop.onedof._expm.expm_small`).
+  Target 2 ms (5000x real time). ``scipy.linalg.expm`` runs scipy's bundled
+  OpenBLAS, whose threads cost 5-20 ms per 13x13 exponential on a loaded machine; in
+  single-threaded worker processes (campaigns) both paths are close.
 """
 
 from __future__ import annotations
@@ -88,7 +87,11 @@ def _todays_run(spec: LoopSpec, op: Sinusoid) -> None:
         simulate_1dof(spec, op, duration_s=DURATION_S)
 
 
-@register_suite("teleop-1dof")
+_OLD_SIMULATOR = "the simulator before its speed-up (nothing cached, scipy expm)"
+
+
+@register_suite("teleop-1dof", "the 1-DOF teleoperator: 10 s of simulated paper run, "
+                "continuous and digital, against scipy and a plain Python loop")
 def suite(repeats: int) -> list[BenchRow]:
     """Time the 10 s paper runs (see module docstring)."""
     paper = TeleoperatorParams.paper()
@@ -100,13 +103,13 @@ def suite(repeats: int) -> list[BenchRow]:
         op, duration_s=DURATION_S), repeats)
     ref = time_call(lambda: _solve_ivp_reference(paper, env, op), max(1, repeats // 10), 1)
     rows.append(BenchRow("teleop-1dof", "continuous proposed, paper gains, 10 s", ours,
-                         "scipy solve_ivp Radau (same closed-loop matrices)", ref, 5e-3))
+                         "scipy solve_ivp (Radau) on the same equations", ref, 5e-3))
     ours = time_call(lambda: simulate_1dof(
         LoopSpec.from_options(slow_ok, rate_hz=1000.0, environment=env),
         op, duration_s=DURATION_S), repeats)
     ref = time_call(lambda: _step_loop(slow_ok, env, op, 1000.0), max(1, repeats // 10), 1)
     rows.append(BenchRow("teleop-1dof", "digital 1 kHz proposed, kc2=50, 10 s", ours,
-                         "per-tick controller.step() loop in Python", ref, 5e-3))
+                         "the same loop stepped tick by tick in Python", ref, 5e-3))
     ours = time_call(lambda: simulate_1dof(
         LoopSpec.from_options(paper, rate_hz=10_000.0, environment=env),
         op, duration_s=DURATION_S), repeats)
@@ -116,7 +119,7 @@ def suite(repeats: int) -> list[BenchRow]:
     ours = time_call(lambda: simulate_1dof(spec_1k, op, duration_s=DURATION_S), repeats)
     ref = time_call(lambda: _todays_run(spec_1k, op), repeats)
     rows.append(BenchRow("teleop-1dof", "digital 1 kHz, kc2=50, 10 s, loop seen before", ours,
-                         "today's path (scipy expm, no setup cache)", ref, 2e-3))
+                         _OLD_SIMULATOR, ref, 2e-3))
     # a new stiffness every call: the setup (exponentials, eigenvalues) is redone
     kes = itertools.count()
 
@@ -127,5 +130,5 @@ def suite(repeats: int) -> list[BenchRow]:
     ours = time_call(lambda: simulate_1dof(fresh(), op, duration_s=DURATION_S), repeats)
     ref = time_call(lambda: _todays_run(fresh(), op), repeats)
     rows.append(BenchRow("teleop-1dof", "digital 1 kHz, kc2=50, 10 s, new loop each call", ours,
-                         "today's path (scipy expm, no setup cache)", ref, 2e-3))
+                         _OLD_SIMULATOR, ref, 2e-3))
     return rows

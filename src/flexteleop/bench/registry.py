@@ -3,7 +3,9 @@
 A suite is a function ``suite(repeats) -> list[BenchRow]``. Each row times one
 operation and, where there is one, a reference implementation of the same
 computation (for example scipy ``solve_ivp``) measured in the same run, so that the
-ratio is meaningful on whatever machine runs it.
+ratio is meaningful on whatever machine runs it. Each row says how its time was
+measured (``measured``: "median of 50 calls", "99th percentile of 1998 ticks"), and its
+``target_s`` is a goal to compare with, never a pass/fail test.
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ from dataclasses import dataclass
 
 from flexteleop.core.registry import Registry
 
-__all__ = ["BENCHMARKS", "BenchRow", "bench_names", "run_benchmarks", "time_call"]
+__all__ = ["BENCHMARKS", "BenchRow", "Timing", "bench_names", "bench_description",
+           "run_benchmarks", "time_call"]
 
 _BENCH_MODULES: tuple[str, ...] = (
     "flexteleop.bench.onedof",
@@ -24,6 +27,21 @@ _BENCH_MODULES: tuple[str, ...] = (
     "flexteleop.bench.runtime",
     "flexteleop.bench.ctr5",
 )
+
+
+class Timing(float):
+    """A time in s (a float) that remembers how it was measured (:func:`time_call`)."""
+
+    measured: str
+
+    def __new__(cls, seconds: float, measured: str) -> Timing:
+        self = super().__new__(cls, seconds)
+        self.measured = measured
+        return self
+
+
+def _measured(value: float | None) -> str:
+    return value.measured if isinstance(value, Timing) else ""
 
 
 @dataclass(frozen=True)
@@ -44,6 +62,11 @@ class BenchRow:
         Median wall time of the reference, s.
     target_s : float or None
         The project's goal for ``median_s``, s, if it has one.
+    measured : str
+        How ``median_s`` was measured, in words ("median of 50 calls"); taken from a
+        :class:`Timing` when not given.
+    reference_measured : str
+        The same for ``reference_median_s``.
     """
 
     suite: str
@@ -52,6 +75,23 @@ class BenchRow:
     reference: str | None = None
     reference_median_s: float | None = None
     target_s: float | None = None
+    measured: str = ""
+    reference_measured: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.measured:
+            object.__setattr__(self, "measured", _measured(self.median_s))
+        if not self.reference_measured:
+            object.__setattr__(self, "reference_measured", _measured(self.reference_median_s))
+        for name in ("median_s", "reference_median_s", "target_s"):
+            v = getattr(self, name)
+            if isinstance(v, Timing):  # plain floats in the row (JSON, pickling)
+                object.__setattr__(self, name, float(v))
+
+    @property
+    def meets_target(self) -> bool | None:
+        """Whether ``median_s`` is within ``target_s`` (None without a target)."""
+        return None if self.target_s is None else self.median_s <= self.target_s
 
     @property
     def speedup(self) -> float | None:
@@ -66,14 +106,21 @@ SuiteFunction = Callable[[int], list[BenchRow]]
 BENCHMARKS: Registry[SuiteFunction] = Registry("benchmark suite", _BENCH_MODULES)
 
 
-def register_suite(name: str) -> Callable[[SuiteFunction], SuiteFunction]:
-    """Decorator adding a benchmark suite under ``name``."""
-    return BENCHMARKS.decorator(name)
+def register_suite(name: str, description: str = ""
+                   ) -> Callable[[SuiteFunction], SuiteFunction]:
+    """Decorator adding a benchmark suite under ``name``, with a one-line description of
+    what it times, for ``flexteleop bench --help`` and ``--list``."""
+    return BENCHMARKS.decorator(name, description)
 
 
 def bench_names() -> list[str]:
     """Registered suite names."""
     return BENCHMARKS.names()
+
+
+def bench_description(name: str) -> str:
+    """The one-line description of suite ``name``."""
+    return BENCHMARKS.description(name)
 
 
 def run_benchmarks(names: list[str] | None = None, repeats: int = 50) -> list[BenchRow]:
@@ -86,11 +133,11 @@ def run_benchmarks(names: list[str] | None = None, repeats: int = 50) -> list[Be
     return rows
 
 
-def time_call(fn: Callable[[], object], repeats: int, warmup: int = 2) -> float:
+def time_call(fn: Callable[[], object], repeats: int, warmup: int = 2) -> Timing:
     """Median wall time of ``fn()`` over ``repeats`` calls after ``warmup`` calls, s.
 
     For very fast calls, each sample loops enough times to last about 1 ms so that
-    timer resolution does not dominate.
+    timer resolution does not dominate. The result says so (:attr:`Timing.measured`).
     """
     for _ in range(warmup):
         fn()
@@ -104,4 +151,7 @@ def time_call(fn: Callable[[], object], repeats: int, warmup: int = 2) -> float:
         for _ in range(inner):
             fn()
         samples.append((time.perf_counter() - t0) / inner)
-    return statistics.median(samples)
+    n = max(1, repeats)
+    how = (f"median of {n} call{'s' if n > 1 else ''}" if inner == 1
+           else f"median of {n} samples of {inner} calls")
+    return Timing(statistics.median(samples), how)

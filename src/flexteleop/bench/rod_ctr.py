@@ -42,7 +42,8 @@ def _setup():  # type: ignore[no-untyped-def]
     return pair, joints, bb, rod, est, RodSolver, K
 
 
-@register_suite(_SUITE)
+@register_suite(_SUITE, "the CTR controller's model step: rod solves, inverse kinematics, "
+                        "the controller tick, against scipy shooting")
 def suite(repeats: int) -> list[BenchRow]:
     """Time the rod solves, the CTR IK and the full controller model step."""
     from flexteleop.bench._reference_rod import solve_rod_scipy
@@ -56,7 +57,7 @@ def suite(repeats: int) -> list[BenchRow]:
     cold = RodSolver(rod)
     cold.solve_raw(F)
     t_scipy = time_call(lambda: solve_rod_scipy(rod, F), ref_reps, warmup=1)
-    ref_name = "scipy solve_ivp (DOP853, rtol 1e-11) + optimize.root shooting"
+    ref_name = "scipy shooting on the same rod (solve_ivp DOP853 + optimize.root)"
     rows = [
         BenchRow(_SUITE, "exact rod solve, 100 nodes (cold)", time_call(lambda: cold.solve_raw(F),
                  repeats), ref_name, t_scipy, 20e-6),
@@ -108,7 +109,8 @@ def suite(repeats: int) -> list[BenchRow]:
 
     step()
     rows.append(BenchRow(_SUITE, "full model step (shape -> u -> rod -> IK)",
-                         time_call(step, repeats), "same step with the scipy rod solve and IK",
+                         time_call(step, repeats),
+                         "the same step with scipy's rod solve and a numerical IK",
                          time_call(step_ref, ref_reps, warmup=1), 50e-6))
     rows.append(_controller_step_row(repeats))
     return rows

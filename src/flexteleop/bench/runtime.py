@@ -93,7 +93,7 @@ def measure_runtime(label: str, scenario: str, rate_hz: float, duration_s: float
         host, port = ep.address
         cmd = [sys.executable, "-m", "flexteleop.cli.main", "device", "sim", scenario,
                "--connect", f"{host}:{port}", "--duration-s", f"{duration_s:g}",
-               "--rate-hz", f"{rate_hz:g}"]
+               "--rate-Hz", f"{rate_hz:g}"]
         dev = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         try:
             run = serve(sc, ep, duration_s=duration_s + 60.0, rate_hz=rate_hz, config=cfg,
@@ -133,7 +133,8 @@ def _duration() -> float:
     return d
 
 
-@register_suite("runtime")
+@register_suite("runtime", "the real-time server against `device sim` in another "
+                           "process: rate, period jitter, compute time (a few s each)")
 def suite(repeats: int) -> list[BenchRow]:
     """Rows: mean period, period p99, worst period, compute p99, per configuration."""
     d = _duration()
@@ -151,13 +152,16 @@ def suite(repeats: int) -> list[BenchRow]:
         goal = label.startswith("ctr")
         tag = (f"{label} [{f.ticks} ticks, {f.achieved_rate_hz:.2f} Hz, "
                f"{f.deadline_misses} misses{', faults ' + ','.join(f.faults) if f.faults else ''}]")
+        run = f"{f.ticks} ticks of one {d:g} s run"
         rows += [
             BenchRow("runtime", f"{tag}: mean period", 1.0 / f.achieved_rate_hz,
-                     target_s=h * 1.0005 if goal else None),
+                     target_s=h * 1.0005 if goal else None, measured=f"mean of {run}"),
             BenchRow("runtime", f"{label}: period p99", f.period_p99_s,
-                     target_s=h + 100e-6 if goal else None),
+                     target_s=h + 100e-6 if goal else None,
+                     measured=f"99th percentile of {run}"),
             BenchRow("runtime", f"{label}: worst period", f.period_max_s,
-                     target_s=2e-3 if goal else None),
-            BenchRow("runtime", f"{label}: compute p99", f.compute_p99_s),
+                     target_s=2e-3 if goal else None, measured=f"worst of {run}"),
+            BenchRow("runtime", f"{label}: compute p99", f.compute_p99_s,
+                     measured=f"99th percentile of {run}"),
         ]
     return rows

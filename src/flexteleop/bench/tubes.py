@@ -93,7 +93,8 @@ def _scipy_solve(robot, alpha, beta, F):  # type: ignore[no-untyped-def]
     return shoot(z)[1]
 
 
-@register_suite(_SUITE)
+@register_suite(_SUITE, "the N-tube torsional model at loop rate: warm and cold solves, "
+                        "Jacobian and compliance, against scipy")
 def suite(repeats: int) -> list[BenchRow]:
     """Time the warm and cold loop solves and the Jacobian + compliance."""
     from ..mechanics.tubes.torsional import TubeRobot
@@ -107,7 +108,7 @@ def suite(repeats: int) -> list[BenchRow]:
     err = float(np.linalg.norm(loop.solve(_ALPHA, beta, _F) - ref_tip))
     ref_reps = max(2, repeats // 25)
     t_ref = time_call(lambda: _scipy_solve(robot, _ALPHA, beta, _F), ref_reps, warmup=0)
-    ref_name = "scipy solve_ivp (RK45, rtol 1e-10) + optimize.root, same equations"
+    ref_name = "scipy on the same equations (solve_ivp RK45 + optimize.root)"
     state = {"k": 0}
 
     def warm() -> None:
@@ -142,6 +143,6 @@ def suite(repeats: int) -> list[BenchRow]:
 
     rows.append(BenchRow(_SUITE, "fig5 loaded, Jacobian (6x6) + compliance (6x6)",
                          time_call(lambda: _sensitivity(*ctx), repeats),
-                         "forward differences of the scipy reference (1 + 2N + 3 solves)",
+                         "finite differences of scipy solves (1 + 2N + 3 of them)",
                          time_call(ref_jac, 1, warmup=0), 200e-6))
     return rows

@@ -1,6 +1,6 @@
 """``flexteleop analyze``: transparency, passivity, stability maps and palpation (1-DOF).
 
-Continuous-time controller unless ``--rate-hz`` selects the digital one (then
+Continuous-time controller unless ``--rate-Hz`` selects the digital one (then
 ``--delay-s`` must be a whole number of periods). ``--param NAME=VALUE`` overrides a
 paper parameter (``m, c, m1, c1, m2, c2, kl, kc1..kc4``; ``ke`` and ``be`` are the
 environment's). ``--out DIR`` writes a PNG and the CSV data behind it.
@@ -26,7 +26,13 @@ from flexteleop.cli._common import (
     parse_assignments,
     png_bytes,
 )
-from flexteleop.cli._options import delay_option, json_option, plot_out_option, rate_option
+from flexteleop.cli._options import (
+    delay_option,
+    json_option,
+    option,
+    plot_out_option,
+    rate_option,
+)
 from flexteleop.errors import ParameterError
 from flexteleop.onedof.spec import LoopSpec
 
@@ -53,9 +59,9 @@ def _controller_help() -> str:
 
 
 def _timing(rate_hz: float | None, delay_s: float) -> None:
-    """Check --rate-hz and --delay-s before they are used to pick defaults."""
+    """Check --rate-Hz and --delay-s before they are used to pick defaults."""
     if rate_hz is not None:
-        check_positive("--rate-hz", rate_hz)
+        check_positive("--rate-Hz", rate_hz)
     check_nonnegative("--delay-s", delay_s)
 
 
@@ -139,11 +145,14 @@ def analyze() -> None:
 
 @analyze.command()
 @_common
-@click.option("--omega-min", type=float, default=None, help="Lowest frequency, rad/s.")
-@click.option("--omega-max", type=float, default=None, help="Highest frequency, rad/s.")
+@option("--omega-min-rad-s", "omega_min", aliases=("--omega-min",), type=float, default=None,
+        help="Lowest frequency, rad/s.")
+@option("--omega-max-rad-s", "omega_max", aliases=("--omega-max",), type=float, default=None,
+        help="Highest frequency, rad/s.")
 @click.option("--n-omega", type=int, default=400, show_default=True, help="Grid points.")
-@click.option("--tolerance-db", type=float, default=3.0, show_default=True,
-              help="Band for the transparency bandwidth, dB.")
+@option("--tolerance-dB", "tolerance_db", aliases=("--tolerance-db",), type=float, default=3.0,
+        show_default=True,
+        help="Band for the transparency bandwidth, dB.")
 def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None,
                  delay_s: float, derivative: str, tau_d_s: float, as_json: bool,
                  out: Path | None, omega_min: float | None, omega_max: float | None,
@@ -189,8 +198,10 @@ def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None
 
 @analyze.command()
 @_common
-@click.option("--omega-min", type=float, default=None, help="Lowest frequency, rad/s.")
-@click.option("--omega-max", type=float, default=None, help="Highest frequency, rad/s.")
+@option("--omega-min-rad-s", "omega_min", aliases=("--omega-min",), type=float, default=None,
+        help="Lowest frequency, rad/s.")
+@option("--omega-max-rad-s", "omega_max", aliases=("--omega-max",), type=float, default=None,
+        help="Highest frequency, rad/s.")
 @click.option("--n-omega", type=int, default=600, show_default=True, help="Grid points.")
 def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
               delay_s: float, derivative: str, tau_d_s: float, as_json: bool,
@@ -329,8 +340,9 @@ def _unit(name: str) -> str:
               help="Controller(s) (default: all three).")
 @click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
               help="Override a parameter (paper names, SI; ke: environment).")
-@click.option("--rates-hz", default="1000,2000,5000,10000,20000,50000", show_default=True,
-              help="Comma-separated controller rates, Hz.")
+@option("--rates-Hz", "rates_hz", aliases=("--rates-hz",),
+        default="1000,2000,5000,10000,20000,50000", show_default=True,
+        help="Comma-separated controller rates, Hz.")
 @delay_option("Communication delay, s (whole periods at every rate).")
 @json_option()
 @plot_out_option()
@@ -348,9 +360,9 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
     try:
         rates = [float(v) for v in rates_hz.split(",")]
     except ValueError:
-        raise ParameterError("--rates-hz", f"expected comma-separated numbers, got {rates_hz!r}"
+        raise ParameterError("--rates-Hz", f"expected comma-separated numbers, got {rates_hz!r}"
                              ) from None
-    rates = [check_positive("--rates-hz", r) for r in rates]
+    rates = [check_positive("--rates-Hz", r) for r in rates]
     check_nonnegative("--delay-s", delay_s)
     names = controllers or _builtin_controllers()
     # A delay that is no whole number of periods at some rate acts as the next whole
@@ -403,14 +415,18 @@ def digital_stability(controllers: tuple[str, ...], params: tuple[str, ...], rat
               help="Controller(s) (default: all three).")
 @click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
               help="Override a teleoperator parameter (paper names, SI).")
-@click.option("--background", type=float, default=500.0, show_default=True,
-              help="Background tissue stiffness, N/m.")
-@click.option("--inclusion", type=float, default=1000.0, show_default=True,
-              help="Peak stiffness over the inclusion, N/m.")
-@click.option("--radius", type=float, default=0.005, show_default=True,
-              help="Inclusion half-width, m.")
-@click.option("--center", type=float, default=0.0, show_default=True,
-              help="Inclusion centre on the surface, m.")
+@option("--background-N-per-m", "background", aliases=("--background",),
+        type=float, default=500.0, show_default=True,
+        help="Background tissue stiffness, N/m.")
+@option("--inclusion-N-per-m", "inclusion", aliases=("--inclusion",),
+        type=float, default=1000.0, show_default=True,
+        help="Peak stiffness over the inclusion, N/m.")
+@option("--radius-m", "radius", aliases=("--radius",),
+        type=float, default=0.005, show_default=True,
+        help="Inclusion half-width, m.")
+@option("--center-m", "center", aliases=("--center",),
+        type=float, default=0.0, show_default=True,
+        help="Inclusion centre on the surface, m.")
 @click.option("--profile", type=click.Choice(["gaussian", "flat-top"]), default="gaussian",
               show_default=True)
 @click.option("--n-sites", type=int, default=41, show_default=True,

@@ -8,6 +8,7 @@ import threading
 import click
 
 from flexteleop.cli._common import emit_json
+from flexteleop.cli._options import rate_option
 
 
 @click.group("device")
@@ -22,8 +23,7 @@ def device() -> None:
 @click.option("--allow-remote", is_flag=True, help="Allow a non-loopback server address.")
 @click.option("--duration-s", type=float, default=None,
               help="s [default: the scenario's duration_s].")
-@click.option("--rate-hz", type=float, default=1000.0, show_default=True,
-              help="Device rate, Hz.")
+@rate_option("Device rate, Hz.", default=1000.0, show_default=True)
 @click.option("--no-enable", is_flag=True, help="Do not send 'enable'.")
 @click.option("--silent-after-s", type=float, default=None,
               help="Stop sending after this time, s (shows the server's watchdog).")

@@ -112,8 +112,9 @@ def rebuild_summary_and_report(out: Path, prov: dict[str, Any]) -> dict[str, Any
 )
 @click.option("--seed", type=int, default=0, show_default=True,
               help=f"Seed for all randomness, 0..{MAX_SEED}.")
-@click.option("--json", "as_json", is_flag=True, help="Print summary.json to stdout.")
-@click.option("--list", "list_only", is_flag=True, help="List the figure names and exit.")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print summary.json to stdout (with --list: the figures).")
+@click.option("--list", "list_only", is_flag=True, help="List the figures and exit.")
 @click.argument("figures", nargs=-1)
 def reproduce(
     out: Path, seed: int, as_json: bool, list_only: bool, figures: tuple[str, ...]
@@ -126,6 +127,10 @@ def reproduce(
     from flexteleop.figures.registry import FIGURES
 
     if list_only:
+        if as_json:  # same shape as `campaign --list --json`
+            emit_json({"figures": [{"name": name, "description": FIGURES.description(name)}
+                                   for name in figure_names()]})
+            return
         for name in figure_names():
             click.echo(f"{name:16s} {FIGURES.description(name)}")
         return

@@ -8,19 +8,22 @@ import click
 import numpy as np
 
 from flexteleop.cli._common import emit_json, parse_vector
+from flexteleop.cli._options import option
 from flexteleop.errors import ParameterError
 
 
 @click.command()
-@click.option("--length", type=float, required=True, help="Rod length L, m.")
-@click.option("--stiffness", required=True, metavar="KX,KY,KZ",
-              help="Diagonal stiffness [bend x, bend y, torsion], N·m² (eq. 14).")
-@click.option("--precurvature", default="0,0,0", show_default=True, metavar="UX,UY,UZ",
-              help="Constant body-frame precurvature û, 1/m (eq. 17).")
-@click.option("--tip-force", required=True, metavar="FX,FY,FZ",
-              help="Force the environment applies to the tip, base frame, N.")
-@click.option("--tip-moment", default=None, metavar="MX,MY,MZ",
-              help="Moment applied to the tip, base frame, N·m.")
+@option("--length-m", "length", aliases=("--length",), type=float, required=True,
+        help="Rod length L, m.")
+@option("--stiffness-Nm2", "stiffness", aliases=("--stiffness",), required=True,
+        metavar="KX,KY,KZ", help="Diagonal stiffness [bend x, bend y, torsion], N·m² (eq. 14).")
+@option("--precurvature-per-m", "precurvature", aliases=("--precurvature",), default="0,0,0",
+        show_default=True, metavar="UX,UY,UZ",
+        help="Constant body-frame precurvature û, 1/m (eq. 17).")
+@option("--tip-force-N", "tip_force", aliases=("--tip-force",), required=True,
+        metavar="FX,FY,FZ", help="Force the environment applies to the tip, base frame, N.")
+@option("--tip-moment-Nm", "tip_moment", aliases=("--tip-moment",), default=None,
+        metavar="MX,MY,MZ", help="Moment applied to the tip, base frame, N·m.")
 @click.option("--nodes", type=int, default=100, show_default=True, help="Number of nodes (>= 2).")
 @click.option("--method", type=click.Choice(["exact", "one-pass"]), default="exact",
               show_default=True, help="Exact (Newton on the tip frame) or the paper's one pass.")
@@ -45,16 +48,16 @@ def rod(
     from flexteleop.mechanics.rod import Rod, solve_rod
     from flexteleop.mechanics.rod._rod import MAX_NODES
 
-    K = parse_vector("--stiffness", stiffness, 3)
+    K = parse_vector("--stiffness-Nm2", stiffness, 3)
     if np.any(K <= 0.0):
-        raise ParameterError("--stiffness", f"all entries must be > 0 N·m², got {stiffness!r}")
+        raise ParameterError("--stiffness-Nm2", f"all entries must be > 0 N·m², got {stiffness!r}")
     if not math.isfinite(length) or length <= 0.0:
-        raise ParameterError("--length", f"must be a finite length > 0 m, got {length}")
+        raise ParameterError("--length-m", f"must be a finite length > 0 m, got {length}")
     if not 2 <= nodes <= MAX_NODES:
         raise ParameterError("--nodes", f"must be between 2 and {MAX_NODES}, got {nodes}")
-    u = parse_vector("--precurvature", precurvature, 3)
-    F = parse_vector("--tip-force", tip_force, 3)
-    M = None if tip_moment is None else parse_vector("--tip-moment", tip_moment, 3)
+    u = parse_vector("--precurvature-per-m", precurvature, 3)
+    F = parse_vector("--tip-force-N", tip_force, 3)
+    M = None if tip_moment is None else parse_vector("--tip-moment-Nm", tip_moment, 3)
     the_rod = Rod(length, K, u, nodes)
     sol = solve_rod(the_rod, F, tip_moment=M, method="exact" if method == "exact" else "one_pass")
     if sol.status != "converged":

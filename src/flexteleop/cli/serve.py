@@ -15,7 +15,7 @@ import warnings
 import click
 
 from flexteleop.cli._common import emit_json
-from flexteleop.cli._options import json_option, rate_option
+from flexteleop.cli._options import json_option, option, rate_option
 
 
 @click.command("serve")
@@ -32,8 +32,9 @@ from flexteleop.cli._options import json_option, rate_option
 @json_option("Print the summary as JSON.")
 @click.option("--watchdog-ms", type=float, default=30.0, show_default=True,
               help="FAULT after this long without a valid master message, ms.")
-@click.option("--max-force-n", type=float, default=10.0, show_default=True,
-              help="Limit of the force sent to the master, N.")
+@option("--max-force-N", "max_force_n", aliases=("--max-force-n",), type=float, default=10.0,
+        show_default=True, library_names=("max_master_force_N",),
+        help="Limit of the force sent to the master, N.")
 @click.option("--overrun-streak", type=int, default=20, show_default=True,
               help="Deadline misses in a row that make a FAULT.")
 @click.option("--until-disabled", is_flag=True,

@@ -11,7 +11,7 @@ import click
 from flexteleop._validation import check_positive
 from flexteleop.cli._callback_progress import callback_progress
 from flexteleop.cli._common import emit_json, parse_assignments
-from flexteleop.cli._options import delay_option, json_option, rate_option
+from flexteleop.cli._options import delay_option, json_option, option, rate_option
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof.analysis.steady_state import (
     analytic_steady_state,
@@ -35,8 +35,9 @@ from flexteleop.onedof.spec import LoopSpec
 @delay_option("Communication delay (s), a whole number of periods (digital only).")
 @click.option("--derivative", default="exact", show_default=True,
               help="Continuous proposed controller: exact | filtered q̇d1.")
-@click.option("--force-n", "force_n", type=float, default=1.0, show_default=True,
-              help="Constant operator force held during the simulation (N).")
+@option("--force-N", "force_n", aliases=("--force-n",), library_names=("force_N",),
+        type=float, default=1.0, show_default=True,
+        help="Constant operator force held during the simulation (N).")
 @json_option("Print one JSON object.")
 def stiffness(controller: str, params: tuple[str, ...], rate_hz: float | None, delay_s: float,
               derivative: str, force_n: float, as_json: bool) -> None:
@@ -50,7 +51,7 @@ def stiffness(controller: str, params: tuple[str, ...], rate_hz: float | None, d
     p = TeleoperatorParams.paper().with_overrides(overrides)
     env = LinearSpring(ke)
     if rate_hz is not None:
-        rate_hz = check_positive("--rate-hz", rate_hz)
+        rate_hz = check_positive("--rate-Hz", rate_hz)
     try:
         ss = analytic_steady_state(p, env.ke, controller)
         method = "closed form"
