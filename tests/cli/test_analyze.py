@@ -30,8 +30,8 @@ def test_transparency_param_override_and_digital(tmp_path):
     assert r.exit_code == 0, r.output
     d = json.loads(r.output)
     np.testing.assert_allclose(d["kt_dc_N_per_m"], 1 / (1 / 2000 + 1 / 1000))
-    assert (tmp_path / "transparency.png").stat().st_size > 0
-    header = (tmp_path / "transparency.csv").read_text().splitlines()[0]
+    assert (tmp_path / "analyze_transparency.png").stat().st_size > 0
+    header = (tmp_path / "analyze_transparency.csv").read_text().splitlines()[0]
     assert header.startswith("omega_rad_s,zt_magnitude_N_per_m")
 
 
@@ -54,11 +54,11 @@ def test_stability_map_and_palpation_write_files(tmp_path):
     assert r.exit_code == 0, r.output
     d = json.loads(r.output)
     assert np.array(d["stable"]).shape == (6, 6)
-    assert (tmp_path / "stability_map.csv").exists()
+    assert (tmp_path / "analyze_stability_map.csv").exists()
     r = run(["palpation", "--n-sites", "5", "--out", str(tmp_path), "--json"])
     d = json.loads(r.output)
     assert set(d["detectable"]) == {"proposed", "conventional", "feedforward"}
-    assert (tmp_path / "palpation.png").exists()
+    assert (tmp_path / "analyze_palpation.png").exists()
 
 
 def test_digital_stability_json():

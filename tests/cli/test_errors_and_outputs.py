@@ -214,7 +214,7 @@ def test_run_records_scenario_parameters_version_and_seed(tmp_path):
     out = tmp_path / "o"
     res = invoke("run", "fig3", "--out", out, "--duration-s", "0.5", "--json")
     assert res.exit_code == 0, res.output
-    summary = json.loads((out / "fig3.json").read_text())
+    summary = json.loads((out / "run_fig3.json").read_text())
     prov = summary["provenance"]
     shipped = (importlib.resources.files("flexteleop.scenarios") / "fig3.toml").read_text()
     assert prov["scenario"] == {"source": "fig3.toml", "toml": shipped}
@@ -223,7 +223,7 @@ def test_run_records_scenario_parameters_version_and_seed(tmp_path):
     import flexteleop
 
     assert prov["version"] == flexteleop.__version__
-    with np.load(out / "fig3.npz") as z:
+    with np.load(out / "run_fig3.npz") as z:
         assert json.loads(str(z["provenance"])) == prov
     _every_csv_has_a_sidecar(out)
 
@@ -314,5 +314,5 @@ def test_sigterm_while_renaming_commits_the_whole_group(tmp_path):
                                   str(out), "--duration-s", "0.2"], wait_for="rename")
     assert rc == 143, err
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["fig3.csv", "fig3.json", "fig3.npz", "fig3.png"]
-    json.loads((out / "fig3.json").read_text())
+    assert names == ["run_fig3.csv", "run_fig3.json", "run_fig3.npz", "run_fig3.png"]
+    json.loads((out / "run_fig3.json").read_text())

@@ -30,24 +30,24 @@ def test_run_fig11_by_name_with_a_short_duration(tmp_path):
     assert res.exit_code == 0, res.output
     summary = json.loads(res.output)
     assert sorted(p.name for p in out.iterdir()) == [
-        "fig11.csv", "fig11.json", "fig11.npz", "fig11.png"]
+        "run_fig11.csv", "run_fig11.json", "run_fig11.npz", "run_fig11.png"]
     assert not list(out.glob(".*"))  # no temporary files left
-    assert json.loads((out / "fig11.json").read_text()) == summary
+    assert json.loads((out / "run_fig11.json").read_text()) == summary
     assert SUMMARY_KEYS <= set(summary)
     assert summary["kind"] == "ctr" and summary["n_ticks"] == 21
     assert summary["duration_s"] == pytest.approx(0.02)
     assert summary["settling_time_s"] is None  # 20 ms is far too short to settle
     assert summary["counters"]["saturated"] == 0 and summary["master"] == "step"
-    header = (out / "fig11.csv").read_text().splitlines()[0].split(",")
+    header = (out / "run_fig11.csv").read_text().splitlines()[0].split(",")
     assert tuple(header[: len(FIG11_COLUMNS)]) == FIG11_COLUMNS
     assert {"fs_x_N", "fs_y_N", "fs_z_N", "fe_x_N", "fe_y_N", "fe_z_N"} <= set(header)
-    with np.load(out / "fig11.npz") as data:
+    with np.load(out / "run_fig11.npz") as data:
         assert data["p_z_m"][0] == pytest.approx(0.050)  # the master has stepped
         assert summary["final_tip_error_m"] == pytest.approx(float(np.hypot(
             np.hypot(data["p_x_m"][-1] - data["q_x_m"][-1],
                      data["p_y_m"][-1] - data["q_y_m"][-1]),
             data["p_z_m"][-1] - data["q_z_m"][-1])))
-    assert (out / "fig11.png").read_bytes()[:4] == b"\x89PNG"
+    assert (out / "run_fig11.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_run_a_ctr_file_in_contact(tmp_path):
@@ -58,7 +58,7 @@ def test_run_a_ctr_file_in_contact(tmp_path):
     summary = json.loads(res.output)
     assert summary["source"] == str(f) and summary["environment"] == "PlaneTissue"
     assert summary["counters"]["contact_solves"] > 0
-    with np.load(tmp_path / "press.npz") as data:
+    with np.load(tmp_path / "run_press.npz") as data:
         # the tissue pushes the tip back (-z) with k · depth (unilateral plane, 20 N/m)
         depth = np.maximum(data["q_z_m"] - 0.0423, 0.0)
         np.testing.assert_allclose(-data["fe_z_N"], 20.0 * depth, rtol=1e-6, atol=1e-12)
@@ -145,7 +145,7 @@ def test_the_npz_keeps_the_backbone_snapshots_asked_for(tmp_path):
     res = CliRunner().invoke(cli, ["--quiet", "run", "fig11", "--duration-s", "0.02",
                                    "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
-    with np.load(tmp_path / "fig11.npz") as data:
+    with np.load(tmp_path / "run_fig11.npz") as data:
         # fig11.toml asks for 0.0 and 0.02 s within 20 ms; 41 plant nodes
         np.testing.assert_allclose(data["snapshot_times_s"], [0.0, 0.02])
         snaps = data["snapshots_m"]
@@ -155,5 +155,5 @@ def test_the_npz_keeps_the_backbone_snapshots_asked_for(tmp_path):
         np.testing.assert_allclose(snaps[0, -1], tip0, atol=1e-9)
         np.testing.assert_allclose(snaps[1, -1], [data["q_x_m"][-1], data["q_y_m"][-1],
                                                   data["q_z_m"][-1]], atol=1e-12)
-    header = (tmp_path / "fig11.csv").read_text().splitlines()[0]
+    header = (tmp_path / "run_fig11.csv").read_text().splitlines()[0]
     assert "snapshot" not in header

@@ -71,7 +71,7 @@ def test_scenario_file_names_a_users_class(user_module):
     r = CliRunner().invoke(cli, ["run", str(scenario), "--out", str(out), "--json"])
     assert r.exit_code == 0, r.output
     import numpy as np
-    with np.load(out / "press.npz") as data:
+    with np.load(out / "run_press.npz") as data:
         assert data["fh_N"][-1] / data["p_m"][-1] == pytest.approx(KT, rel=1e-6)
 
 

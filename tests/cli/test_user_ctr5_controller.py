@@ -38,7 +38,7 @@ def _run(tmp_path: Path, name: str, text: str) -> dict[str, np.ndarray]:
     f.write_text(text.replace('name = "ctr5"', f'name = "{name}"', 1))
     r = CliRunner().invoke(cli, ["--quiet", "run", str(f), "--out", str(tmp_path / "out")])
     assert r.exit_code == 0, r.output
-    with np.load(tmp_path / "out" / f"{name}.npz") as data:
+    with np.load(tmp_path / "out" / f"run_{name}.npz") as data:
         return {k: data[k] for k in ("fs_x_N", "fs_z_N", "q_z_m")}
 
 

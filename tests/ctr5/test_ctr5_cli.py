@@ -17,12 +17,12 @@ def test_ctr5_run_by_name(tmp_path) -> None:  # type: ignore[no-untyped-def]
     assert res.exit_code == 0, res.output
     summary = json.loads(res.output)
     assert sorted(p.name for p in out.iterdir()) == [
-        "ctr5.csv", "ctr5.json", "ctr5.npz", "ctr5.png"]
+        "run_ctr5.csv", "run_ctr5.json", "run_ctr5.npz", "run_ctr5.png"]
     assert summary["kind"] == "ctr5" and summary["n_ticks"] == 21
     for key in ("rms_tracking_error_m", "max_tracking_error_m", "final_tip_error_m",
                 "settling_time_s"):
         assert key in summary
-    header = (out / "ctr5.csv").read_text().splitlines()[0].split(",")
+    header = (out / "run_ctr5.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "t_s" and "alpha_1_rad" in header and "beta_2_3_m" in header
 
 

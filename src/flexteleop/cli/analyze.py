@@ -112,11 +112,12 @@ class _Pending:
 
 
 def _write(out: Path | None, name: str, fig: Any, table: dict[str, Any]) -> _Pending | None:
-    return None if out is None else _Pending(out, name, fig, table)
+    # named after the command (analyze_palpation.*), never like `run palpation`'s files
+    return None if out is None else _Pending(out, f"analyze_{name}", fig, table)
 
 
 def _commit(pending: _Pending | None, data: dict[str, Any]) -> None:
-    """Write ``<name>.png``, ``<name>.csv`` and last the sidecar ``<name>.json`` (the data
+    """Write ``analyze_<name>.png``, ``.csv`` and last the sidecar ``.json`` (the data
     and the provenance block) as one group."""
     if pending is None:
         return

@@ -17,7 +17,7 @@ _MISSED = "MISSED"
 
 
 def _us(x: float | None) -> str:
-    return "-" if x is None else f"{x * 1e6:10.1f}"
+    return f"{'-':>10s}" if x is None else f"{x * 1e6:10.1f}"
 
 
 def _verdict(r: BenchRow) -> str:

@@ -157,7 +157,8 @@ def _npz_arrays(columns: Mapping[str, Any]) -> dict[str, Any]:
 @click.argument("scenario_file", metavar="FILE.toml|NAME")
 @click.option("--out", "out", type=click.Path(path_type=Path),
               default=Path("results"), show_default=True,
-              help="Folder for <scenario>.csv, .npz, .png and .json.")
+              help="Folder for run_<file>.csv, .npz, .png and .json (<file>: the "
+                   "scenario file's name without .toml, or the shipped NAME).")
 @click.option("--duration-s", "duration_s", type=float, default=None,
               help="Override the scenario's duration_s, s (e.g. for a quick check).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
@@ -170,8 +171,10 @@ def run(scenario_file: str, out: Path, duration_s: float | None, as_json: bool) 
     if duration_s is not None:
         sc = sc.with_duration(check_positive("--duration-s", duration_s))
     columns, summary, png, msg = _compute(sc)
-    stem = out / sc.name
-    paths = [stem.with_suffix(sfx) for sfx in (".csv", ".npz", ".png", ".json")]
+    # named after the command and the input file, not [scenario] name: no two commands
+    # (`analyze palpation`) or files with the same name overwrite each other
+    stem = out / f"run_{Path(scenario_file).name.removesuffix('.toml')}"
+    paths = [stem.parent / f"{stem.name}{sfx}" for sfx in (".csv", ".npz", ".png", ".json")]
     sensor = getattr(sc, "sensor", None)
     prov = cli_provenance(seed=getattr(sensor, "seed", None),
                           scenario=reads[0] if reads else None,
