@@ -87,7 +87,7 @@ def test_simulation_refuses_rates_above_its_accurate_range(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["stiffness", "--rate-hz", "1e7"])
     assert exc.value.code == 1
-    assert "error: rate_hz" in capsys.readouterr().err
+    assert "error: --rate-hz 1e+07: " in capsys.readouterr().err
 
 
 def test_sample_form_spectral_radius_is_bounded_to_its_accurate_range():
