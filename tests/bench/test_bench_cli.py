@@ -77,7 +77,8 @@ def test_time_call_says_how_many_samples_it_took():
     t = time_call(lambda: time.sleep(2e-3), repeats=3, warmup=0)
     assert isinstance(t, float) and t.measured == "median of 3 calls"
     fast = time_call(lambda: None, repeats=4, warmup=0)
-    assert fast.measured.startswith("median of 4 samples of ")  # looped: ~1 ms per sample
+    assert fast.measured.startswith("median of 4 means of ")  # looped: ~1 ms per sample
+    assert time_call(lambda: time.sleep(2e-3), repeats=1, warmup=0).measured == "one call"
 
 
 def test_runtime_rows_describe_one_run_not_medians(monkeypatch):

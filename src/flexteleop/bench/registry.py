@@ -152,6 +152,8 @@ def time_call(fn: Callable[[], object], repeats: int, warmup: int = 2) -> Timing
             fn()
         samples.append((time.perf_counter() - t0) / inner)
     n = max(1, repeats)
-    how = (f"median of {n} call{'s' if n > 1 else ''}" if inner == 1
-           else f"median of {n} samples of {inner} calls")
+    if inner == 1:
+        how = "one call" if n == 1 else f"median of {n} calls"
+    else:  # each sample is the mean of `inner` calls
+        how = f"mean of {inner} calls" if n == 1 else f"median of {n} means of {inner} calls"
     return Timing(statistics.median(samples), how)

@@ -49,8 +49,9 @@ def _row_json(r: BenchRow) -> dict[str, Any]:
 
 
 def _table(rows: list[BenchRow], suites: list[str], repeats: int) -> None:
-    click.echo(f"suites: {', '.join(suites)}. Times per call (lower is better), each as "
-               f"its 'measured' column says (--repeats {repeats} sets how many samples).")
+    click.echo(f"suites: {', '.join(suites)}. Each time is per call or per tick (lower is "
+               f"better), measured as its last column says (--repeats {repeats}: samples "
+               "per timed call).")
     click.echo(f"{'operation':44s} {'time µs':>10s} {'target µs':>10s} {'':6s} "
                f"{'ref µs':>10s} {'speedup':>8s}  measured; reference")
     for r in rows:
