@@ -182,6 +182,7 @@ def test_a_non_finite_value_is_refused_naming_the_option_typed(path, opt, tmp_pa
     (["stiffness", "--rate-Hz", "abc"], "'--rate-Hz'"),
     (["stiffness", "--rate-hz", "-1"], "--rate-hz: must be > 0"),
     (["stiffness", "--controller", "nope"], "--controller: unknown controller 'nope'"),
+    (["stiffness", "--param", "kx=1"], "--param kx=1: unknown parameter 'kx'"),
     (["analyze", "palpation", "--background", "-1"], "--background -1: must be > 0"),
     (["tubes", "ik", "fig5", "--tip-m", "0,0,0.1", "--tol-m", "-1"], "--tol-m -1: tol must"),
 ])

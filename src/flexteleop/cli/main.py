@@ -195,6 +195,9 @@ def _typed_option(ctx: click.Context, exc: ParameterError | UnknownNameError) ->
         for _, spelling, value in typed:
             if value == exc.name or (isinstance(value, tuple) and exc.name in value):
                 return f"{spelling}: {text}"
+            for item in value if isinstance(value, tuple) else ():  # --param kx=1
+                if isinstance(item, str) and item.partition("=")[0].strip() == exc.name:
+                    return f"{spelling} {item}: {text}"
         return None
     name = exc.name
     rest = text.removeprefix(f"{name}: ")
