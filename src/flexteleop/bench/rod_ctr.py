@@ -82,7 +82,7 @@ def suite(repeats: int) -> list[BenchRow]:
     t_ik = time_call(lambda: inverse_kinematics_fast(pair, tip, joints), repeats)
     t_ik_ref = time_call(lambda: inverse_kinematics_numeric(pair, tip, joints), ref_reps)
     rows.append(BenchRow(_SUITE, "CTR inverse kinematics (closed form)", t_ik,
-                         "scipy least_squares IK (inverse_kinematics_numeric)", t_ik_ref, None))
+                         "a numerical IK of the same pair (scipy least_squares)", t_ik_ref, None))
 
     # Full model step of the CTR controller (paper Sec. IV-D, Fig. 9): measured shape ->
     # curvature estimate -> rod loaded with -fs -> desired tip -> closed-form IK.

@@ -49,18 +49,19 @@ def _row_json(r: BenchRow) -> dict[str, Any]:
 
 
 def _table(rows: list[BenchRow], suites: list[str], repeats: int) -> None:
+    # numbers first, so they line up whatever the length of an operation's name
     click.echo(f"suites: {', '.join(suites)}. Each time is per call or per tick (lower is "
-               f"better), measured as its last column says (--repeats {repeats}: samples "
-               "per timed call).")
-    click.echo(f"{'operation':44s} {'time µs':>10s} {'target µs':>10s} {'':6s} "
-               f"{'ref µs':>10s} {'speedup':>8s}  measured; reference")
+               f"better), measured as its row says (--repeats {repeats}: samples per timed "
+               "call).")
+    click.echo(f"{'time µs':>10s} {'target µs':>10s} {'':6s} {'ref µs':>10s} {'speedup':>8s}  "
+               "operation (how measured); reference (how measured)")
     for r in rows:
-        sp = "-" if r.speedup is None else f"{r.speedup:8.1f}x"
+        sp = "-" if r.speedup is None else f"{r.speedup:.1f}x"
+        how = f" ({r.measured})" if r.measured else ""
         ref = "" if r.reference is None else (
             f"; {r.reference}" + (f" ({r.reference_measured})" if r.reference_measured else ""))
-        click.echo(f"{r.suite + ': ' + r.name:44s} {_us(r.median_s)} {_us(r.target_s)} "
-                   f"{_verdict(r):6s} {_us(r.reference_median_s)} {sp:>8s}  "
-                   f"{r.measured or '-'}{ref}")
+        click.echo(f"{_us(r.median_s)} {_us(r.target_s)} {_verdict(r):6s} "
+                   f"{_us(r.reference_median_s)} {sp:>8s}  {r.suite}: {r.name}{how}{ref}")
     with_target = [r for r in rows if r.target_s is not None]
     missed = [r for r in with_target if not r.meets_target]
     if with_target:
