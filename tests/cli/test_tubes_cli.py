@@ -26,7 +26,7 @@ def _run(capsys, *args):  # type: ignore[no-untyped-def]
 
 
 def test_tubes_cli_robot_joints_equal_the_per_tube_form(capsys) -> None:  # type: ignore[no-untyped-def]
-    code, out, err = _run(capsys, "solve", "fig5", "--joints", FIG5_JOINTS,
+    code, out, err = _run(capsys, "solve", "fig5", "--joints-rad-m", FIG5_JOINTS,
                           "--tip-force-N", "0,0.05,0", "--json")
     assert code == 0, err
     d = json.loads(out)
@@ -112,7 +112,7 @@ def test_tubes_cli_ik_start_joints_choose_the_nearest_solution(capsys) -> None: 
     start = q.copy()
     start[:3] += 2 * np.pi
     code, out, err = _run(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.15", "--json",
-                          "--start-joints", ",".join(repr(float(v)) for v in start))
+                          "--start-joints-rad-m", ",".join(repr(float(v)) for v in start))
     assert code == 0, err
     d = json.loads(out)
     assert d["reached"] and d["tip_error_m"] < 1e-6

@@ -23,6 +23,7 @@ import click
 from ..errors import ConvergenceError, ParameterError
 from ..robots import robot_file_text, shipped_robots
 from ._common import check_out, cli_provenance, emit_json, is_quiet, parse_vector
+from ._options import option
 
 if TYPE_CHECKING:
     import numpy as np
@@ -49,7 +50,7 @@ def _robot(path: str) -> tuple[TubeRobot, dict[str, str]]:
 
 
 def _per_tube_joints(r: TubeRobot, joints: str | None, rotations: str | None,
-                     translations: str | None, option: str = "--joints"
+                     translations: str | None, option: str = "--joints-rad-m"
                      ) -> tuple[np.ndarray, np.ndarray]:
     """Per-tube (α, β) from the robot's joints or from the per-tube options."""
     n = r.n_tubes
@@ -101,7 +102,8 @@ def list_robots(as_json: bool) -> None:
 
 @tubes.command("solve", short_help="Loaded equilibrium: tip pose, Jacobian, stability.")
 @click.argument("robot")
-@click.option("--joints", metavar="A1,..,AN,B1,..", default=None,
+@option("--joints-rad-m", "joints", aliases=("--joints",), metavar="A1,..,AN,B1,..",
+        default=None,
               help="The robot's joints: N rotations (rad) then one translation per group "
                    "(m, <= 0), in joint-name order (see `tubes list`).")
 @click.option("--rotations-rad", metavar="A1,..,AN", default=None,
@@ -215,7 +217,8 @@ def _write_backbone(out: Path, r: TubeRobot, sol: TubeSolution, summary: dict[st
 @click.option("--tip-m", "tip", metavar="X,Y,Z", required=True, help="Target tip position, m.")
 @click.option("--tip-force-N", "tip_force", metavar="FX,FY,FZ", default=None,
               help="Force on the tip, N, base frame.")
-@click.option("--start-joints", metavar="A1,..,AN,B1,..", default=None,
+@option("--start-joints-rad-m", "start_joints", aliases=("--start-joints",),
+        metavar="A1,..,AN,B1,..", default=None,
               help="Start the iteration at these robot joints (rad, then m per group): "
                    "the solution found is the one nearest this start.")
 @click.option("--tol-m", type=float, default=1e-6, show_default=True,
@@ -233,7 +236,7 @@ def ik(robot: str, tip: str, tip_force: str | None, start_joints: str | None, to
     F = None if tip_force is None else parse_vector("--tip-force-N", tip_force, 3)
     start: dict[str, Any] = {}
     if start_joints is not None:
-        a0, b0 = _per_tube_joints(r, start_joints, None, None, "--start-joints")
+        a0, b0 = _per_tube_joints(r, start_joints, None, None, "--start-joints-rad-m")
         r.check_joints(a0, b0)   # a start outside the limits is named, not projected
         start = {"initial_rotations_rad": a0, "initial_translations_m": b0}
     res = inverse_kinematics_tubes(r, target, tip_force_N=F, tol=tol_m, nearest=nearest,
