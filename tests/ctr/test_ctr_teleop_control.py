@@ -18,9 +18,9 @@ from flexteleop.ctr import (
     steady_state,
     step_trajectory,
 )
-from flexteleop.ctr.controllers import position_exchange as controller_module
 from flexteleop.errors import ConvergenceError, ParameterError, SensorError
 from flexteleop.mechanics.tubes.pair import backbone
+from flexteleop.spatial.controllers import position_exchange as controller_module
 
 
 def _run(pair, j0, target, duration, *, env=None, sensor=None, ctrl=None):

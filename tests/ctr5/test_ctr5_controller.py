@@ -108,7 +108,6 @@ def test_ctr5_unstable_target_is_limited_and_flagged(monkeypatch) -> None:
     "unstable everywhere except at the measured joints".
     """
     from flexteleop.ctr5.controllers import Ctr5Gains
-    from flexteleop.ctr5.controllers import position_exchange as pe
     from flexteleop.mechanics.tubes.torsional import PrecurvedSection, Tube, TubeRobot
 
     lc, ls, kappa = 0.06, 0.1, 16.5
@@ -124,7 +123,7 @@ def test_ctr5_unstable_target_is_limited_and_flagged(monkeypatch) -> None:
     reading = ShapeReading(0.0, s, pos, None, theta)
     ctrl = Ctr5PositionExchange(robot, Ctr5Gains(kc3=(1e3, 1e3, 1e6), kc4=(5.0, 5.0, 5e3)),
                                 stability_every=1)
-    monkeypatch.setattr(pe, "loop_stability", lambda solver: (False, -0.5))
+    monkeypatch.setattr(ctrl._check, "stability", lambda: (False, -0.5))
     m = MasterReading(0.0, pos[-1] + np.array([0.0, 1e-3, 0.0]))
     ctrl.reset(reading, m)
     cmd = ctrl.step(reading, m)

@@ -6,9 +6,8 @@
 controller computes its command, the master receives the force and the slave holds the
 joint command over ``h`` (the simulated :class:`~flexteleop.ctr.CtrSlave` integrates
 its joint drives exactly and re-solves the backbone under the tissue force).
-:class:`CtrGroundTruthRecorder` stores each tick in preallocated arrays; it needs only
-the :class:`~flexteleop.ctr.Slave` Protocol (plus ``tip_force()`` and ``counters`` when
-the slave has them).
+The loop and its recorder are the spatial system's (:mod:`flexteleop.spatial.simulate`,
+shared with the N-tube robot); this module keeps the tube pair's result record.
 """
 
 from __future__ import annotations
@@ -20,31 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from flexteleop._validation import as_finite_array, check_allocation, check_positive
-from flexteleop.core.interfaces import MasterReading
 from flexteleop.core.progress import Progress
 from flexteleop.core.reprs import short_repr
-from flexteleop.errors import SensorError, SimulationDivergedError
 from flexteleop.files import write_csv, write_npz
-from flexteleop.runtime.clock import ClockStamped as _Stamped
-from flexteleop.runtime.clock import SimulatedClock
-from flexteleop.runtime.loop import run_loop
-from flexteleop.spatial.health import (
-    HealthLimits,
-    HealthMonitor,
-    RunHealth,
-    RunVerdict,
-    sensor_failure,
-)
-from flexteleop.spatial.interfaces import (
-    Array,
-    CtrCommand,
-    CtrController,
-    Master,
-    ShapeReading,
-    ShapeSensor,
-    Slave,
-)
+from flexteleop.spatial.health import HealthLimits, RunHealth, RunVerdict
+from flexteleop.spatial.interfaces import Array, CtrController, Master, ShapeSensor, Slave
+from flexteleop.spatial.simulate import SpatialRecorder, run_spatial
 
 __all__ = ["CtrGroundTruthRecorder", "CtrSimulationResult",
            "simulate_ctr_teleop"]
@@ -141,68 +121,8 @@ class CtrSimulationResult(RunVerdict):
                                 "snapshots_m": self.snapshots_m})
 
 
-class CtrGroundTruthRecorder:
-    """Records a CTR run tick by tick into preallocated arrays (a loop Recorder).
-
-    Parameters
-    ----------
-    n_ticks : int
-        Rows to allocate.
-    snapshot_ticks : mapping of int to float
-        Tick index -> requested time (s) at which to store the true backbone.
-    divergence_bound : float
-        Raise :class:`SimulationDivergedError` if the true tip leaves a ball of this
-        radius (m) around the base, or the master force exceeds ``1e3 × divergence_bound``
-        N, or a recorded signal is not finite.
-    monitor : HealthMonitor, optional
-        Divergence / limit-cycle monitor; its first verdict is kept in ``verdict``
-        (the loop's ``should_stop`` then ends the run).
-    """
-
-    _KEYS = ("p", "q", "qm", "th", "thd", "qd", "fs", "fe")
-
-    def __init__(self, n_ticks: int, snapshot_ticks: dict[int, float] | None = None,
-                 divergence_bound: float = 1.0, monitor: HealthMonitor | None = None) -> None:
-        self.rec = {k: np.zeros((n_ticks, 3)) for k in self._KEYS}
-        self.monitor = monitor
-        self.verdict: RunHealth | None = None
-        self.ticks = 0
-        self.saturated = np.zeros(n_ticks, dtype=bool)
-        self.snapshot_ticks = dict(snapshot_ticks or {})
-        self.snapshot_times: list[float] = []
-        self.snapshots: list[Array] = []
-        self.divergence_bound = float(divergence_bound)
-
-    def record(self, k: int, t: float, master: MasterReading, reading: ShapeReading,
-               command: CtrCommand, plant: Slave) -> None:
-        """Row ``k``; checks that the run stays finite and bounded."""
-        rec = self.rec
-        bb = plant.backbone()
-        tip = bb.positions[-1]
-        tip_force = getattr(plant, "tip_force", None)
-        rec["p"][k], rec["q"][k], rec["qm"][k] = master.position, tip, reading.tip
-        rec["th"][k] = plant.joint_positions()
-        rec["thd"][k], rec["qd"][k] = command.joints.theta_d, command.q_desired
-        rec["fs"][k] = command.master_force
-        rec["fe"][k] = tip_force() if tip_force is not None else 0.0
-        self.saturated[k] = command.saturated
-        if k in self.snapshot_ticks:
-            self.snapshot_times.append(float(t))
-            self.snapshots.append(np.array(bb.positions, dtype=np.float64))
-        finite = all(np.all(np.isfinite(rec[key][k])) for key in rec)
-        if not finite:
-            raise SimulationDivergedError("non-finite signal in the CTR teleoperator", t)
-        q_norm = float(np.linalg.norm(rec["q"][k]))
-        f_norm = float(np.linalg.norm(command.master_force))
-        if q_norm > self.divergence_bound or f_norm > 1e3 * self.divergence_bound:
-            raise SimulationDivergedError(
-                f"CTR teleoperator left its bounded region (|q| = {q_norm:.3g} m,"
-                f" |fs| = {f_norm:.3g} N)",
-                t,
-            )
-        self.ticks = k + 1
-        if self.monitor is not None and self.verdict is None:
-            self.verdict = self.monitor.update(k, t, master.position, tip, rec["th"][k])
+#: The tube pair's recorder is the spatial one (one recorder for every tube model).
+CtrGroundTruthRecorder = SpatialRecorder
 
 
 def simulate_ctr_teleop(
@@ -263,46 +183,10 @@ def simulate_ctr_teleop(
     ConvergenceError
         From the controller (see its documentation).
     """
-    duration_s = check_positive("duration_s", duration_s)
-    h = 1.0 / check_positive("rate_hz", controller.rate_hz)
-    check_allocation("duration_s", duration_s / h + 1, 25, hint="shorten the duration")
-    n = int(round(duration_s / h)) + 1
-    check_positive("divergence_bound", divergence_bound)
-    snap_times = as_finite_array("snapshot_times_s", list(snapshot_times_s), (None,))
-    snap_idx = {min(n - 1, max(0, int(round(ts / h)))): float(ts) for ts in snap_times}
-    monitor = HealthMonitor(1.0 / h, n, health,
-                            position_noise=float(getattr(sensor, "position_noise", 0.0)))
-    recorder = CtrGroundTruthRecorder(n, snap_idx, divergence_bound, monitor)
-    clock = SimulatedClock(h)
-    try:
-        loop = run_loop(master=_Stamped(master, clock), sensor=_Stamped(sensor, clock),
-                        plant=slave, controller=controller, clock=clock, n_ticks=n,
-                        recorder=recorder, should_stop=lambda: recorder.verdict is not None,
-                        progress=progress)
-    except SensorError as exc:
-        k = recorder.ticks  # the tick whose reading failed
-        raise sensor_failure(exc, sensor, k, k * h) from exc
-    n = loop.ticks
-    rec = {key: v[:n] for key, v in recorder.rec.items()}
-    sat = recorder.saturated[:n]
-    verdict = recorder.verdict
-    counters: dict[str, int] = {}
-    ctr_counters = getattr(controller, "counters", None)
-    if ctr_counters is not None:
-        counters.update({k: int(v) for k, v in vars(ctr_counters).items()})
-    slave_counters = getattr(slave, "counters", None)
-    if slave_counters is not None:
-        counters.update({k: int(v) for k, v in vars(slave_counters).items()})
-    msg = (
-        f"{n} ticks at {1.0 / h:g} Hz; saturated {int(sat.sum())} ticks; "
-        f"final |p - q| = {np.linalg.norm(rec['p'][-1] - rec['q'][-1]):.3g} m"
-    )
-    if verdict is not None:
-        msg = f"stopped, {verdict.describe()}; {msg}"
-    snaps = recorder.snapshots
+    run = run_spatial(slave, sensor, master, controller, duration_s, floats_per_tick=25,
+                      label="CTR teleoperator", snapshot_times_s=snapshot_times_s,
+                      divergence_bound=divergence_bound, progress=progress, health=health)
+    v = run.v3
     return CtrSimulationResult(
-        loop.t_s, rec["p"], rec["q"], rec["qm"], rec["th"], rec["thd"], rec["qd"], rec["fs"],
-        rec["fe"], sat, np.asarray(recorder.snapshot_times, dtype=np.float64),
-        np.asarray(snaps) if snaps else np.zeros((0, 0, 3)), counters, msg,
-        verdict if verdict is not None else RunHealth("ok"),
-    )
+        run.t_s, v["p"], v["q"], v["qm"], run.th, run.thd, v["qd"], v["fs"], v["fe"], run.sat,
+        run.snapshot_times_s, run.snapshots_m, run.counters, run.message, run.health)

@@ -33,6 +33,7 @@ from scipy.optimize import brentq
 
 from flexteleop._validation import as_vector, check_count, check_positive
 from flexteleop.errors import ConvergenceError, ParameterError, SimulationDivergedError
+from flexteleop.mechanics.tubes.model import joint_limits, project_joints
 from flexteleop.mechanics.tubes.torsional import TubeRobot
 from flexteleop.mechanics.tubes.torsional.solver import TubeLoopSolver
 from flexteleop.spatial.drives import MasslessDrives, SlaveStateAccess
@@ -41,57 +42,6 @@ from flexteleop.spatial.interfaces import Array, Environment, JointCommand, Slav
 
 __all__ = ["Ctr5PlantCounters", "Ctr5Slave", "joint_limits", "loop_backbone", "loop_sensitivity",
            "loop_stability", "project_joints"]
-
-
-def joint_limits(robot: TubeRobot) -> tuple[Array, Array]:
-    """Box limits of the J robot joints, ``(lo, hi)``, each shape (J,), rad and m.
-
-    Rotations are unlimited (±inf). A group translation ``β_g`` lies in
-    ``[−min L_i, 0]`` over the group's tubes; the ordering constraints between groups
-    are applied by :func:`project_joints`.
-    """
-    n = robot.n_tubes
-    lo = np.full(robot.n_joints, -np.inf)
-    hi = np.full(robot.n_joints, np.inf)
-    for k, grp in enumerate(robot.translation_groups):
-        lo[n + k] = -min(robot.tubes[i].length_m for i in grp)
-        hi[n + k] = 0.0
-    return lo, hi
-
-
-def project_joints(robot: TubeRobot, theta: Array, margin: float = 1e-4) -> tuple[Array, bool]:
-    """Move robot joints ``theta`` (J,) into the joint limits; return them and whether
-    anything moved.
-
-    Limits (``docs/tubes.md``): ``β_i <= 0``; ``β_i + L_i >= margin`` for the innermost
-    tube; ``β_inner <= β_outer``; ``β_inner + L_inner >= β_outer + L_outer``. ``margin``
-    (m) keeps the innermost tube at least that far out of the base.
-
-    Raises
-    ------
-    ParameterError
-        ``theta`` is not J finite values.
-    """
-    n = robot.n_tubes
-    q = as_vector("theta", theta, robot.n_joints).copy()
-    groups = robot.translation_groups
-    gi = [0] * n  # group of each tube
-    for k, grp in enumerate(groups):
-        for i in grp:
-            gi[i] = k
-    L = [t.length_m for t in robot.tubes]
-    b0 = [float(q[n + gi[i]]) for i in range(n)]
-    beta = [min(b, 0.0) for b in b0]
-    beta[0] = max(beta[0], -L[0] + margin)
-    for i in range(1, n):
-        beta[i] = max(beta[i], beta[i - 1])
-        beta[i] = min(beta[i], beta[i - 1] + L[i - 1] - L[i], 0.0)
-        beta[i] = max(beta[i], -L[i])
-    for k, grp in enumerate(groups):
-        q[n + k] = beta[grp[0]]
-    # grouped tubes share one value: re-derive per-tube β from the groups
-    moved = any(abs(float(q[n + gi[i]]) - b0[i]) > 1e-15 for i in range(n))
-    return q, moved
 
 
 def loop_backbone(loop: TubeLoopSolver) -> SlaveBackbone:

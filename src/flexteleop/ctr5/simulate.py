@@ -1,10 +1,8 @@
 """Simulation of the ctr5 teleoperator through the one fixed-rate loop.
 
-:func:`simulate_ctr5_teleop` runs :func:`flexteleop.runtime.run_loop` on a
-:class:`~flexteleop.runtime.clock.SimulatedClock`, as :func:`flexteleop.ctr.simulate_ctr_teleop`
-does for the tube pair; :class:`Ctr5Recorder` stores J joints per tick and feeds the
-run-health monitor (:mod:`flexteleop.spatial.health`), which stops a diverging or
-oscillating run at the tick it is detected.
+:func:`simulate_ctr5_teleop` runs the spatial system's one loop and recorder
+(:func:`flexteleop.spatial.simulate.run_spatial`, as :func:`flexteleop.ctr.simulate_ctr_teleop`
+does for the tube pair); this module keeps the N-tube result record.
 """
 
 from __future__ import annotations
@@ -16,17 +14,12 @@ from typing import Any
 
 import numpy as np
 
-from flexteleop._validation import check_allocation, check_positive
-from flexteleop.core.interfaces import MasterReading
 from flexteleop.core.progress import Progress
 from flexteleop.core.reprs import short_repr
-from flexteleop.errors import SimulationDivergedError
 from flexteleop.files import write_csv
-from flexteleop.runtime.clock import ClockStamped as _Stamped
-from flexteleop.runtime.clock import SimulatedClock
-from flexteleop.runtime.loop import run_loop
-from flexteleop.spatial.health import HealthLimits, HealthMonitor, RunHealth, RunVerdict
-from flexteleop.spatial.interfaces import Array, Master, ShapeReading, ShapeSensor, Slave
+from flexteleop.spatial.health import HealthLimits, RunHealth, RunVerdict
+from flexteleop.spatial.interfaces import Array, Master, ShapeSensor, Slave
+from flexteleop.spatial.simulate import SpatialRecorder, run_spatial
 
 __all__ = ["Ctr5Recorder", "Ctr5SimulationResult", "simulate_ctr5_teleop"]
 
@@ -96,60 +89,8 @@ class Ctr5SimulationResult(RunVerdict):
         return write_csv(path, self.to_columns())
 
 
-class Ctr5Recorder:
-    """Preallocated per-tick recorder (a loop Recorder) with a divergence guard.
-
-    Parameters
-    ----------
-    n_ticks : int
-    n_joints : int
-    divergence_bound : float
-        Raise :class:`SimulationDivergedError` if ``|q| > bound`` (m) or
-        ``|fs| > 1e3·bound`` (N) or a signal is not finite.
-    monitor : HealthMonitor, optional
-        Fed the ground truth of every tick (master ``p``, true tip ``q``, joints); its
-        first verdict is kept in ``verdict`` (None while healthy).
-    """
-
-    def __init__(self, n_ticks: int, n_joints: int, divergence_bound: float = 1.0,
-                 monitor: HealthMonitor | None = None) -> None:
-        self.monitor = monitor
-        self.verdict: RunHealth | None = None
-        self.v3 = {k: np.zeros((n_ticks, 3)) for k in ("p", "q", "qm", "qd", "fs", "fe")}
-        self.th = np.zeros((n_ticks, n_joints))
-        self.thd = np.zeros((n_ticks, n_joints))
-        self.sat = np.zeros(n_ticks, dtype=bool)
-        self.lim = np.zeros(n_ticks, dtype=bool)
-        self.margin = np.full(n_ticks, np.nan)
-        self.bound = check_positive("divergence_bound", divergence_bound)
-
-    def record(self, k: int, t: float, master: MasterReading, reading: ShapeReading,
-               command: Any, plant: Slave) -> None:
-        """Row ``k``."""
-        v = self.v3
-        v["p"][k] = master.position
-        v["q"][k] = plant.backbone().positions[-1]
-        v["qm"][k] = reading.tip
-        v["qd"][k] = command.q_desired
-        v["fs"][k] = command.master_force
-        tf = getattr(plant, "tip_force", None)
-        v["fe"][k] = tf() if tf is not None else 0.0
-        self.th[k] = plant.joint_positions()
-        self.thd[k] = command.joints.theta_d
-        self.sat[k] = command.saturated
-        self.lim[k] = bool(getattr(command, "unstable_limited", False))
-        self.margin[k] = float(getattr(command, "stability_margin", np.nan))
-        if not (all(np.all(np.isfinite(a[k])) for a in v.values())
-                and np.all(np.isfinite(self.th[k]))):
-            raise SimulationDivergedError("non-finite signal in the ctr5 teleoperator", t)
-        qn = float(np.linalg.norm(v["q"][k]))
-        fn = float(np.linalg.norm(v["fs"][k]))
-        if qn > self.bound or fn > 1e3 * self.bound:
-            raise SimulationDivergedError(
-                f"ctr5 teleoperator left its bounded region (|q| = {qn:.3g} m, "
-                f"|fs| = {fn:.3g} N)", t)
-        if self.monitor is not None and self.verdict is None:
-            self.verdict = self.monitor.update(k, t, v["p"][k], v["q"][k], self.th[k])
+#: The N-tube recorder is the spatial one (one recorder for every tube model).
+Ctr5Recorder = SpatialRecorder
 
 
 def simulate_ctr5_teleop(slave: Slave, sensor: ShapeSensor, master: Master, controller: Any,
@@ -188,40 +129,19 @@ def simulate_ctr5_teleop(slave: Slave, sensor: ShapeSensor, master: Master, cont
         ``duration_s × rate_hz`` ticks would not fit in memory
         (:func:`~flexteleop._validation.check_allocation`).
     """
-    duration_s = check_positive("duration_s", duration_s)
-    h = 1.0 / check_positive("rate_hz", controller.rate_hz)
     nj = int(np.asarray(slave.joint_positions()).size)
-    # recorded per tick: six 3-vectors, joints and targets, flags, margin and time
-    check_allocation("duration_s", duration_s / h + 1, 18 + 2 * nj + 4,
-                     hint="shorten the duration or lower rate_hz")
-    n = int(round(duration_s / h)) + 1
     robot = getattr(slave, "robot", None)
     names = list(getattr(robot, "joint_names", [f"joint_{j + 1}" for j in range(nj)]))
     n_rot = int(getattr(robot, "n_tubes", max(nj - 1, 0)))
-    monitor = HealthMonitor(1.0 / h, n, health,
-                            position_noise=float(getattr(sensor, "position_noise", 0.0)),
-                            n_joints=nj, rotations=n_rot, rotation_names=names[:n_rot])
-    rec = Ctr5Recorder(n, nj, divergence_bound, monitor)
-    clock = SimulatedClock(h)
-    loop = run_loop(master=_Stamped(master, clock), sensor=_Stamped(sensor, clock),
-                    plant=slave, controller=controller, clock=clock, n_ticks=n,
-                    recorder=rec, should_stop=lambda: rec.verdict is not None,
-                    progress=progress)
-    n = loop.ticks
-    verdict = rec.verdict
-    counters: dict[str, int] = {}
-    for part in (controller, slave):
-        cnt = getattr(part, "counters", None)
-        if cnt is not None:
-            counters.update({f"{k}": int(val) for k, val in vars(cnt).items()})
-    v = {key: a[:n] for key, a in rec.v3.items()}
-    sat = rec.sat[:n]
-    err = np.linalg.norm(v["p"][-1] - v["q"][-1])
-    msg = (f"{n} ticks at {1.0 / h:g} Hz; saturated {int(sat.sum())} ticks; "
-           f"final |p - q| = {err:.3g} m")
-    if verdict is not None:
-        msg = f"stopped, {verdict.describe()}; {msg}"
-    return Ctr5SimulationResult(loop.t_s, v["p"], v["q"], v["qm"], v["qd"], rec.th[:n],
-                                rec.thd[:n], v["fs"], v["fe"], sat, rec.lim[:n],
-                                rec.margin[:n], names, counters, msg,
-                                verdict if verdict is not None else RunHealth("ok"))
+    # recorded per tick: six 3-vectors, joints and targets, flags, margin and time
+    run = run_spatial(slave, sensor, master, controller, duration_s,
+                      floats_per_tick=18 + 2 * nj + 4, label="ctr5 teleoperator",
+                      divergence_bound=divergence_bound, progress=progress, health=health,
+                      monitor_options={"n_joints": nj, "rotations": n_rot,
+                                       "rotation_names": names[:n_rot]},
+                      allocation_hint="shorten the duration or lower rate_hz",
+                      reword_sensor_errors=False)
+    v = run.v3
+    return Ctr5SimulationResult(run.t_s, v["p"], v["q"], v["qm"], v["qd"], run.th, run.thd,
+                                v["fs"], v["fe"], run.sat, run.lim, run.margin, names,
+                                run.counters, run.message, run.health)

@@ -68,11 +68,12 @@ def ctr5_tracking(config: FigureConfig) -> FigureResult:
     fig = plot_ctr5_tracking(res, title="ctr5-tracking: fig5 robot, eq. (19) on the "
                              "torsional model, free space")
     st = m["settling_time_s"]
+    kc1_txt = ", ".join(f"{float(x):g}" for x in sc.gains["kc1"])
     report = f"""## ctr5-tracking: the 5-DOF robot follows a 3-D master
 
 **Method.** `flexteleop run ctr5` (`scenarios/ctr5.toml`): the three-tube `fig5` robot
 (torsionally compliant tubes, massless joint drives, 5 joints), the eq. (19) controller
-with the torsional model inside (`Ctr5PositionExchange`, Kc1 = diag(8, 8, 80) N/m,
+with the torsional model inside (`Ctr5PositionExchange`, Kc1 = diag({kc1_txt}) N/m,
 1 kHz), an ideal position-source master: a step of {_fmt(m['step_m'])} at t = 0, held
 until t = {sc.master['t_circle_s']} s, then one 0.5 Hz circle of 5 mm radius in a plane
 tilted 45° from the base axis, then held to t = {res.t_s[-1]:.2f} s. Noise-free sensor.
@@ -94,230 +95,12 @@ The step was limited by the per-tick step cap on {m['saturated_ticks']} ticks (f
 CHECKS = ((0.0, 3.5), (0.0, 5.5), (50.0, 4.5), (50.0, 7.0), (200.0, 5.5), (200.0, 7.0))
 
 
-def _check_points(robot: Any, theta0: Any) -> list[dict[str, Any]]:
-    """Both sides of the boundary at the scenario start, 1 kHz, per tissue stiffness: ρ at
-    the contact rest state, the FD tick-map check of it, and a nonlinear simulation from
-    that rest state after a 0.35 mm master step."""
-    from ..ctr5.analysis.stability import (
-        rest_spectral_radius,
-        simulate_from_rest,
-        tick_map_jacobian_fd,
-        tip_modes,
-    )
-
-    base = np.array([8.0, 8.0, 80.0])
-    out = []
-    for k, s in CHECKS:
-        rho, rest = rest_spectral_radius(robot, theta0, s * base, [1000.0], tissue_stiffness=k)
-        fd = tick_map_jacobian_fd(robot, rest.theta_rad_m, rest.tip_m, s * base, 1000.0,
-                                  tissue_stiffness=k, theta_setup=theta0)
-        nj = robot.n_joints
-        rho_fd = tip_modes(fd, fd[nj:, :nj], robot.n_tubes)[0]
-        c = simulate_from_rest(robot, rest, s * base, 1000.0, duration_s=0.2)
-        out.append({"tissue_N_per_m": k, "scale": s, "rate_hz": 1000.0, "rho": float(rho[0]),
-                    "rho_fd_tick_map": rho_fd, "predicted_stable": bool(rho[0] < 1.0),
-                    "sim_stable": c.stable, "sim_tail_motion_m": c.final_error_m,
-                    "sim_step_m": c.initial_error_m, "diverged": c.diverged,
-                    "rest_tip_force_N": float(np.linalg.norm(rest.tip_force_N)),
-                    "rest_master_force_N": float(np.linalg.norm(rest.master_force_N))})
-    return out
-
-
-def _family_check(robot: Any, theta0: Any, scale: float = 6.0, k: float = 200.0,
-                  duration_s: float = 0.6) -> dict[str, Any]:
-    """ρ at two rest states of one (Kc1, tissue): the one the simulated loop settles in
-    from ``theta0`` (master 1 mm into the tissue, ``duration_s``) and :func:`rest_state`'s;
-    structured and FD tick map at the simulated one."""
-    from ..ctr5.analysis.stability import (
-        RestState,
-        _contact_jacobian,
-        rest_spectral_radius,
-        structured_tick_jacobian,
-        tick_map_jacobian_fd,
-        tip_modes,
-        tissue_setup,
-    )
-    from ..ctr5.controllers import Ctr5Gains, Ctr5PositionExchange
-    from ..ctr5.plant import Ctr5Slave
-    from ..ctr5.sensor import TubeShapeSensor
-    from ..ctr5.simulate import simulate_ctr5_teleop
-    from ..spatial.master import PositionSourceMaster
-
-    kc1 = scale * np.array([8.0, 8.0, 80.0])
-    env, p, _ = tissue_setup(robot, theta0, k)
-    slave = Ctr5Slave(robot, theta0, environment=env)  # type: ignore[arg-type]
-    res = simulate_ctr5_teleop(slave, TubeShapeSensor(5), PositionSourceMaster(p),
-                               Ctr5PositionExchange(robot, Ctr5Gains().with_kc1(kc1)),
-                               duration_s)
-    th, q, fe = res.joints_rad_m[-1], res.tip_position_m[-1], res.tip_force_N[-1]
-    tail = res.tip_position_m[-res.t_s.size // 5:]
-    sim_rest = RestState(th, q, fe, -kc1 * (p - q), p, _contact_jacobian(env, q), env,
-                         float("nan"), 0)
-    a, mq = structured_tick_jacobian(robot, sim_rest, kc1, 1000.0)
-    fd = tick_map_jacobian_fd(robot, th, q, kc1, 1000.0, tissue_stiffness=k,
-                              theta_setup=theta0)
-    nj = robot.n_joints
-    rho_rest, rest = rest_spectral_radius(robot, theta0, kc1, [1000.0], tissue_stiffness=k)
-    return {"tissue_N_per_m": k, "scale": scale, "rate_hz": 1000.0,
-            "sim_tail_motion_m": float(np.max(np.linalg.norm(tail - tail[-1], axis=1))),
-            "rho_structured_at_sim_rest": tip_modes(a, mq, robot.n_tubes)[0],
-            "rho_fd_at_sim_rest": tip_modes(fd, fd[nj:, :nj], robot.n_tubes)[0],
-            "rho_at_rest_state": float(rho_rest[0]),
-            "joint_distance_between_rests": float(np.max(np.abs(th - rest.theta_rad_m))),
-            "sim_rest_tip_force_N": float(np.linalg.norm(fe)),
-            "sim_rest_master_force_N": float(np.linalg.norm(kc1 * (p - q))),
-            "sim_rest_master_force_axial_N": float(abs(kc1[2] * (p - q)[2])),
-            "old_free_space_6_state_rho": _old_rho(robot, theta0, kc1, k)}
-
-
-def _controller_jacobian_error(robot: Any, theta: Any) -> float:
-    """Largest column error (m per joint unit) of the unloaded Jacobian the controller's
-    solver returns against the exact one (:func:`loaded_tip_jacobian`) at ``theta``."""
-    from ..ctr5.analysis.stability import loaded_tip_jacobian
-
-    jac, _, jsolver = loaded_tip_jacobian(robot.solver(), robot, np.asarray(theta), np.zeros(3))
-    return float(np.max(np.linalg.norm(jsolver - jac, axis=0)))
-
-
-def _old_rho(robot: Any, theta0: Any, kc1: Any, k: float) -> float:
-    from ..ctr5.analysis.stability import loop_spectral_radius, operating_point
-
-    return loop_spectral_radius(operating_point(robot, theta0), kc1, 1000.0,
-                                tissue_stiffness=k)
-
-
-def _grid_bracket(rho: np.ndarray, j: int) -> list[float | None]:
-    """``[last grid scale with ρ < 1 below the first ρ >= 1, first with ρ >= 1]`` in column
-    ``j`` (cells without a rest state, NaN, skipped); None where there is none."""
-    col = rho[:, j]
-    ok = np.isfinite(col)
-    bad = np.nonzero(ok & (col >= 1.0))[0]
-    if not bad.size:
-        good = np.nonzero(ok)[0]
-        return [float(SCALES[good[-1]]) if good.size else None, None]
-    below = np.nonzero(ok[: bad[0]] & (col[: bad[0]] < 1.0))[0]
-    return [float(SCALES[below[-1]]) if below.size else None, float(SCALES[bad[0]])]
-
-
-def _rho_or_inf(robot: Any, theta: Any, kc1: Any, k: float) -> float:
-    """ρ at 1 kHz at the rest state, inf where no rest state is found."""
-    from ..ctr5.analysis.stability import rest_spectral_radius
-    from ..errors import ConvergenceError
-
-    try:
-        return float(rest_spectral_radius(robot, theta, kc1, [1000.0],
-                                          tissue_stiffness=k)[0][0])
-    except ConvergenceError:
-        return float("inf")
-
-
-@register("ctr5-stability", "5-DOF CTR: stable region over Kc1 and rate, checked by simulation")
-def ctr5_stability(config: FigureConfig) -> FigureResult:
-    """Stability map of the sampled loop linearised at its rest states, with checks."""
-    from ..ctr5.analysis.stability import (
-        boundary_bracket,
-        contact_stability_map,
-        operating_point,
-    )
-    from ..mechanics.tubes.torsional import TubeRobot
-    from ..plotting.ctr5 import plot_ctr5_stability
-
-    robot = TubeRobot.from_toml("fig5")
-    pts = [np.array(th) for th in STABILITY_POINTS]
-    base = np.array([8.0, 8.0, 80.0])
-    maps: dict[float, np.ndarray] = {}
-    used: dict[float, np.ndarray] = {}
-    per_point: dict[float, list[np.ndarray]] = {}
-    for k in TISSUES_N_PER_M:
-        got = [contact_stability_map(robot, [th], SCALES, RATES_HZ, tissue_stiffness=k)
-               for th in pts]
-        per_point[k] = [g[0] for g in got]
-        stack = np.array(per_point[k])
-        has = np.isfinite(stack)
-        maps[k] = np.where(has.any(axis=0), np.max(np.where(has, stack, -np.inf), axis=0),
-                           np.nan)
-        used[k] = np.sum([g[1] for g in got], axis=0)
-    j1k = int(np.argmin(np.abs(RATES_HZ - 1000.0)))
-
-    def first_unstable(rho: np.ndarray, j: int) -> float | None:
-        bad = np.nonzero(~(rho[:, j] < 1.0))[0]
-        return float(SCALES[bad[0]]) if bad.size else None
-
-    # the scenario start alone: grid bracket at 1 kHz, then bisection
-    start: dict[str, Any] = {}
-    for k in TISSUES_N_PER_M:
-        rho0 = np.array([_rho_or_inf(robot, pts[0], s * base, k) for s in SCALES])
-        bad = np.nonzero(~(rho0 < 1.0))[0]
-        entry: dict[str, Any] = {"rho_1khz": [float(x) if np.isfinite(x) else None
-                                              for x in rho0]}
-        if bad.size and bad[0] > 0:
-            lo, hi = boundary_bracket(robot, [pts[0]], float(SCALES[bad[0] - 1]),
-                                      float(SCALES[bad[0]]), 1000.0, tissue_stiffness=k)
-            entry.update(bracket=[lo, hi],
-                         stable_again_above=bool(np.any(rho0[bad[0]:] < 1.0)))
-        start[f"{k:g}"] = entry
-    checks = _check_points(robot, pts[0])
-    family = _family_check(robot, pts[0])
-    jac_err = [_controller_jacobian_error(robot, th) for th in pts]
-    from ..ctr5.analysis.stability import rest_spectral_radius, simulate_from_rest
-    worst = int(np.argmax(jac_err))
-    rho_w, rest_w = rest_spectral_radius(robot, pts[worst], base, [1000.0])
-    sim_w = simulate_from_rest(robot, rest_w, base, 1000.0, duration_s=0.2)
-    worst_point = {"point": worst, "theta": pts[worst].tolist(), "scale": 1.0,
-                   "rho_free_1khz": float(rho_w[0]), "sim_stable": sim_w.stable,
-                   "sim_tail_motion_m": sim_w.final_error_m}
-    agree = all(c["predicted_stable"] == c["sim_stable"] for c in checks)
-    fd_dev = max(abs(c["rho"] - c["rho_fd_tick_map"]) for c in checks)
-    # the tube-pair condition rho(I - gamma C Kc1) < 1 at the scenario start, free space
-    op = operating_point(robot, pts[0])
-    lam = float(np.max(np.abs(np.linalg.eigvals(op.compliance_m_per_N @ np.diag(base)))))
-    gamma = 1.0 - np.exp(-1e-3 * 200.0)
-    summary: dict[str, Any] = {
-        "rates_hz": RATES_HZ.tolist(), "kc1_scales": SCALES.tolist(),
-        "kc1_base_N_per_m": base.tolist(), "tissues_N_per_m": list(TISSUES_N_PER_M),
-        "n_operating_points": len(pts),
-        "first_unstable_scale_max_over_points": {
-            f"{k:g}": [first_unstable(maps[k], j) for j in range(RATES_HZ.size)]
-            for k in TISSUES_N_PER_M},
-        "first_unstable_scale_max_over_points_1khz": {
-            f"{k:g}": first_unstable(maps[k], j1k) for k in TISSUES_N_PER_M},
-        "first_unstable_scale_per_point_1khz": {
-            f"{k:g}": [first_unstable(np.where(np.isfinite(r), r, -1.0), j1k)
-                       if np.any(np.isfinite(r[:, j1k])) else None for r in per_point[k]]
-            for k in TISSUES_N_PER_M},
-        "grid_bracket_per_rate_per_point": {
-            f"{k:g}": [[_grid_bracket(r, j) for j in range(RATES_HZ.size)]
-                       for r in per_point[k]] for k in TISSUES_N_PER_M},
-        "family_check": family,
-        "controller_jacobian_error_per_point": jac_err,
-        "worst_jacobian_point_default_gains": worst_point,
-        "rest_state_failures_per_point": {
-            f"{k:g}": [int(np.sum(~np.isfinite(r[:, 0]))) for r in per_point[k]]
-            for k in TISSUES_N_PER_M},
-        "rest_state_failures": {f"{k:g}": int(len(pts) * SCALES.size - used[k].sum())
-                                for k in TISSUES_N_PER_M},
-        "points_with_rest_state_per_scale": {f"{k:g}": used[k].tolist()
-                                             for k in TISSUES_N_PER_M},
-        "scenario_start": start,
-        "checks": checks, "map_predicts_simulation": agree,
-        "max_rho_deviation_structured_vs_fd": fd_dev,
-        "tube_pair_condition": {"lambda_max_C_base": lam, "gamma_1khz": gamma,
-                                "scale_limit_gamma_1": 2.0 / lam,
-                                "scale_limit_1khz": 2.0 / (gamma * lam)},
-    }
-    grid = np.meshgrid(SCALES, RATES_HZ, indexing="ij")
-    ok = np.all([np.isfinite(m).ravel() for k in TISSUES_N_PER_M
-                 for m in (maps[k], per_point[k][0])], axis=0)
-    table: dict[str, Any] = {"kc1_scale_1": grid[0].ravel()[ok],
-                             "rate_Hz": grid[1].ravel()[ok]}   # cells with a rest state
-    for k in TISSUES_N_PER_M:
-        table[f"rho_k{k:g}_1"] = maps[k].ravel()[ok]
-    for k in TISSUES_N_PER_M:
-        table[f"rho_start_k{k:g}_1"] = per_point[k][0].ravel()[ok]
-    fig = plot_ctr5_stability({"scale": SCALES, "rate_hz": RATES_HZ, "maps": maps,
-                               "start": {k: per_point[k][0] for k in TISSUES_N_PER_M}}, checks,
-                              title="ctr5-stability: sampled loop linearised at its rest "
-                              f"states, fig5, max over {len(pts)} operating points")
+def _stability_report(summary: dict[str, Any], n_points: int) -> str:
+    """The ``ctr5-stability`` report (markdown) from the study's summary."""
+    checks, family, start = summary["checks"], summary["family_check"], summary["scenario_start"]
+    jac_err, fd_dev = (summary["controller_jacobian_error_per_point"],
+                       summary["max_rho_deviation_structured_vs_fd"])
+    pts = range(n_points)
     lines = "\n".join(
         f"| {c['tissue_N_per_m']:g} | {c['scale']:g} | {c['rho']:.4f} | "
         f"{c['rho_fd_tick_map']:.4f} | {c['rest_tip_force_N'] * 1e3:.1f} | "
@@ -337,13 +120,13 @@ def ctr5_stability(config: FigureConfig) -> FigureResult:
 
     per_point_txt = "; ".join(
         f"point {i}: " + " / ".join(_g(fpp[f"{k:g}"][i]) for k in TISSUES_N_PER_M)
-        for i in range(len(pts)))
+        for i in pts)
     gb = summary["grid_bracket_per_rate_per_point"]
     start_rates_txt = "; ".join(
         f"{k:g} N/m: " + ", ".join(f"[{_g(lo)}, {_g(hi)}]" for lo, hi in gb[f"{k:g}"][0])
         for k in TISSUES_N_PER_M)
     jac_txt = ", ".join(f"{e:.3g}" for e in jac_err)
-    wp = worst_point
+    wp = summary["worst_jacobian_point_default_gains"]
     if max(jac_err) > 1e-3:
         jac_verdict = (
             f"At point {wp['point']} (largest error) the default gains (s = 1) give "
@@ -357,12 +140,13 @@ def ctr5_stability(config: FigureConfig) -> FigureResult:
     fails_pp = summary["rest_state_failures_per_point"]
     fails_txt = "; ".join(f"{k:g} N/m: {fails_pp[f'{k:g}']}" for k in TISSUES_N_PER_M)
     tp = summary["tube_pair_condition"]
+    kc1_txt = ", ".join(f"{x:g}" for x in summary["kc1_base_N_per_m"])
     report = f"""## ctr5-stability: where the sampled 3-D loop is stable
 
 **Method.** `flexteleop.ctr5.analysis.stability`. For each operating point (joints of
 `fig5`, `STABILITY_POINTS`), tissue stiffness k ∈ {{{', '.join(f'{k:g}' for k in
 TISSUES_N_PER_M)}}} N/m (a plane 0.2 mm beside the tip, the master 1 mm into it; k = 0:
-free space, master at the tip) and Kc1 = s · diag(8, 8, 80) N/m: the **rest state** of the
+free space, master at the tip) and Kc1 = s · diag({kc1_txt}) N/m: the **rest state** of the
 loop (`rest_state`: the controller's IK error vanishes with the plant in contact), then the
 Jacobian of one whole tick in the loop's state [θ (5), q_(k−1) (3)] built from the loaded
 plant Jacobian and compliance at fe*, the contact stiffness ∂fe/∂x, the model's Jacobians
@@ -416,19 +200,49 @@ from the same start finds another rest state of the family (joints up to
 **Relation to the tube pair.** In free space the loop reduces to the tube pair's
 ρ(I − γ C Kc1) < 1 with γ = 1 − e^(−h Kc3/Kc4) = {tp['gamma_1khz']:.3f} at 1 kHz
 (`test_ctr5_free_space_limit_matches_tube_pair_formula`); at the scenario start
-λmax(C · diag(8, 8, 80)) = {tp['lambda_max_C_base']:.3f}, so the tube-pair bound (γ = 1)
+λmax(C · diag({kc1_txt})) = {tp['lambda_max_C_base']:.3f}, so the tube-pair bound (γ = 1)
 is s < {tp['scale_limit_gamma_1']:.3f} and with the joint lag s < {tp['scale_limit_1khz']:.2f}
 (the full model: the bracket above). Against tissue the tube pair's scalar compliance
 along one axis becomes the 3-D loaded compliance with the contact in series and the model
 loaded with −fs ≠ −fe (at rest fs is mostly axial, hundreds of mN, while fe is tens of mN).
 
-**Range and limits.** {len(pts)} operating points, not the workspace; the grid only
+**Range and limits.** {n_points} operating points, not the workspace; the grid only
 (bisection at the scenario start and 1 kHz only); the rest state is one of a
 2-dimensional family (found by least-norm Newton steps from the point) and ρ varies along
 the family, so a loop that settles elsewhere on it can have another ρ; the map ignores
 the step cap, the secondary objective, the stability check's halving and the joint-limit
 projection; simulation checks at one point and 1 kHz.
 """
+    return report
+
+
+@register("ctr5-stability", "5-DOF CTR: stable region over Kc1 and rate, checked by simulation")
+def ctr5_stability(config: FigureConfig) -> FigureResult:
+    """Stability map of the sampled loop linearised at its rest states, with checks."""
+    from ..ctr5.analysis.stability_study import stability_study
+    from ..mechanics.tubes.torsional import TubeRobot
+    from ..plotting.ctr5 import plot_ctr5_stability
+
+    robot = TubeRobot.from_toml("fig5")
+    pts = [np.array(th) for th in STABILITY_POINTS]
+    study = stability_study(robot, pts, SCALES, RATES_HZ, TISSUES_N_PER_M, CHECKS)
+    summary: dict[str, Any] = study["summary"]
+    maps, per_point = study["maps"], study["per_point"]
+    grid = np.meshgrid(SCALES, RATES_HZ, indexing="ij")
+    ok = np.all([np.isfinite(m).ravel() for k in TISSUES_N_PER_M
+                 for m in (maps[k], per_point[k][0])], axis=0)
+    table: dict[str, Any] = {"kc1_scale_1": grid[0].ravel()[ok],
+                             "rate_Hz": grid[1].ravel()[ok]}   # cells with a rest state
+    for k in TISSUES_N_PER_M:
+        table[f"rho_k{k:g}_1"] = maps[k].ravel()[ok]
+    for k in TISSUES_N_PER_M:
+        table[f"rho_start_k{k:g}_1"] = per_point[k][0].ravel()[ok]
+    grid_data = {"scale": SCALES, "rate_hz": RATES_HZ, "maps": maps,
+                 "start": {k: per_point[k][0] for k in TISSUES_N_PER_M}}
+    fig = plot_ctr5_stability(grid_data, summary["checks"],
+                              title="ctr5-stability: sampled loop linearised at its rest "
+                              f"states, fig5, max over {len(pts)} operating points")
+    report = _stability_report(summary, len(pts))
     return FigureResult("ctr5-stability", fig, table, summary, report)
 
 

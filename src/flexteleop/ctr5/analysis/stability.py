@@ -63,14 +63,18 @@ from flexteleop._validation import as_vector, check_nonnegative, check_positive,
 from flexteleop.core.reprs import short_repr
 from flexteleop.errors import ConvergenceError, ParameterError
 from flexteleop.mechanics.tubes.torsional import TubeRobot
+from flexteleop.spatial.controllers.base import Ctr5Gains, SpatialGains
 from flexteleop.spatial.interfaces import Array
 
-__all__ = ["FD_TRANSLATION_STEP_M", "LoopMatrices", "OperatingPoint", "RestState",
-           "SimulationCheck", "boundary_bracket", "contact_stability_map", "ctr5_stability_map",
-           "lateral_normal", "loop_matrices", "loop_spectral_radius", "operating_point",
+#: The controller's default gains: the analyses' defaults (never restated as numbers).
+DEFAULT_GAINS = Ctr5Gains()
+
+__all__ = ["DEFAULT_GAINS", "FD_TRANSLATION_STEP_M", "LoopMatrices", "OperatingPoint",
+           "RestState", "SimulationCheck", "boundary_bracket", "contact_jacobian",
+           "contact_stability_map", "ctr5_stability_map", "joint_lag_factor", "lateral_normal",
+           "loaded_tip_jacobian", "loop_matrices", "loop_spectral_radius", "operating_point",
            "rest_spectral_radius", "rest_state", "simulate_check", "simulate_from_rest",
-           "structured_tick_jacobian", "tick_map_jacobian_fd", "loaded_tip_jacobian", "tip_modes",
-           "tissue_setup"]
+           "structured_tick_jacobian", "tick_map_jacobian_fd", "tip_modes", "tissue_setup"]
 
 
 @short_repr
@@ -132,6 +136,16 @@ def lateral_normal(tangent: ArrayLike) -> Array:
     return np.asarray(x / np.linalg.norm(x), dtype=np.float64)
 
 
+def joint_lag_factor(gains: SpatialGains, rate_hz: float) -> Array:
+    """``γ = 1 − exp(−h Kc3/Kc4)`` per joint, shape (J,): the fraction of a joint error the
+    massless PD drives remove in one tick of ``h = 1/rate_hz`` s (the joint lag of the
+    tube-pair condition ``ρ(I − γ C Kc1) < 1``)."""
+    h = 1.0 / check_positive("rate_hz", rate_hz)
+    k3 = np.asarray(gains.kc3, dtype=np.float64)
+    k4 = np.asarray(gains.kc4, dtype=np.float64)
+    return np.asarray(1.0 - np.exp(-h * (k3 / k4)), dtype=np.float64)
+
+
 def _weights(robot_n_tubes: int, n_joints: int) -> Array:
     w = np.ones(n_joints)
     w[robot_n_tubes:] = 0.01
@@ -139,9 +153,9 @@ def _weights(robot_n_tubes: int, n_joints: int) -> Array:
 
 
 def loop_spectral_radius(op: OperatingPoint, kc1: ArrayLike, rate_hz: float, *,
-                         kc2: ArrayLike = (1e-3, 1e-3, 1e-3),
-                         kc3: ArrayLike = (1e3, 1e3, 1e3, 1e6, 1e6),
-                         kc4: ArrayLike = (5.0, 5.0, 5.0, 5e3, 5e3),
+                         kc2: ArrayLike = DEFAULT_GAINS.kc2,
+                         kc3: ArrayLike = DEFAULT_GAINS.kc3,
+                         kc4: ArrayLike = DEFAULT_GAINS.kc4,
                          tissue_stiffness: float = 0.0, tissue_normal: ArrayLike | None = None,
                          damping: float = 1e-4, n_tubes: int = 3) -> float:
     """Spectral radius of the tip recursion (module docstring) at ``op``.
@@ -195,7 +209,7 @@ def loop_spectral_radius(op: OperatingPoint, kc1: ArrayLike, rate_hz: float, *,
 
 
 def ctr5_stability_map(points: list[OperatingPoint], scales: ArrayLike, rates_hz: ArrayLike, *,
-                  base_kc1: ArrayLike = (8.0, 8.0, 80.0), tissue_stiffness: float = 0.0,
+                  base_kc1: ArrayLike = DEFAULT_GAINS.kc1, tissue_stiffness: float = 0.0,
                   **kw: object) -> Array:
     """Largest spectral radius over ``points`` on the grid ``Kc1 = scale · base_kc1`` ×
     ``rate``; shape (len(scales), len(rates_hz))."""
@@ -255,11 +269,11 @@ def simulate_check(robot: TubeRobot, theta: ArrayLike, kc1: ArrayLike, rate_hz: 
     error (the points checked have ρ <= 0.95 or ρ >= 1.05; 200 ticks at ρ = 0.95 decay
     by 3.5e-5); a limit cycle bounded by the step cap counts as unstable.
     """
-    from flexteleop.ctr5.controllers import Ctr5Gains, Ctr5PositionExchange
     from flexteleop.ctr5.plant import Ctr5Slave
     from flexteleop.ctr5.sensor import TubeShapeSensor
     from flexteleop.ctr5.simulate import simulate_ctr5_teleop
     from flexteleop.errors import FlexTeleopError
+    from flexteleop.spatial.controllers import Ctr5PositionExchange
     from flexteleop.spatial.environment import CtrFreeSpace, PlaneTissue
     from flexteleop.spatial.master import PositionSourceMaster
 
@@ -274,7 +288,7 @@ def simulate_check(robot: TubeRobot, theta: ArrayLike, kc1: ArrayLike, rate_hz: 
         target = target - 1e-3 * nrm
     slave = Ctr5Slave(robot, th, environment=env)  # type: ignore[arg-type]
     ctrl = Ctr5PositionExchange(model if model is not None else robot,
-                                Ctr5Gains().with_kc1(kc1), rate_hz=rate_hz)
+                                DEFAULT_GAINS.with_kc1(kc1), rate_hz=rate_hz)
     master = PositionSourceMaster(target)
     e0 = float(np.linalg.norm(target - slave.backbone().positions[-1]))
     try:
@@ -348,7 +362,7 @@ def tissue_setup(robot: TubeRobot, theta: ArrayLike, tissue_stiffness: float
     return PlaneTissue(q0 - 2e-4 * nrm, nrm, k), q0 - 1e-3 * nrm, q0
 
 
-def _contact_jacobian(env: object, x: Array, hx: float = 1e-7) -> Array:
+def contact_jacobian(env: object, x: Array, hx: float = 1e-7) -> Array:
     force = getattr(env, "force", None)
     d = np.zeros((3, 3))
     if force is None:
@@ -416,7 +430,7 @@ def _plant_contact(loop: object, robot: TubeRobot, theta: Array, env: object, f0
             jac, comp, _ = loaded_tip_jacobian(loop, robot, theta, f)
             return x, f, jac, comp
         comp = loop.sensitivity()[1][:3, :3]  # type: ignore[attr-defined]
-        d = _contact_jacobian(env, x)
+        d = contact_jacobian(env, x)
         f = f + np.linalg.solve(np.eye(3) - d @ comp, -r)
     raise ConvergenceError("plant contact fixed point did not converge")
 
@@ -462,10 +476,10 @@ def rest_state(robot: TubeRobot, theta0: ArrayLike, kc1: ArrayLike, *,
     def evaluate(th_: Array, f_: Array) -> tuple[Array, Array, Array, Array, Array]:
         """IK error e (3,), plant tip, force, master force, and the restricted step."""
         q, f2, jp, cp = _plant_contact(pl, robot, th_, env, f_)
-        d = _contact_jacobian(env, q)
+        d = contact_jacobian(env, q)
         c = env.contact(q)  # type: ignore[attr-defined]
         if c.depth <= 0.0 and k > 0.0:  # out of contact: step as if in it (no kink)
-            d = _contact_jacobian(env, q - (1e-6 - c.depth) * np.asarray(c.normal))
+            d = contact_jacobian(env, q - (1e-6 - c.depth) * np.asarray(c.normal))
         fs = -k1 * (p - q)
         a, b = th_[:n], m.tube_translations(th_[n:])
         y0 = mf.solve(a, b)
@@ -490,7 +504,7 @@ def rest_state(robot: TubeRobot, theta0: ArrayLike, kc1: ArrayLike, *,
     err = float(np.linalg.norm(e))
     for it in range(max_iter):
         if err <= tol_m:
-            return RestState(th, q, f, fs, p, _contact_jacobian(env, q), env, err, it)
+            return RestState(th, q, f, fs, p, contact_jacobian(env, q), env, err, it)
         step = newton_step(th, e, mats, fs)
         lam = 1.0
         for _ in range(10):
@@ -564,9 +578,9 @@ def loop_matrices(robot: TubeRobot, rest: RestState, *, model: TubeRobot | None 
 
 
 def structured_tick_jacobian(robot: TubeRobot, rest: RestState, kc1: ArrayLike,
-                             rate_hz: float, *, kc2: ArrayLike = (1e-3, 1e-3, 1e-3),
-                             kc3: ArrayLike = (1e3, 1e3, 1e3, 1e6, 1e6),
-                             kc4: ArrayLike = (5.0, 5.0, 5.0, 5e3, 5e3),
+                             rate_hz: float, *, kc2: ArrayLike = DEFAULT_GAINS.kc2,
+                             kc3: ArrayLike = DEFAULT_GAINS.kc3,
+                             kc4: ArrayLike = DEFAULT_GAINS.kc4,
                              model: TubeRobot | None = None, model_load: str = "minus_fs",
                              damping: float = 1e-4,
                              matrices: LoopMatrices | None = None) -> tuple[Array, Array]:
@@ -622,15 +636,15 @@ def tick_map_jacobian_fd(robot: TubeRobot, theta: ArrayLike, tip_prev: ArrayLike
     ``theta_setup`` (default ``theta``). Shape (J + 3, J + 3).
     """
     from flexteleop.core.interfaces import MasterReading
-    from flexteleop.ctr5.controllers import Ctr5Gains, Ctr5PositionExchange
     from flexteleop.ctr5.plant import Ctr5Slave
     from flexteleop.ctr5.sensor import TubeShapeSensor
+    from flexteleop.spatial.controllers import Ctr5PositionExchange
 
     th0 = as_vector("theta", theta, robot.n_joints)
     qp0 = as_vector("tip_prev", tip_prev, 3)
     env, p, _ = tissue_setup(robot, th0 if theta_setup is None else theta_setup,
                              tissue_stiffness)
-    gains = Ctr5Gains().with_kc1(kc1)
+    gains = DEFAULT_GAINS.with_kc1(kc1)
     h = 1.0 / check_positive("rate_hz", rate_hz)
     sensor = TubeShapeSensor(5)
     nj = robot.n_joints
@@ -642,8 +656,7 @@ def tick_map_jacobian_fd(robot: TubeRobot, theta: ArrayLike, tip_prev: ArrayLike
                                  rate_hz=rate_hz, stability_every=0)
         rd = sensor.read(sl)
         mr = MasterReading(0.0, p)
-        c.reset(rd, mr)
-        c._q_prev = x[nj:].copy()
+        c.reset(rd, mr, previous_tip=x[nj:])
         cmd = c.step(rd, mr)
         sl.advance(cmd.joints, h)
         return np.concatenate([sl.joint_positions(), rd.tip])
@@ -711,7 +724,7 @@ def rest_spectral_radius(robot: TubeRobot, theta0: ArrayLike, kc1: ArrayLike,
 
 
 def contact_stability_map(robot: TubeRobot, thetas: list[ArrayLike], scales: ArrayLike,
-                          rates_hz: ArrayLike, *, base_kc1: ArrayLike = (8.0, 8.0, 80.0),
+                          rates_hz: ArrayLike, *, base_kc1: ArrayLike = DEFAULT_GAINS.kc1,
                           tissue_stiffness: float = 0.0,
                           model: TubeRobot | None = None
                           ) -> tuple[Array, NDArray[np.int64]]:
@@ -739,7 +752,7 @@ def contact_stability_map(robot: TubeRobot, thetas: list[ArrayLike], scales: Arr
 
 
 def boundary_bracket(robot: TubeRobot, thetas: list[ArrayLike], lo: float, hi: float,
-                     rate_hz: float, *, base_kc1: ArrayLike = (8.0, 8.0, 80.0),
+                     rate_hz: float, *, base_kc1: ArrayLike = DEFAULT_GAINS.kc1,
                      tissue_stiffness: float = 0.0, n_bisect: int = 7
                      ) -> tuple[float, float]:
     """Bisect the Kc1 scale between ``lo`` (max ρ over ``thetas`` < 1) and ``hi``
@@ -777,11 +790,11 @@ def simulate_from_rest(robot: TubeRobot, rest: RestState, kc1: ArrayLike, rate_h
     of ``|step|`` (the new rest lies near; a growing or limit-cycling mode, or a
     divergence, fails it). ``initial_error_m`` is ``|step|``.
     """
-    from flexteleop.ctr5.controllers import Ctr5Gains, Ctr5PositionExchange
     from flexteleop.ctr5.plant import Ctr5Slave
     from flexteleop.ctr5.sensor import TubeShapeSensor
     from flexteleop.ctr5.simulate import simulate_ctr5_teleop
     from flexteleop.errors import FlexTeleopError
+    from flexteleop.spatial.controllers import Ctr5PositionExchange
     from flexteleop.spatial.master import PositionSourceMaster
 
     step = as_vector("step_m", step_m, 3)
@@ -789,7 +802,7 @@ def simulate_from_rest(robot: TubeRobot, rest: RestState, kc1: ArrayLike, rate_h
     try:
         slave = Ctr5Slave(robot, rest.theta_rad_m, environment=rest.environment)  # type: ignore[arg-type]
         ctrl = Ctr5PositionExchange(model if model is not None else robot,
-                                    Ctr5Gains().with_kc1(kc1), rate_hz=rate_hz)
+                                    DEFAULT_GAINS.with_kc1(kc1), rate_hz=rate_hz)
         res = simulate_ctr5_teleop(slave, TubeShapeSensor(5),
                                    PositionSourceMaster(rest.master_m + step), ctrl, duration_s)
     except FlexTeleopError as exc:

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from flexteleop.ctr5.analysis.stability import (
+    DEFAULT_GAINS,
     lateral_normal,
     loop_spectral_radius,
     operating_point,
@@ -49,7 +50,7 @@ def torsion_free(robot: TubeRobot) -> TubeRobot:
 
 
 def torsion_cost_point(plant: TubeRobot, model: TubeRobot, theta: ArrayLike, *,
-                       kc1: ArrayLike = (8.0, 8.0, 80.0), tissue_stiffness: float = 50.0,
+                       kc1: ArrayLike = DEFAULT_GAINS.kc1, tissue_stiffness: float = 50.0,
                        rate_hz: float = 1000.0) -> dict[str, float]:
     """The first-order costs (module docstring) at joints ``theta`` (J,).
 

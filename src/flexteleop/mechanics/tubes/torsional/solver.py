@@ -550,6 +550,31 @@ def solve_tubes(robot: TubeRobot, rotations_rad: ArrayLike, translations_m: Arra
     return sol
 
 
+@dataclass(frozen=True, eq=False)
+class LoopSnapshot:
+    """Warm-start state of a :class:`TubeLoopSolver` (:meth:`TubeLoopSolver.snapshot`).
+
+    Parameters
+    ----------
+    x : ndarray, shape (N + 3,)
+        Unknowns: tip-frame rotation vector (rad) and the tubes' distal angles (rad).
+    tip_frame : ndarray, shape (3, 3)
+        Reference tip frame ``R_L0``.
+    jacobian : ndarray, shape (N + 3, N + 3)
+        Newton (Broyden) Jacobian of the residual.
+    alpha_prev : ndarray, shape (N,)
+        Tube rotations of the state, rad.
+    have : bool
+        The state is a solution (else the next solve starts from rest).
+    """
+
+    x: FloatArray
+    tip_frame: FloatArray
+    jacobian: FloatArray
+    alpha_prev: FloatArray
+    have: bool
+
+
 class TubeLoopSolver:
     """Preallocated solver for a control loop; warm-starts from its previous call.
 
@@ -650,6 +675,69 @@ class TubeLoopSolver:
         self._hist[:] = other._hist
         self._x_ref[:] = other._x_ref
         self._have = True
+
+    def snapshot(self) -> LoopSnapshot:
+        """The warm-start state (unknowns, tip frame, Newton Jacobian, angle reference),
+        copied, for :meth:`restore` on this solver or another one of the same robot.
+
+        Unlike :meth:`warm_start_from` it does not carry the β/force prediction: a
+        restored solver starts its next :meth:`solve` from the snapshot's state alone.
+        """
+        return LoopSnapshot(self._x.copy(), self._RL0.copy(), self._J.copy(),
+                            self._alpha_prev.copy(), bool(self._have))
+
+    def restore(self, snap: LoopSnapshot) -> None:
+        """Make the next :meth:`solve` warm-start from ``snap`` (:meth:`snapshot`).
+
+        Raises
+        ------
+        ParameterError
+            ``snap`` has the wrong sizes (another robot).
+        """
+        if snap.x.shape != self._x.shape or snap.alpha_prev.shape != self._alpha_prev.shape:
+            raise ParameterError("snap", "is a snapshot of a solver of another robot")
+        self._x[:] = snap.x
+        self._RL0[:] = snap.tip_frame
+        self._J[:] = snap.jacobian
+        self._alpha_prev[:] = snap.alpha_prev
+        self._have = snap.have
+
+    @property
+    def tip_position_m(self) -> FloatArray:
+        """Tip position of the last solution, shape (3,), m (a fresh array; kept by
+        :meth:`reset`).
+
+        Raises
+        ------
+        ParameterError
+            Never solved.
+        """
+        if self.last_status == -1:
+            raise ParameterError("tip_position_m", "call solve() first")
+        return self._tip[K.TIP_P:K.TIP_P + 3].copy()
+
+    @property
+    def tube_angles_rad(self) -> FloatArray:
+        """Angles ``θ_i`` at each tube's distal end at the current state, shape (N,), rad
+        (a fresh array; the unknowns after the tip-frame rotation vector)."""
+        return self._x[3:].copy()
+
+    def is_solved_at(self, rotations_rad: ArrayLike, translations_m: ArrayLike) -> bool:
+        """True when the last :meth:`solve` converged at exactly these joints with no tip
+        force and the state has not been moved since (no :meth:`restore` or
+        :meth:`warm_start_from`; :meth:`reset` keeps the last solution): the last tip
+        is then ``FK(θ, 0)``.
+
+        Parameters
+        ----------
+        rotations_rad, translations_m : array_like, shape (N,)
+            Tube rotations (rad) and per-tube translations (m).
+        """
+        pb = self._pb
+        return bool(self.last_status == 0
+                    and np.array_equal(self._x, self._x_ref)
+                    and np.array_equal(pb.alpha, rotations_rad)
+                    and np.array_equal(pb.beta, translations_m) and not pb.F.any())
 
     def solve(self, rotations_rad: ArrayLike, translations_m: ArrayLike,
               tip_force_N: ArrayLike | None = None) -> FloatArray:
