@@ -2,9 +2,11 @@
 
 from flexteleop.spatial.sensor import (
     MAX_CHORD_DEVIATION,
-    MIN_STATIONS,
+    MIN_STATIONS_PAIR,
     BackboneShapeSensor,
     validate_reading,
 )
 
-__all__ = ["MAX_CHORD_DEVIATION", "MIN_STATIONS", "BackboneShapeSensor", "validate_reading"]
+MIN_STATIONS = MIN_STATIONS_PAIR
+
+__all__ = ["MAX_CHORD_DEVIATION", "BackboneShapeSensor", "validate_reading"]

@@ -1,7 +1,7 @@
 """Shape sensing of a tube robot's backbone (e.g. a multi-core FBG fibre) with the
 joint encoders, and the reading checks the controllers run first.
 
-:class:`ShapeSensor` samples the slave's backbone at ``n_stations`` stations spread
+:class:`StationShapeSensor` samples the slave's backbone at ``n_stations`` stations spread
 uniformly over the current arc length, adds seeded Gaussian noise to positions (a random
 rotation vector to each frame, and to the encoders) and stamps the reading with the
 slave's time. How the stations are read off the model's nodes is the sensor's
@@ -33,11 +33,12 @@ from flexteleop._validation import check_count, check_nonnegative, check_seed
 from flexteleop.errors import ParameterError, SensorError
 from flexteleop.spatial.interfaces import Array, ShapeReading, Slave
 
-__all__ = ["MAX_CHORD_DEVIATION", "MIN_STATIONS", "MIN_STATIONS_5", "BackboneShapeSensor",
-           "ShapeSensor", "TubeShapeSensor", "reading_ok", "validate_reading", "validate_reading5"]
+__all__ = ["MAX_CHORD_DEVIATION", "MIN_STATIONS_5", "MIN_STATIONS_PAIR", "BackboneShapeSensor",
+           "StationShapeSensor", "TubeShapeSensor", "reading_ok", "validate_reading",
+           "validate_reading5"]
 
 #: Fewest stations a tube-pair controller accepts (a curvature estimate needs a few points).
-MIN_STATIONS = 4
+MIN_STATIONS_PAIR = 4
 #: Fewest stations an N-tube controller accepts.
 MIN_STATIONS_5 = 2
 #: Largest accepted relative difference ``|chord / Δs − 1|`` between the distance of two
@@ -50,7 +51,7 @@ MAX_CHORD_DEVIATION = 0.5
 Interpolation = Literal["spline", "linear"]
 
 
-class ShapeSensor:
+class StationShapeSensor:
     """Backbone positions (and frames) at stations + joint encoders, with noise.
 
     Parameters
@@ -75,7 +76,7 @@ class ShapeSensor:
 
     Examples
     --------
-    >>> ShapeSensor(11, position_noise=1e-5).n_stations
+    >>> StationShapeSensor(11, position_noise=1e-5).n_stations
     11
     """
 
@@ -147,14 +148,14 @@ class ShapeSensor:
                             joints=joints)
 
 
-class BackboneShapeSensor(ShapeSensor):
-    """:class:`ShapeSensor` reading the stations by ``"spline"`` unless told otherwise."""
+class BackboneShapeSensor(StationShapeSensor):
+    """:class:`StationShapeSensor` reading the stations by ``"spline"`` unless told otherwise."""
 
     default_interpolation: ClassVar[Interpolation] = "spline"
 
 
-class TubeShapeSensor(ShapeSensor):
-    """:class:`ShapeSensor` reading the stations by ``"linear"`` unless told otherwise."""
+class TubeShapeSensor(StationShapeSensor):
+    """:class:`StationShapeSensor` reading the stations by ``"linear"`` unless told otherwise."""
 
     default_interpolation: ClassVar[Interpolation] = "linear"
 
@@ -189,7 +190,7 @@ _NO_ROTATIONS = np.empty((0, 3, 3))
 _F64 = np.dtype(np.float64)
 
 
-def validate_reading(reading: ShapeReading, *, min_stations: int = MIN_STATIONS) -> None:
+def validate_reading(reading: ShapeReading, *, min_stations: int = MIN_STATIONS_PAIR) -> None:
     """Check a sensor reading before a controller uses it.
 
     A well-formed float64 reading is checked by one compiled pass (about 1 µs); anything

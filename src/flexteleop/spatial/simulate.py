@@ -23,6 +23,7 @@ import numpy as np
 from flexteleop._validation import as_finite_array, check_allocation, check_positive
 from flexteleop.core.interfaces import MasterReading
 from flexteleop.core.progress import Progress
+from flexteleop.core.reprs import short_repr
 from flexteleop.errors import SensorError, SimulationDivergedError
 from flexteleop.runtime.clock import ClockStamped, SimulatedClock
 from flexteleop.runtime.loop import run_loop
@@ -118,6 +119,7 @@ class SpatialRecorder:
             self.verdict = self.monitor.update(k, t, v["p"][k], v["q"][k], self.th[k])
 
 
+@short_repr
 @dataclass(frozen=True, eq=False)
 class SpatialRun:
     """What :func:`run_spatial` recorded, trimmed to the ticks run (time first).

@@ -550,6 +550,7 @@ def solve_tubes(robot: TubeRobot, rotations_rad: ArrayLike, translations_m: Arra
     return sol
 
 
+@short_repr
 @dataclass(frozen=True, eq=False)
 class LoopSnapshot:
     """Warm-start state of a :class:`TubeLoopSolver` (:meth:`TubeLoopSolver.snapshot`).
