@@ -34,13 +34,6 @@ from flexteleop.ctr.analysis.steady_state import (
     steady_state,
     transmitted_stiffness,
 )
-from flexteleop.ctr.controllers.position_exchange import (
-    ControllerCounters,
-    ConventionalCtrController,
-    CtrGains,
-    PositionExchangeCtrController,
-)
-from flexteleop.ctr.kinematics import IKChoice, kinematic_tip, solve_ik_nearest
 from flexteleop.ctr.plant import (
     CtrSlave,
     JointDynamics,
@@ -56,8 +49,14 @@ from flexteleop.ctr.scenario import (
     parse_ctr_scenario,
     waypoint_trajectory,
 )
-from flexteleop.ctr.sensor import BackboneShapeSensor, validate_reading
 from flexteleop.ctr.simulate import CtrSimulationResult, simulate_ctr_teleop
+from flexteleop.mechanics.tubes.model import IKChoice, kinematic_tip, solve_ik_nearest
+from flexteleop.spatial.controllers import (
+    ControllerCounters,
+    ConventionalCtrController,
+    CtrGains,
+    PositionExchangeCtrController,
+)
 from flexteleop.spatial.environment import (
     CtrFreeSpace,
     InclusionStiffness,
@@ -82,6 +81,7 @@ from flexteleop.spatial.interfaces import (
 )
 from flexteleop.spatial.master import DynamicMaster, PositionSourceMaster, step_trajectory
 from flexteleop.spatial.metrics import settling_time
+from flexteleop.spatial.sensor import BackboneShapeSensor, validate_reading
 
 __all__ = [
     "JONES_HUNTER_THRESHOLD",

@@ -21,19 +21,18 @@ from numpy.typing import ArrayLike
 
 from flexteleop.core.progress import Progress
 from flexteleop.core.registry import Registry
-from flexteleop.ctr.controllers.position_exchange import (
-    ConventionalCtrController,
-    CtrGains,
-    PositionExchangeCtrController,
-)
 from flexteleop.ctr.plant import CtrSlave, JointDynamics, MasslessJoints, RodMethod
-from flexteleop.ctr.sensor import MIN_STATIONS, BackboneShapeSensor
 from flexteleop.ctr.simulate import CtrSimulationResult, simulate_ctr_teleop
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.mechanics.tubes.pair import JointLimits, PairTube, TubePair
 from flexteleop.operators import OperatorForce
 from flexteleop.scenarios import SCENARIO_KINDS
 from flexteleop.scenarios._reader import ScenarioReader, read_operator, scenario_kind
+from flexteleop.spatial.controllers import (
+    ConventionalCtrController,
+    CtrGains,
+    PositionExchangeCtrController,
+)
 from flexteleop.spatial.environment import (
     CtrFreeSpace,
     InclusionStiffness,
@@ -43,6 +42,8 @@ from flexteleop.spatial.environment import (
 from flexteleop.spatial.interfaces import Array, CtrController, Environment, Master
 from flexteleop.spatial.master import DynamicMaster, PositionSourceMaster, step_trajectory
 from flexteleop.spatial.metrics import settling_time
+from flexteleop.spatial.sensor import MIN_STATIONS_PAIR as MIN_STATIONS
+from flexteleop.spatial.sensor import BackboneShapeSensor
 
 __all__ = [
     "CTR_CONTROLLERS",

@@ -27,13 +27,13 @@ import numpy as np
 
 from flexteleop.core.progress import Progress
 from flexteleop.core.registry import Registry
-from flexteleop.ctr5.controllers import Ctr5Conventional, Ctr5Gains, Ctr5PositionExchange
 from flexteleop.ctr5.master import step_circle_trajectory
 from flexteleop.ctr5.simulate import Ctr5SimulationResult, simulate_ctr5_teleop
 from flexteleop.errors import FlexTeleopError, SimulationDivergedError, UnknownNameError
 from flexteleop.mechanics.tubes.torsional import TubeRobot
 from flexteleop.scenarios import SCENARIO_KINDS
 from flexteleop.scenarios._reader import ScenarioReader, scenario_kind
+from flexteleop.spatial.controllers import Ctr5Conventional, Ctr5Gains, Ctr5PositionExchange
 from flexteleop.spatial.environment import CtrFreeSpace, PlaneTissue
 from flexteleop.spatial.interfaces import Array, Environment
 from flexteleop.spatial.master import PositionSourceMaster
@@ -85,7 +85,7 @@ class Ctr5Scenario:
     def build(self) -> tuple[Any, Any, Any, Any]:
         """(slave, sensor, master, controller)."""
         from flexteleop.ctr5.plant import Ctr5Slave
-        from flexteleop.ctr5.sensor import TubeShapeSensor
+        from flexteleop.spatial.sensor import TubeShapeSensor
 
         robot = TubeRobot.from_toml(self.robot_name)
         env: Environment
@@ -207,7 +207,7 @@ def parse_ctr5_scenario(data: Mapping[str, Any], source: str = "<string>",
     except FlexTeleopError as exc:
         raise rd.fail("robot", "name", str(exc)) from None
     joints = rd.vector("robot", "joints", rd.required("robot", rob, "joints"), robot.n_joints)
-    from flexteleop.ctr5.plant import project_joints
+    from flexteleop.mechanics.tubes.model import project_joints
 
     _, moved = project_joints(robot, np.asarray(joints, dtype=np.float64))
     if moved:

@@ -27,8 +27,8 @@ from flexteleop.ctr.analysis.steady_state import (
     transmitted_stiffness,
 )
 from flexteleop.ctr.analysis.steady_state import _StaticController as _Static
-from flexteleop.ctr.kinematics import solve_ik_nearest
 from flexteleop.errors import FlexTeleopError, ParameterError
+from flexteleop.mechanics.tubes.model import solve_ik_nearest
 from flexteleop.mechanics.tubes.pair import TubePair
 from flexteleop.spatial.interfaces import Array, Environment
 from flexteleop.spatial.palpation import (

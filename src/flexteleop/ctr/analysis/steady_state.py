@@ -24,10 +24,10 @@ from scipy.optimize import root
 from flexteleop._validation import as_vector, check_positive
 from flexteleop.core.reprs import short_repr
 from flexteleop.ctr.plant import CtrSlave
-from flexteleop.ctr.sensor import BackboneShapeSensor
 from flexteleop.errors import ConvergenceError
 from flexteleop.mechanics.tubes.pair import TubePair
 from flexteleop.spatial.interfaces import Array, CtrCommand, Environment, ShapeReading
+from flexteleop.spatial.sensor import BackboneShapeSensor
 
 __all__ = [
     "ACCEPT_RESIDUAL", "CtrSteadyState", "StiffnessResult", "steady_state", "transmitted_stiffness",

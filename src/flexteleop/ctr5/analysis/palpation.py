@@ -162,10 +162,10 @@ def palpation_scan5(robot: TubeRobot, theta0: ArrayLike, sites: ArrayLike, norma
         The scan's run diverged, or the run-health monitor stopped it (diverging or
         oscillating: :mod:`flexteleop.spatial.health`), naming the verdict and the time.
     """
-    from flexteleop.ctr5.controllers import Ctr5Conventional, Ctr5PositionExchange
     from flexteleop.ctr5.plant import Ctr5Slave
-    from flexteleop.ctr5.sensor import TubeShapeSensor
     from flexteleop.ctr5.simulate import simulate_ctr5_teleop
+    from flexteleop.spatial.controllers import Ctr5Conventional, Ctr5PositionExchange
+    from flexteleop.spatial.sensor import TubeShapeSensor
 
     pts = as_finite_array("sites", sites, (None, 3))
     if len(pts) == 0:

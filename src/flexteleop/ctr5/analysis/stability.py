@@ -270,12 +270,12 @@ def simulate_check(robot: TubeRobot, theta: ArrayLike, kc1: ArrayLike, rate_hz: 
     by 3.5e-5); a limit cycle bounded by the step cap counts as unstable.
     """
     from flexteleop.ctr5.plant import Ctr5Slave
-    from flexteleop.ctr5.sensor import TubeShapeSensor
     from flexteleop.ctr5.simulate import simulate_ctr5_teleop
     from flexteleop.errors import FlexTeleopError
     from flexteleop.spatial.controllers import Ctr5PositionExchange
     from flexteleop.spatial.environment import CtrFreeSpace, PlaneTissue
     from flexteleop.spatial.master import PositionSourceMaster
+    from flexteleop.spatial.sensor import TubeShapeSensor
 
     th = as_vector("theta", theta, robot.n_joints)
     probe = Ctr5Slave(robot, th)
@@ -637,8 +637,8 @@ def tick_map_jacobian_fd(robot: TubeRobot, theta: ArrayLike, tip_prev: ArrayLike
     """
     from flexteleop.core.interfaces import MasterReading
     from flexteleop.ctr5.plant import Ctr5Slave
-    from flexteleop.ctr5.sensor import TubeShapeSensor
     from flexteleop.spatial.controllers import Ctr5PositionExchange
+    from flexteleop.spatial.sensor import TubeShapeSensor
 
     th0 = as_vector("theta", theta, robot.n_joints)
     qp0 = as_vector("tip_prev", tip_prev, 3)
@@ -791,11 +791,11 @@ def simulate_from_rest(robot: TubeRobot, rest: RestState, kc1: ArrayLike, rate_h
     divergence, fails it). ``initial_error_m`` is ``|step|``.
     """
     from flexteleop.ctr5.plant import Ctr5Slave
-    from flexteleop.ctr5.sensor import TubeShapeSensor
     from flexteleop.ctr5.simulate import simulate_ctr5_teleop
     from flexteleop.errors import FlexTeleopError
     from flexteleop.spatial.controllers import Ctr5PositionExchange
     from flexteleop.spatial.master import PositionSourceMaster
+    from flexteleop.spatial.sensor import TubeShapeSensor
 
     step = as_vector("step_m", step_m, 3)
     e0 = float(np.linalg.norm(step))
