@@ -12,11 +12,9 @@ phi = 2 atan2(r, z), k = 2 r / c^2, l = c / sinc(phi/2) with c = |target|, and f
 balanced pair t1 = -t2 = arccos(k / kappa_bar).
 """
 
-import argparse
-import tempfile
-from pathlib import Path
-
 import numpy as np
+from _common import check as _check
+from _common import output_dir
 from matplotlib.figure import Figure
 
 from flexteleop.ctr import (
@@ -37,15 +35,11 @@ from flexteleop.mechanics.tubes.pair import (
 from flexteleop.plotting.ctr import plot_tip_z
 
 
-def check(label: str, measured: float, analytic: float, unit: str) -> None:
-    diff = abs(measured - analytic)
-    print(f"{label}: measured {measured:.10g} {unit} | analytic {analytic:.10g} {unit}"
-          f" | abs. diff {diff:.1e}")
+def check(label: str, measured: float, analytic: float, unit: str) -> None:  # in SI units
+    _check(label, measured, analytic, unit, kind="abs")
 
 
-parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("--out", type=Path, default=None, help="folder for the PNG")
-out = parser.parse_args().out or Path(tempfile.mkdtemp(prefix="flexteleop-"))
+out = output_dir(__doc__)  # --out DIR (kept), or a temporary folder removed at exit
 
 pair = TubePair.paper_sec4e()
 slave = CtrSlave(pair, np.asarray(PAPER_SEC4E_INITIAL_JOINTS), n_nodes=41)  # tip z = 42 mm
@@ -68,6 +62,5 @@ check("final tip z", res.tip_position_m[-1, 2], PAPER_SEC4E_TARGET_Z, "m")
 
 fig = Figure(figsize=(6.4, 4.2), layout="constrained")
 plot_tip_z(res, fig.add_subplot())
-out.mkdir(parents=True, exist_ok=True)
 fig.savefig(out / "ctr_free_space_step.png", dpi=90)
 print(f"wrote {out / 'ctr_free_space_step.png'}")

@@ -11,11 +11,9 @@ balanced tubes, EI = 1.5e-4 N.m^2, precurvature 15 1/m, length 100 mm). Shows
   analytic value (fully extended on the axis; on the maximum-curvature circle).
 """
 
-import argparse
-import tempfile
-from pathlib import Path
-
 import numpy as np
+from _common import check as _check
+from _common import output_dir
 from matplotlib.figure import Figure
 
 from flexteleop import UnreachableTargetError
@@ -27,15 +25,11 @@ from flexteleop.mechanics.tubes.pair import (
 )
 
 
-def check(label: str, measured: float, analytic: float, unit: str) -> None:
-    diff = abs(measured - analytic)
-    print(f"{label}: measured {measured:.12g} {unit} | analytic {analytic:.12g} {unit}"
-          f" | abs. diff {diff:.1e}")
+def check(label: str, measured: float, analytic: float, unit: str) -> None:  # in SI units
+    _check(label, measured, analytic, unit, kind="abs", digits=12)
 
 
-parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("--out", type=Path, default=None, help="folder for the PNG")
-out = parser.parse_args().out or Path(tempfile.mkdtemp(prefix="flexteleop-"))
+out = output_dir(__doc__)  # --out DIR (kept), or a temporary folder removed at exit
 
 pair = TubePair.paper_sec4e()
 a, b = pair.curvature_weights  # 1/m
@@ -80,6 +74,5 @@ bb = backbone(pair, res.solutions_rad_m[0], n_nodes=50).positions
 ax.plot(bb[:, 0] * 1e3, bb[:, 2] * 1e3, label="backbone, IK branch 0")
 ax.set(xlabel="x [mm]", ylabel="z [mm]", aspect="equal", title="targets (x), workspace edge (:)")
 ax.legend(fontsize=8, loc="lower right")
-out.mkdir(parents=True, exist_ok=True)
 fig.savefig(out / "ctr_kinematics.png", dpi=90)
 print(f"wrote {out / 'ctr_kinematics.png'}")

@@ -14,12 +14,10 @@ analysis (transparency, Llewellyn's eta) takes the registered name as well: its 
 model is derived from the controller's own per-sample formulas.
 """
 
-import argparse
 import dataclasses
-import tempfile
-from pathlib import Path
 
 import numpy as np
+from _common import check, output_dir
 from matplotlib.figure import Figure
 from scipy.linalg import expm
 
@@ -49,15 +47,8 @@ class PartialFeedforward(ProposedController):
         return np.array([u[0], u[1] - self.alpha * u[0]]), new
 
 
-def check(label: str, measured: float, analytic: float, unit: str) -> None:
-    rel = abs(measured - analytic) / abs(analytic)
-    print(f"{label}: measured {measured:.10g} {unit} | analytic {analytic:.10g} {unit}"
-          f" | rel. diff {rel:.1e}")
 
-
-parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("--out", type=Path, default=None, help="folder for the PNG")
-out = parser.parse_args().out or Path(tempfile.mkdtemp(prefix="flexteleop-"))
+out = output_dir(__doc__)  # --out DIR (kept), or a temporary folder removed at exit
 
 params, ke, a = TeleoperatorParams.paper(), 500.0, PartialFeedforward.alpha
 g, kl = params.gains, params.slave.kl
@@ -106,6 +97,5 @@ ax.plot(ref.t_s, ref.p_m * 1e3, label="simulate_1dof p")
 ax.plot(ref.t_s, np.array(p_hand) * 1e3, "--", label="hand loop p")
 ax.set(xlabel="time t [s]", ylabel="master position p [mm]", title=PartialFeedforward.name)
 ax.legend()
-out.mkdir(parents=True, exist_ok=True)
 fig.savefig(out / "one_dof_custom_controller.png", dpi=90)
 print(f"wrote {out / 'one_dof_custom_controller.png'}")

@@ -13,11 +13,9 @@ fh = 2 sin(pi t) N pressing on a ke = 500 N/m spring, and prints
 SI units throughout; the PNG shows mm. Run: python examples/one_dof_quickstart.py
 """
 
-import argparse
 import math
-import tempfile
-from pathlib import Path
 
+from _common import check, output_dir
 from matplotlib.figure import Figure
 
 from flexteleop.onedof import LinearSpring, LoopSpec, Sinusoid, TeleoperatorParams, simulate_1dof
@@ -26,16 +24,7 @@ from flexteleop.onedof.analysis.force_displacement import force_displacement
 from flexteleop.onedof.analysis.steady_state import measured_stiffness
 from flexteleop.plotting.onedof_teleop import plot_force_displacement
 
-
-def check(label: str, measured: float, analytic: float, unit: str) -> None:
-    rel = abs(measured - analytic) / abs(analytic)
-    print(f"{label}: measured {measured:.10g} {unit} | analytic {analytic:.10g} {unit}"
-          f" | rel. diff {rel:.1e}")
-
-
-parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("--out", type=Path, default=None, help="folder for the PNG")
-out = parser.parse_args().out or Path(tempfile.mkdtemp(prefix="flexteleop-"))
+out = output_dir(__doc__)  # --out DIR (kept), or a temporary folder removed at exit
 
 params = TeleoperatorParams.paper()  # Sec. III values, SI (kc1 = 5000 N/m, kl = 200 N/m, ...)
 g, kl, ke = params.gains, params.slave.kl, 500.0
@@ -65,7 +54,6 @@ print(f"proposed kt/ke = {formulas['proposed'][0] / ke:.3f} (> 1: the operator f
       f"stiffer tissue); conventional kt/kl = {formulas['conventional'][0] / kl:.3f} (< 1)")
 print(f"0.5 Hz vs slave pole kc3/kc4 = {g.kc3 / g.kc4:g} rad/s (pi rad/s is "
       f"{math.pi / (g.kc3 / g.kc4):.1f}x faster): why the slope is below kt")
-out.mkdir(parents=True, exist_ok=True)
 path = out / "one_dof_quickstart.png"
 fig.savefig(path, dpi=90)
 print(f"wrote {path}")

@@ -11,11 +11,8 @@ with the paper's gains against ke = 500 N/m (docs/analysis-1dof.md):
 * a stability map over (kc3, kc4), with the boundary on one row checked by simulation.
 """
 
-import argparse
-import tempfile
-from pathlib import Path
-
 import numpy as np
+from _common import check, output_dir
 
 from flexteleop import SimulationDivergedError
 from flexteleop.onedof import Constant, LinearSpring, LoopSpec, TeleoperatorParams, simulate_1dof
@@ -28,20 +25,12 @@ from flexteleop.onedof.analysis import (
 from flexteleop.plotting.onedof_analysis import new_figure, plot_stability_map
 
 
-def check(label: str, measured: float, analytic: float, unit: str) -> None:
-    rel = abs(measured - analytic) / abs(analytic)
-    print(f"{label}: measured {measured:.10g} {unit} | analytic {analytic:.10g} {unit}"
-          f" | rel. diff {rel:.1e}")
-
-
 def eta(P: np.ndarray) -> float:  # Llewellyn's eta of a 2x2 immittance matrix
     prod = P[0, 1] * P[1, 0]
     return float((2.0 * P[0, 0].real * P[1, 1].real - prod.real) / abs(prod))
 
 
-parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("--out", type=Path, default=None, help="folder for the PNG")
-out = parser.parse_args().out or Path(tempfile.mkdtemp(prefix="flexteleop-"))
+out = output_dir(__doc__)  # --out DIR (kept), or a temporary folder removed at exit
 
 params, ke, w1 = TeleoperatorParams.paper(), 500.0, 1.0  # w1: probe frequency, rad/s
 g, kl = params.gains, params.slave.kl
@@ -85,6 +74,5 @@ for factor in (0.75, 1.3):
 
 fig, ax = new_figure(1, figsize=(5.5, 4.5))
 plot_stability_map(smap, ax, marks=[(g.kc3, g.kc4, "paper")])
-out.mkdir(parents=True, exist_ok=True)
 fig.savefig(out / "one_dof_stability_map.png", dpi=90)
 print(f"wrote {out / 'one_dof_stability_map.png'}")

@@ -11,22 +11,13 @@ A straight rod along z with the paper's K = diag(300, 300, 300) N.mm^2 = 3e-4 N.
   tip-to-base integration) against the exact solve, at both loads (docs/rod.md).
 """
 
-import argparse
-import tempfile
-from pathlib import Path
-
 import numpy as np
+from _common import check, output_dir
 from matplotlib.figure import Figure
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 from flexteleop.mechanics.rod import Rod, solve_rod
-
-
-def check(label: str, measured: float, analytic: float, unit: str) -> None:
-    rel = abs(measured - analytic) / abs(analytic)
-    print(f"{label}: measured {measured:.10g} {unit} | analytic {analytic:.10g} {unit}"
-          f" | rel. diff {rel:.1e}")
 
 
 def elastica_deflection(alpha: float) -> float:
@@ -40,9 +31,7 @@ def elastica_deflection(alpha: float) -> float:
     return 1.0 - 2.0 / np.sqrt(alpha) * (ellipe(m) - ellipeinc(phi1(t0), m))
 
 
-parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("--out", type=Path, default=None, help="folder for the PNG")
-out = parser.parse_args().out or Path(tempfile.mkdtemp(prefix="flexteleop-"))
+out = output_dir(__doc__)  # --out DIR (kept), or a temporary folder removed at exit
 
 L, EI = 0.05, 3e-4  # m, N.m^2
 rod = Rod.straight(L, [EI, EI, EI], n_nodes=100)
@@ -69,6 +58,5 @@ for alpha in (0.01, 2.0):
                 label=f"alpha = {alpha:g}, {sol.method}")
 ax.set(xlabel="x [mm]", ylabel="z [mm]", aspect="equal", title="cantilever, tip force along x")
 ax.legend(fontsize=8)
-out.mkdir(parents=True, exist_ok=True)
 fig.savefig(out / "rod_cantilever.png", dpi=90)
 print(f"wrote {out / 'rod_cantilever.png'}")

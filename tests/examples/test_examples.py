@@ -74,19 +74,32 @@ TOLERANCES: dict[str, dict[str, float]] = {
 }
 
 
-def run_example(name: str, out: Path) -> str:
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    proc = subprocess.run([sys.executable, str(EXAMPLES / name), "--out", str(out)],
-                          capture_output=True, text=True, env=env, timeout=600)
+def _run(name: str, *args: str, **env: str) -> subprocess.CompletedProcess[str]:
+    proc = subprocess.run([sys.executable, str(EXAMPLES / name), *args], capture_output=True,
+                          text=True, env={**os.environ, "MPLBACKEND": "Agg", **env},
+                          timeout=600)
     assert proc.returncode == 0, f"{name} failed:\n{proc.stdout}\n{proc.stderr}"
+    return proc
+
+
+def run_example(name: str, out: Path) -> str:
+    proc = _run(name, "--out", str(out))
     assert "Warning" not in proc.stderr, proc.stderr
     pngs = list(out.glob("*.png"))
     assert len(pngs) == 1 and pngs[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     return proc.stdout
 
 
+def test_example_without_out_leaves_no_temporary_folder(tmp_path):
+    # The shared helper (_common.output_dir) writes into a temporary folder and removes it
+    # at exit; TMPDIR points the script's tempfile at an empty folder we can inspect.
+    proc = _run("ctr_kinematics_roundtrip.py", TMPDIR=str(tmp_path))
+    assert "removed at exit" in proc.stdout
+    assert not list(tmp_path.glob("flexteleop-*")), list(tmp_path.iterdir())
+
+
 def test_every_example_is_tested_and_listed():
-    scripts = {p.name for p in EXAMPLES.glob("*.py")}
+    scripts = {p.name for p in EXAMPLES.glob("[!_]*.py")}  # _common.py is shared code
     assert scripts == set(TOLERANCES)
     readme = (EXAMPLES / "README.md").read_text(encoding="utf-8")
     assert all(f"`{s}`" in readme for s in scripts)
