@@ -71,6 +71,30 @@ TOLERANCES: dict[str, dict[str, float]] = {
         "final theta2": 1e-4,  # rad
         "final tip z": 1e-6,  # m
     },
+    "tubes_fig5_robot.py": {
+        # RK4 at the default 2 mm step: 1.1e-9 m on fig5 (docs/tubes.md, convergence)
+        "aligned tip x (piecewise arcs)": 1e-8,  # m
+        "aligned tip y (planar)": 1e-12,  # m, exactly planar: no torsion when aligned
+        "aligned tip z (piecewise arcs)": 1e-8,  # m
+        # IFT partials on a 2x coarser grid, ~(2h)^4 < 1e-6; central differences of
+        # full solves O(h^2) = 1e-10 (docs/tubes.md: the project's bound is 1e-5)
+        "joint Jacobian max |J - J_fd| / max |J|": 1e-5,  # 1
+        # +-dF cancels the O(dF^2) term; O(alpha^2) ~ 2e-5 remains, alpha ~ 4e-3
+        "compliance |C dF| vs loaded deflection": 1e-4,
+        "compliance direction |C dF - deflection|": 1e-4 * 1.5e-4,  # m: 1e-4 of |C dF| ~ 1.5e-4 m
+    },
+    "ctr5_step.py": {
+        # from the 2 % band (0.11 mm) at ~0.32 s the slow axial mode (tau ~ 69 ms) decays
+        # by exp(-9.9) by 1 s: ~5e-9 m predicted, 20x room
+        "final tip x vs master": 1e-7,  # m
+        "final tip y vs master": 1e-7,  # m
+        "final tip z vs master": 1e-7,  # m
+        "solve(final joints) tip vs master": 1e-7,  # m
+        # the recursion assumes J P = I: the DLS damping (lambda = 1e-4 against the
+        # weighted axial singular value ~7.5e-3) shifts 1 - rho by ~2e-4 of itself;
+        # the controller's coarse-grid Jacobian adds ~2e-6
+        "tail time constant": 1e-3,
+    },
 }
 
 
@@ -141,7 +165,24 @@ def _ctr_step(stdout: str) -> None:
     assert err < 1e-6 and 0.0 < settle < 1.5
 
 
+def _tubes(stdout: str) -> None:
+    # every configuration is stable; the margin is 1 at the tip, so min det U <= 1, and it
+    # falls (but stays > 0) as tube 2 turns against the other two
+    assert "stable False" not in stdout
+    sweep = [float(m) for m in re.findall(r"alpha_2 \S+ rad: stable True, margin (\S+)", stdout)]
+    assert len(sweep) == 13 and all(0.0 < m <= 1.0 + 1e-6 for m in sweep)
+    assert sweep[-1] < 0.9 < sweep[0]
+
+
+def _ctr5_step(stdout: str) -> None:
+    assert "status ok" in stdout
+    settle = float(re.search(r"settling time \(2 % band\) (\S+) s", stdout)[1])
+    assert 0.0 < settle < 0.9  # settled before the tail window the time constant is fit on
+
+
 EXTRA_CHECKS = {
+    "tubes_fig5_robot.py": _tubes,
+    "ctr5_step.py": _ctr5_step,
     "one_dof_custom_controller.py": _custom_controller,
     "one_dof_stability_and_transparency.py": _stability,
     "ctr_free_space_step.py": _ctr_step,
