@@ -95,6 +95,16 @@ TOLERANCES: dict[str, dict[str, float]] = {
         # the controller's coarse-grid Jacobian adds ~2e-6
         "tail time constant": 1e-3,
     },
+    "serve_with_bridge.py": {
+        # rest after 3000 server ticks of a loop with spectral radius 0.991 (0.993 with a
+        # two-tick delay: scenarios/teleop_1khz.toml): 0.993^3000 ~ 1e-9 of the step; a
+        # bridge that is late for a tick adds delay, so 1e-5 (0.996^3000 ~ 6e-6)
+        "held master force fm (last reply)": 1e-5,
+        "held master position p (bridge)": 1e-5,
+        "held master position p (server log)": 1e-5,
+        "held slave tip q2 (server log)": 1e-5,
+        "held tissue force fe (server log)": 1e-5,
+    },
 }
 
 
@@ -180,7 +190,17 @@ def _ctr5_step(stdout: str) -> None:
     assert 0.0 < settle < 0.9  # settled before the tail window the time constant is fit on
 
 
+def _serve(stdout: str) -> None:
+    # the server's own summary: no fault, stopped by the bridge's disable, the broken
+    # datagram dropped as non_finite and nothing else; no loss once it listened
+    assert "faults [], final state DISABLED, stop disabled" in stdout
+    assert "dropped other than non_finite 0, non_finite 1;" in stdout
+    lost, bound = map(int, re.search(r"lost (-?\d+) \(.*lost <= (\d+)\)", stdout).groups())
+    assert 0 <= lost <= bound
+
+
 EXTRA_CHECKS = {
+    "serve_with_bridge.py": _serve,
     "tubes_fig5_robot.py": _tubes,
     "ctr5_step.py": _ctr5_step,
     "one_dof_custom_controller.py": _custom_controller,
