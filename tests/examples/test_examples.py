@@ -105,6 +105,14 @@ TOLERANCES: dict[str, dict[str, float]] = {
         "held slave tip q2 (server log)": 1e-5,
         "held tissue force fe (server log)": 1e-5,
     },
+    "campaign_digital_stability.py": {
+        # a simple eigenvalue of two 10x10 formulations of the same tick: rounding only
+        **{f"ke={ke} rate={r} spectral radius": 1e-10
+           for ke, r in (("300", "1000"), ("300", "2000"), ("3000", "2000"))},
+        # printed only where rho^n < 1e-8: the transient left is below 1e-8 of the step
+        **{f"ke=300 rate={r} rest {q}": 1e-7 for r in ("1000", "2000")
+           for q in ("|p - q2|", "|fe|")},
+    },
 }
 
 
@@ -199,7 +207,16 @@ def _serve(stdout: str) -> None:
     assert 0 <= lost <= bound
 
 
+def _campaign(stdout: str) -> None:
+    assert "6 cases, 6 done, 0 failed, 0 skipped" in stdout
+    # simulated stable_bool, rho < 1 and ke below max_stable_stiffness, case by case
+    assert "verdicts agree (simulation, eigenvalues, analytic boundary): True" in stdout
+    sim = re.findall(r"simulated stable (True|False)", stdout)
+    assert sorted(sim) == ["False"] * 3 + ["True"] * 3  # both sides of the boundary
+
+
 EXTRA_CHECKS = {
+    "campaign_digital_stability.py": _campaign,
     "serve_with_bridge.py": _serve,
     "tubes_fig5_robot.py": _tubes,
     "ctr5_step.py": _ctr5_step,
