@@ -23,6 +23,8 @@ radius in the table (no metric of a diverged run); their verdict is checked.
 
 import csv
 import json
+import os
+import shutil
 import subprocess
 import sys
 
@@ -57,10 +59,13 @@ operator = {{ type = "constant", value = {F_N} }}
 
 out = output_dir(__doc__)  # --out DIR (kept), or a temporary folder removed at exit
 (out / "tiny-digital.toml").write_text(CAMPAIGN, encoding="utf-8")
+scratch = out / "dask-scratch"  # the workers' scratch space (else left in the temp dir)
 proc = subprocess.run(
     [sys.executable, "-m", "flexteleop.cli.main", "campaign", str(out / "tiny-digital.toml"),
      "--out", str(out / "campaign"), "--workers", "1", "--json"],
-    capture_output=True, text=True, timeout=600)
+    capture_output=True, text=True, timeout=600,
+    env={**os.environ, "DASK_TEMPORARY_DIRECTORY": str(scratch)})
+shutil.rmtree(scratch, ignore_errors=True)
 if proc.returncode != 0:
     raise SystemExit(f"campaign failed ({proc.returncode}):\n{proc.stderr}")
 summary = json.loads(proc.stdout)

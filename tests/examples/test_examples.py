@@ -132,12 +132,16 @@ def run_example(name: str, out: Path) -> str:
     return proc.stdout
 
 
-def test_example_without_out_leaves_no_temporary_folder(tmp_path):
+@pytest.mark.parametrize("name", ["ctr_kinematics_roundtrip.py", "serve_with_bridge.py",
+                                  "campaign_digital_stability.py"])
+def test_example_without_out_leaves_no_temporary_folder(name, tmp_path):
     # The shared helper (_common.output_dir) writes into a temporary folder and removes it
-    # at exit; TMPDIR points the script's tempfile at an empty folder we can inspect.
-    proc = _run("ctr_kinematics_roundtrip.py", TMPDIR=str(tmp_path))
+    # at exit; TMPDIR points the script's tempfile (and its subprocesses': the server, the
+    # campaign's Dask workers) at an empty folder we can inspect.
+    proc = _run(name, TMPDIR=str(tmp_path))
     assert "removed at exit" in proc.stdout
     assert not list(tmp_path.glob("flexteleop-*")), list(tmp_path.iterdir())
+    assert not list(tmp_path.glob("dask-*")), list(tmp_path.iterdir())
 
 
 def test_every_example_is_tested_and_listed():
