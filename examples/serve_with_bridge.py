@@ -60,18 +60,47 @@ def advance_device(p: float, v: float, f: float) -> tuple[float, float]:
     return p + v_inf * h + (v - v_inf) * m / c * (1.0 - a), v_inf + (v - v_inf) * a
 
 
-def pose(seq: int, p_x: float, v_x: float) -> bytes:
-    """One master datagram (docs/devices.md, "Messages from the master"), SI units."""
-    now = time.monotonic()
-    msg = {"seq": seq,
-           "measured_cp": {"Timestamp": now, "Valid": True,
-                           "Position": {"Translation": [p_x, 0.0, 0.0]}},
-           "measured_cv": {"Timestamp": now, "Valid": True, "Velocity": [v_x, 0.0, 0.0]}}
-    return json.dumps(msg).encode()  # a NaN becomes the JSON token NaN: refused
+class Bridge:
+    """The UDP side of a device bridge: CRTK JSON datagrams out, servo replies in.
 
+    docs/devices.md: one JSON object per datagram, ``seq`` strictly increasing, SI units
+    in the master's base frame (a 1-DOF server reads the x components).
+    """
 
-def state_command(seq: int, command: str) -> bytes:
-    return json.dumps({"seq": seq, "state_command": command}).encode()
+    def __init__(self, server: tuple[str, int]) -> None:
+        self.server = server
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setblocking(False)
+        self.seq = 0  # datagrams sent so far
+        self.last_seq = -1  # the newest server tick seen
+
+    def send(self, msg: dict) -> None:
+        self.sock.sendto(json.dumps({"seq": self.seq, **msg}).encode(), self.server)
+        self.seq += 1  # json.dumps writes a NaN as the token NaN: the server refuses it
+
+    def send_pose(self, p_x: float, v_x: float) -> None:
+        """measured_cp (position, m) and measured_cv (velocity, m/s) in one datagram."""
+        now = time.monotonic()
+        self.send({"measured_cp": {"Timestamp": now, "Valid": True,
+                                   "Position": {"Translation": [p_x, 0.0, 0.0]}},
+                   "measured_cv": {"Timestamp": now, "Valid": True,
+                                   "Velocity": [v_x, 0.0, 0.0]}})
+
+    def send_command(self, command: str) -> None:
+        self.send({"state_command": command})  # enable, disable, pause, resume
+
+    def replies(self) -> list[dict]:
+        """Every waiting reply newer than the last one, oldest first (never blocks)."""
+        new = []
+        while True:
+            try:
+                data, _ = self.sock.recvfrom(4097)
+            except (BlockingIOError, ConnectionRefusedError):  # none left / not bound yet
+                return new
+            rep = json.loads(data)
+            if rep["seq"] > self.last_seq:  # older ones arrived late: drop them
+                self.last_seq = rep["seq"]
+                new.append(rep)
 
 
 port = free_udp_port()
@@ -82,72 +111,48 @@ server = subprocess.Popen(
     [*cli, "serve", SCENARIO, "--listen", f"127.0.0.1:{port}", "--duration-s", "60",
      "--until-disabled", "--watchdog-ms", "250", "--out", str(out / "serve"), "--json"],
     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-sock.setblocking(False)
-addr = ("127.0.0.1", port)
-seq, sent_poses, last_seq = 0, 0, -1
-p, v, k_enabled, broken_sent = 0.0, 0.0, 0, False
-log_bridge = []  # (server seq, p m, fm N) per lock-step
-
-
-def fresh_replies() -> list[dict]:
-    """Every waiting reply newer than the last one, oldest first (a gap = lost replies)."""
-    global last_seq
-    new = []
-    while True:
-        try:
-            data, _ = sock.recvfrom(4097)
-        except (BlockingIOError, ConnectionRefusedError):  # nothing left / not bound yet
-            return new
-        rep = json.loads(data)
-        if rep["seq"] > last_seq:
-            last_seq = rep["seq"]
-            new.append(rep)
-
-
-def send(data: bytes) -> None:
-    global seq
-    sock.sendto(data, addr)
-    seq += 1
-
-
+bridge = Bridge(("127.0.0.1", port))
+p, v, sent_poses, broken_sent = 0.0, 0.0, 0, False
+log_bridge = []  # (server tick, p m, fm N) per lock-step
 try:
     deadline = time.monotonic() + 120.0  # the server imports and binds
-    while not (reps := fresh_replies()):  # 1. poses at 20 Hz until the first reply
+    while not bridge.replies():  # 1. poses at 20 Hz until the first reply
         if server.poll() is not None or time.monotonic() > deadline:
             raise SystemExit(f"server did not answer:\n{server.communicate()[1]}")
-        send(pose(seq, p, v))
+        bridge.send_pose(p, v)
         sent_poses += 1
         time.sleep(0.05)
     poses_before_ready = sent_poses
-    send(state_command(seq, "enable"))
+    bridge.send_command("enable")
     deadline = time.monotonic() + 300.0  # 3 s of server time, even at a crawl
-    while k_enabled < SESSION_TICKS and time.monotonic() < deadline:  # 2. lock-step
-        reps = fresh_replies()
+    while len(log_bridge) < SESSION_TICKS and time.monotonic() < deadline:  # 2. lock-step
+        reps = bridge.replies()
         for rep in reps:
             if rep["operating_state"] == "FAULT":
-                raise SystemExit(f"server FAULT at reply {rep['seq']}")
+                raise SystemExit(f"server FAULT at tick {rep['seq']}")
             if rep["operating_state"] != "ENABLED":
                 continue
             fm = rep["servo_cf"]["Force"][0]  # N, what the device's actuator applies
             p, v = advance_device(p, v, fm + FH_N)
             log_bridge.append((rep["seq"], p, fm))
-            k_enabled += 1
-        if reps:
-            if k_enabled > SESSION_TICKS // 2 and not broken_sent:
-                send(pose(seq, math.nan, v))  # a broken datagram: dropped, counted
-                broken_sent = True
-            send(pose(seq, p, v))
-            sent_poses += 1
-        else:
+        if not reps:
             time.sleep(2e-4)
+            continue
+        if len(log_bridge) > SESSION_TICKS // 2 and not broken_sent:
+            bridge.send_pose(math.nan, v)  # a broken datagram: dropped and counted
+            broken_sent = True
+        bridge.send_pose(p, v)
+        sent_poses += 1
+    if len(log_bridge) < SESSION_TICKS:
+        raise SystemExit(f"only {len(log_bridge)} ENABLED server ticks in 300 s")
     force_held = log_bridge[-1][2]  # the latest reply's force
-    send(state_command(seq, "disable"))  # 3.
+    bridge.send_command("disable")  # 3.
     stdout, stderr = server.communicate(timeout=60)
 finally:
     if server.poll() is None:
         server.kill()
-    sock.close()
+        server.wait(timeout=10)
+    bridge.sock.close()
 if server.returncode != 0:
     raise SystemExit(f"serve failed ({server.returncode}):\n{stderr}")
 summary = json.loads(stdout)
@@ -155,7 +160,7 @@ msgs = summary["messages"]
 print(f"server: {summary['ticks']} ticks at {summary['achieved_rate_hz']:.1f} Hz, "
       f"{summary['deadline_misses']} deadline misses, faults {summary['faults']}, final "
       f"state {summary['state']}, stop {summary['stop']}")
-sent = seq  # every datagram the bridge sent: poses, the broken one, enable, disable
+sent = bridge.seq  # every datagram the bridge sent: poses, the broken one, enable, disable
 print(f"bridge: {sent} datagrams sent ({sent_poses} valid poses, {poses_before_ready} of them "
       f"before the server answered), {len(log_bridge)} ENABLED replies; server: received "
       f"{msgs['received']}, accepted {msgs['accepted']}, dropped {msgs['dropped']}")

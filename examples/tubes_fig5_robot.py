@@ -41,7 +41,8 @@ pieces = []  # (start, end, kappa) of each tube's precurved sections, base frame
 for t, b in zip(robot.tubes, beta, strict=True):
     events.add(b + t.length_m)
     for a0, a1, (ux, uy) in zip(*t.section_table(), strict=True):
-        assert ux == 0.0, "the closed form below assumes precurvature in one plane"
+        if ux != 0.0:
+            raise SystemExit("the closed form below assumes precurvature in one plane")
         pieces.append((b + a0, b + a1, uy))
         events.update((b + a0, b + a1))
 tip_s = beta[0] + robot.tubes[0].length_m

@@ -1,11 +1,13 @@
 """Every script in examples/ runs headless, exits 0, writes its PNG, and its numbers hold.
 
 Each script prints lines ``label: measured M unit | analytic A unit | ... diff`` where
-the analytic value is computed in the script from a formula (eq. (8), FL³/3EI, the
-elastica's elliptic integrals, the arc of eq. (13), ...). The tolerances below are set
+the analytic value is computed in the script from a formula or an independent method
+(eq. (8), FL³/3EI, the elastica's elliptic integrals, the arc of eq. (13), piecewise
+arcs, central differences, a tick map's eigenvalues, ...). The tolerances below are set
 here, per check, from what each comparison can achieve (integration tolerance,
-neglected O(α²) terms, optimiser tolerance), not from the scripts' output; a check
-that disappears from a script's output fails the test too.
+neglected O(α²) terms, optimiser tolerance, the decay left at the end of a run), not
+from the scripts' output; a check that disappears from a script's output fails the test
+too. Without ``--out`` a script must leave nothing in the temporary directory.
 """
 
 import os
