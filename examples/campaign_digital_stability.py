@@ -134,7 +134,7 @@ for i, rate in enumerate(sorted(boundary)):
             ax.plot(ke, spectral_radius(ke, rate), "o" if s else "x", color=f"C{i}", ms=8)
 ax.axhline(1.0, color="k", lw=0.8)
 ax.set(xlabel="environment stiffness ke [N/m]", ylabel="spectral radius rho [1]",
-       title="campaign cases (o stable, x unstable by simulation); : boundary")
+       title="cases: o stable, x unstable (simulated); dotted: boundary")
 ax.legend(fontsize=8)
 fig.savefig(out / "campaign_digital_stability.png", dpi=90)
 print(f"wrote {out / 'campaign_digital_stability.png'}")
