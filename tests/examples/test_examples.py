@@ -1,11 +1,13 @@
 """Every script in examples/ runs headless, exits 0, writes its PNG, and its numbers hold.
 
 Each script prints lines ``label: measured M unit | analytic A unit | ... diff`` where
-the analytic value is computed in the script from a formula (eq. (8), FL³/3EI, the
-elastica's elliptic integrals, the arc of eq. (13), ...). The tolerances below are set
+the analytic value is computed in the script from a formula or an independent method
+(eq. (8), FL³/3EI, the elastica's elliptic integrals, the arc of eq. (13), piecewise
+arcs, central differences, a tick map's eigenvalues, ...). The tolerances below are set
 here, per check, from what each comparison can achieve (integration tolerance,
-neglected O(α²) terms, optimiser tolerance), not from the scripts' output; a check
-that disappears from a script's output fails the test too.
+neglected O(α²) terms, optimiser tolerance, the decay left at the end of a run), not
+from the scripts' output; a check that disappears from a script's output fails the test
+too. Without ``--out`` a script must leave nothing in the temporary directory.
 """
 
 import os
@@ -71,22 +73,81 @@ TOLERANCES: dict[str, dict[str, float]] = {
         "final theta2": 1e-4,  # rad
         "final tip z": 1e-6,  # m
     },
+    "tubes_fig5_robot.py": {
+        # RK4 at the default 2 mm step: 1.1e-9 m on fig5 (docs/tubes.md, convergence)
+        "aligned tip x (piecewise arcs)": 1e-8,  # m
+        "aligned tip y (planar)": 1e-12,  # m, exactly planar: no torsion when aligned
+        "aligned tip z (piecewise arcs)": 1e-8,  # m
+        # IFT partials on a 2x coarser grid, ~(2h)^4 < 1e-6; central differences of
+        # full solves O(h^2) = 1e-10 (docs/tubes.md: the project's bound is 1e-5)
+        "joint Jacobian max |J - J_fd| / max |J|": 1e-5,  # 1
+        # +-dF cancels the O(dF^2) term; O(alpha^2) ~ 2e-5 remains, alpha ~ 4e-3
+        "compliance |C dF| vs loaded deflection": 1e-4,
+        "compliance direction |C dF - deflection|": 1e-4 * 1.5e-4,  # m: 1e-4 of |C dF| ~ 1.5e-4 m
+    },
+    "ctr5_step.py": {
+        # from the 2 % band (0.11 mm) at ~0.32 s the slow axial mode (tau ~ 69 ms) decays
+        # by exp(-9.9) by 1 s: ~5e-9 m predicted, 20x room
+        "final tip x vs master": 1e-7,  # m
+        "final tip y vs master": 1e-7,  # m
+        "final tip z vs master": 1e-7,  # m
+        "solve(final joints) tip vs master": 1e-7,  # m
+        # the recursion assumes J P = I: the DLS damping (lambda = 1e-4 against the
+        # weighted axial singular value ~7.5e-3) shifts 1 - rho by ~2e-4 of itself;
+        # the controller's coarse-grid Jacobian adds ~2e-6
+        "tail time constant": 1e-3,
+    },
+    "serve_with_bridge.py": {
+        # rest after 3000 server ticks of a loop with spectral radius 0.991 (0.993 with a
+        # two-tick delay: scenarios/teleop_1khz.toml): 0.993^3000 ~ 1e-9 of the step; a
+        # bridge that is late for a tick adds delay, so 1e-5 (0.996^3000 ~ 6e-6)
+        "held master force fm (last reply)": 1e-5,
+        "held master position p (bridge)": 1e-5,
+        "held master position p (server log)": 1e-5,
+        "held slave tip q2 (server log)": 1e-5,
+        "held tissue force fe (server log)": 1e-5,
+    },
+    "campaign_digital_stability.py": {
+        # a simple eigenvalue of two 10x10 formulations of the same tick: rounding only
+        **{f"ke={ke} rate={r} spectral radius": 1e-10
+           for ke, r in (("300", "1000"), ("300", "2000"), ("3000", "2000"))},
+        # printed only where rho^n < 1e-8: the transient left is below 1e-8 of the step
+        **{f"ke=300 rate={r} rest {q}": 1e-7 for r in ("1000", "2000")
+           for q in ("|p - q2|", "|fe|")},
+    },
 }
 
 
-def run_example(name: str, out: Path) -> str:
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    proc = subprocess.run([sys.executable, str(EXAMPLES / name), "--out", str(out)],
-                          capture_output=True, text=True, env=env, timeout=600)
+def _run(name: str, *args: str, **env: str) -> subprocess.CompletedProcess[str]:
+    proc = subprocess.run([sys.executable, str(EXAMPLES / name), *args], capture_output=True,
+                          text=True, env={**os.environ, "MPLBACKEND": "Agg", **env},
+                          timeout=600)
     assert proc.returncode == 0, f"{name} failed:\n{proc.stdout}\n{proc.stderr}"
+    return proc
+
+
+def run_example(name: str, out: Path) -> str:
+    proc = _run(name, "--out", str(out))
     assert "Warning" not in proc.stderr, proc.stderr
     pngs = list(out.glob("*.png"))
     assert len(pngs) == 1 and pngs[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     return proc.stdout
 
 
+@pytest.mark.parametrize("name", ["ctr_kinematics_roundtrip.py", "serve_with_bridge.py",
+                                  "campaign_digital_stability.py"])
+def test_example_without_out_leaves_no_temporary_folder(name, tmp_path):
+    # The shared helper (_common.output_dir) writes into a temporary folder and removes it
+    # at exit; TMPDIR points the script's tempfile (and its subprocesses': the server, the
+    # campaign's Dask workers) at an empty folder we can inspect.
+    proc = _run(name, TMPDIR=str(tmp_path))
+    assert "removed at exit" in proc.stdout
+    assert not list(tmp_path.glob("flexteleop-*")), list(tmp_path.iterdir())
+    assert not list(tmp_path.glob("dask-*")), list(tmp_path.iterdir())
+
+
 def test_every_example_is_tested_and_listed():
-    scripts = {p.name for p in EXAMPLES.glob("*.py")}
+    scripts = {p.name for p in EXAMPLES.glob("[!_]*.py")}  # _common.py is shared code
     assert scripts == set(TOLERANCES)
     readme = (EXAMPLES / "README.md").read_text(encoding="utf-8")
     assert all(f"`{s}`" in readme for s in scripts)
@@ -128,7 +189,43 @@ def _ctr_step(stdout: str) -> None:
     assert err < 1e-6 and 0.0 < settle < 1.5
 
 
+def _tubes(stdout: str) -> None:
+    # every configuration is stable; the margin is 1 at the tip, so min det U <= 1, and it
+    # falls (but stays > 0) as tube 2 turns against the other two
+    assert "stable False" not in stdout
+    sweep = [float(m) for m in re.findall(r"alpha_2 \S+ rad: stable True, margin (\S+)", stdout)]
+    assert len(sweep) == 13 and all(0.0 < m <= 1.0 + 1e-6 for m in sweep)
+    assert sweep[-1] < 0.9 < sweep[0]
+
+
+def _ctr5_step(stdout: str) -> None:
+    assert "status ok" in stdout
+    settle = float(re.search(r"settling time \(2 % band\) (\S+) s", stdout)[1])
+    assert 0.0 < settle < 0.9  # settled before the tail window the time constant is fit on
+
+
+def _serve(stdout: str) -> None:
+    # the server's own summary: no fault, stopped by the bridge's disable, the broken
+    # datagram dropped as non_finite and nothing else; no loss once it listened
+    assert "faults [], final state DISABLED, stop disabled" in stdout
+    assert "dropped other than non_finite 0, non_finite 1;" in stdout
+    lost, bound = map(int, re.search(r"lost (-?\d+) \(.*lost <= (\d+)\)", stdout).groups())
+    assert 0 <= lost <= bound
+
+
+def _campaign(stdout: str) -> None:
+    assert "6 cases, 6 done, 0 failed, 0 skipped" in stdout
+    # simulated stable_bool, rho < 1 and ke below max_stable_stiffness, case by case
+    assert "verdicts agree (simulation, eigenvalues, analytic boundary): True" in stdout
+    sim = re.findall(r"simulated stable (True|False)", stdout)
+    assert sorted(sim) == ["False"] * 3 + ["True"] * 3  # both sides of the boundary
+
+
 EXTRA_CHECKS = {
+    "campaign_digital_stability.py": _campaign,
+    "serve_with_bridge.py": _serve,
+    "tubes_fig5_robot.py": _tubes,
+    "ctr5_step.py": _ctr5_step,
     "one_dof_custom_controller.py": _custom_controller,
     "one_dof_stability_and_transparency.py": _stability,
     "ctr_free_space_step.py": _ctr_step,
