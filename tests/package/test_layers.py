@@ -42,3 +42,75 @@ def test_lower_layers_import_no_system(layer) -> None:
     bad = {(f, m) for f, m in _imports(SRC / layer)
            if any(m == f"flexteleop.{s}" or m.startswith(f"flexteleop.{s}.") for s in SYSTEMS)}
     assert not bad
+
+
+#: The shared rooms of docs/architecture.md: they serve, run and list every system
+#: through flexteleop.core.system, and never name one.
+SHARED_ROOMS = ("runtime", "cli", "scenarios", "core", "files")
+#: System packages: the three above and the spatial layer they are folding into.
+SYSTEM_PACKAGES = (*SYSTEMS, "spatial")
+#: Modules of the shared rooms that may still import one system, and why (each is a
+#: known debt, not a pattern to follow).
+ALLOWED = {
+    # the 1-DOF system's own analysis commands, to move beside the system they analyse
+    "cli/analyze.py": "onedof",
+    "cli/stiffness.py": "onedof",
+}
+
+
+def _kinds() -> set[str]:
+    from flexteleop.core.system import SYSTEMS as REGISTRY
+
+    return {*REGISTRY.names(), "1dof", "ctr", "ctr5"}
+
+
+@pytest.mark.parametrize("room", SHARED_ROOMS)
+def test_shared_rooms_import_no_system(room) -> None:
+    bad = set()
+    for f, m in _imports(SRC / room):
+        for s in SYSTEM_PACKAGES:
+            if (m == f"flexteleop.{s}" or m.startswith(f"flexteleop.{s}.")) and (
+                    ALLOWED.get(f) != s):
+                bad.add((f, m))
+    assert not bad
+
+
+def _kind_comparisons(folder: Path) -> list[tuple[str, int]]:
+    """Where a file under ``folder`` compares with a system's kind string: ``kind ==
+    "ctr"``, ``sc.kind in ("1dof", ...)``, ``match kind: case "ctr5"``."""
+    kinds = _kinds()
+    bad = []
+    for path in folder.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            consts: list[ast.AST] = []
+            if isinstance(node, ast.Compare):
+                consts = [node.left, *node.comparators]
+                consts += [e for c in node.comparators
+                           if isinstance(c, ast.Tuple | ast.List | ast.Set) for e in c.elts]
+            elif isinstance(node, ast.MatchValue):
+                consts = [node.value]
+            bad += [(str(path.relative_to(folder)), c.lineno) for c in consts
+                    if isinstance(c, ast.Constant) and c.value in kinds]
+    return bad
+
+
+@pytest.mark.parametrize("room", SHARED_ROOMS)
+def test_shared_rooms_compare_no_kind_string(room) -> None:
+    # dispatch goes through the System contract instead
+    assert not _kind_comparisons(SRC / room)
+
+
+def test_the_kind_check_can_fail(tmp_path) -> None:
+    (tmp_path / "a.py").write_text('def f(sc):\n    return sc.kind == "ctr5"\n')
+    (tmp_path / "b.py").write_text('def g(k):\n    return k in ("1dof", "x")\n')
+    (tmp_path / "c.py").write_text('def h(k):\n    match k:\n        case "ctr":\n'
+                                   '            return 1\n')
+    (tmp_path / "ok.py").write_text('def ok(a):\n    return a.dtype.kind == "f"\n')
+    assert sorted(f for f, _ in _kind_comparisons(tmp_path)) == ["a.py", "b.py", "c.py"]
+
+
+def test_every_registered_system_lives_in_a_system_package() -> None:
+    from flexteleop.core.system import SYSTEMS as REGISTRY
+
+    homes = {type(REGISTRY[name]).__module__.split(".")[1] for name in REGISTRY}
+    assert homes <= set(SYSTEM_PACKAGES)

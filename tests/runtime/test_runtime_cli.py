@@ -56,10 +56,19 @@ def test_runtime_bench_is_registered_with_a_short_default(monkeypatch):
         rb._duration()
 
 
-def test_bad_rate_is_an_error(capsys):
-    for rate in ("0", "-5", "nan"):
-        err = _fails(["serve", "fig11", "--listen", "127.0.0.1:0", "--rate-hz", rate], capsys)
-        assert err.startswith("error: rate_hz")
+@pytest.mark.parametrize("scenario", ["fig11", "ctr5", "teleop_1khz"])
+def test_bad_rate_is_an_error_naming_the_option_before_the_port_is_bound(capsys, scenario):
+    # 1e7 Hz is a 0.1 us period: no served loop can keep it
+    for rate in ("0", "-5", "nan", "inf", "1e7"):
+        err = _fails(["serve", scenario, "--listen", "127.0.0.1:0", "--rate-hz", rate], capsys)
+        assert err.startswith("error: --rate-hz"), err
+        assert "listening on" not in err
+
+
+def test_device_sim_refuses_a_bad_rate_naming_the_option(capsys):
+    for rate in ("0", "nan", "1e7"):
+        err = _fails(["device", "sim", "ctr5", "--rate-hz", rate], capsys)
+        assert err.startswith("error: --rate-hz"), err
 
 
 def test_device_sim_binds_an_interface_that_can_reach_a_remote_server(monkeypatch):

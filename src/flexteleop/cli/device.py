@@ -53,8 +53,14 @@ def sim(scenario: str, connect: str, allow_remote: bool, duration_s: float | Non
         host, port = parse_address(connect, allow_remote=allow_remote, name="connect")
     for w in caught:
         click.echo(f"warning: {w.message}", err=True)
+    from flexteleop._validation import check_positive
+    from flexteleop.core.system import check_served_rate, system_of
+
+    check_served_rate(rate_hz, "--rate-hz")
     sc = load_scenario(scenario)
+    system_of(sc)  # a kind no System serves fails here, before any socket
     duration = sc.duration_s if duration_s is None else duration_s
+    check_positive("--duration-s", duration)
     stop = threading.Event()
     old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:

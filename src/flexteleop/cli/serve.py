@@ -63,12 +63,17 @@ def serve(scenario: str, listen: str, allow_remote: bool, duration_s: float | No
     config = SafetyConfig(watchdog_s=watchdog_ms * 1e-3, max_master_force_N=max_force_n,
                           overrun_streak=overrun_streak)
     from flexteleop._validation import check_positive
+    from flexteleop.core.system import check_served_rate
+    from flexteleop.runtime.server import check_served
 
+    # everything is checked before the port is bound: the option, the scenario (and its
+    # robot), the System that serves it and the rate it is served at
     if rate_hz is not None:
-        check_positive("rate_hz", rate_hz)
+        check_served_rate(rate_hz, "--rate-hz")
     sc = load_scenario(scenario)
+    check_served(sc, rate_hz)
     duration = sc.duration_s if duration_s is None else duration_s
-    check_positive("duration_s", duration)
+    check_positive("--duration-s", duration)
     stop = threading.Event()
     # handlers first: a signal at any time from now on is a safe stop with a full log
     old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}

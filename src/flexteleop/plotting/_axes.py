@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["label_axes"]
+__all__ = ["figure_png", "label_axes"]
 
 
 def label_axes(ax: Any, xlabel: str, ylabel: str, title: str, *,
@@ -32,3 +32,13 @@ def label_axes(ax: Any, xlabel: str, ylabel: str, title: str, *,
         ax.set_title(title, fontsize=title_fontsize)
     ax.legend(fontsize=legend_fontsize)
     ax.grid(True, alpha=0.3, **grid_kw)
+
+
+def figure_png(fig: Any, dpi: int = 120) -> bytes:
+    """``fig`` as PNG bytes (nothing written; ``flexteleop run`` commits its files as one
+    group)."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()

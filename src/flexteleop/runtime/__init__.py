@@ -3,9 +3,10 @@
 * :func:`run_loop`, the one loop every system runs through (:mod:`.loop`);
 * :class:`SimulatedClock` and :class:`WallClock` (:mod:`.clock`), and
   :class:`ClockStamped`, which stamps a part's readings with the clock's time;
-* the 1-DOF teleoperator's loop roles (:mod:`.onedof`), the runtime safety layer
-  (:mod:`.safety`), the teleoperation server (:mod:`.server`) and master devices over
-  UDP in the CRTK conventions (:mod:`.devices`). Documentation: ``docs/devices.md``.
+* the runtime safety layer (:mod:`.safety`), the teleoperation server
+  (:mod:`.server`, which serves any registered System, :mod:`flexteleop.core.system`)
+  and master devices over UDP in the CRTK conventions (:mod:`.devices`).
+  Documentation: ``docs/devices.md``.
 """
 
 from flexteleop.runtime.clock import ClockStamped, SimulatedClock, WallClock

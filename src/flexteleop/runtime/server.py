@@ -1,6 +1,9 @@
 """The teleoperation server: a scenario's controller and slave against a network master.
 
-:func:`serve` runs the one loop (:func:`~flexteleop.runtime.run_loop`) with
+It serves any system through the :class:`~flexteleop.core.system.System` contract
+(:func:`check_served`, :func:`build_system`): the system gives its plant, sensor,
+controller and safety binding for the clock, and the server never knows which system it
+serves. :func:`serve` runs the one loop (:func:`~flexteleop.runtime.run_loop`) with
 
 * the master role played by :class:`NetworkMaster`: each tick it drains the UDP socket
   (never blocking), checks every datagram (:mod:`~flexteleop.runtime.devices.crtk`),
@@ -16,7 +19,6 @@
 Before the clock starts, the controller is reset and stepped once at rest (a warm-up:
 its one-time costs would otherwise land on the first ENABLED tick).
 
-The 1-DOF teleoperator uses the x components of the master pose and force.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import signal
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field, fields, is_dataclass, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -35,6 +37,14 @@ import numpy as np
 
 from flexteleop.core.interfaces import Array, Clock, MasterReading
 from flexteleop.core.reprs import short_repr
+from flexteleop.core.system import (
+    LoopParts,
+    SafetyBinding,
+    System,
+    all_finite,
+    check_served_rate,
+    system_of,
+)
 from flexteleop.errors import ParameterError
 from flexteleop.runtime.clock import SimulatedClock, WallClock
 from flexteleop.runtime.devices.crtk import (
@@ -48,15 +58,14 @@ from flexteleop.runtime.loop import LoopResult, run_loop
 from flexteleop.runtime.safety import OperatingState, OverrunMonitor, SafetyConfig, Supervisor
 
 __all__ = [
-    "CtrBinding",
     "NetworkMaster",
-    "OneDofBinding",
     "ServerLog",
     "ServerRun",
     "SupervisedController",
     "SystemBinding",
     "Transport",
     "build_system",
+    "check_served",
     "serve",
     "summary",
 ]
@@ -150,188 +159,8 @@ class NetworkMaster:
         self._k += 1
 
 
-class SystemBinding(Protocol):
-    """What the safety layer needs to know about one teleoperated system."""
-
-    def observe(self, reading: Any) -> None:
-        """See every tick's reading (for backward-difference velocities)."""
-
-    def hold_reference(self, reading: Any) -> Any:
-        """The position to hold from now on."""
-
-    def hold_command(self, reading: Any, reference: Any) -> Any:
-        """Zero master force; the slave holds ``reference``."""
-
-    def limit(self, command: Any) -> tuple[Any, bool, bool]:
-        """``(command, force saturated, velocity saturated)``."""
-
-    def columns(self) -> dict[str, int]:
-        """Extra log columns (name -> index) filled by :meth:`log_row`."""
-
-    def log_row(self, row: Array, reading: Any, command: Any, plant: Any) -> None:
-        """Fill this system's columns of one log row."""
-
-
-def _all_finite(x: Any) -> bool:
-    """Every number in ``x`` (a float, an array or a dataclass of them) is finite."""
-    if type(x) is float:
-        return math.isfinite(x)
-    if is_dataclass(x) and not isinstance(x, type):
-        return all(_all_finite(getattr(x, f.name)) for f in fields(x))
-    return bool(np.all(np.isfinite(np.asarray(x, dtype=np.float64))))
-
-
-def _clip_norm(f: Array, limit: float) -> tuple[Array, bool]:
-    n = float(np.linalg.norm(f))
-    if n > limit:
-        return f * (limit / n), True
-    return f, False
-
-
-class OneDofBinding:
-    """1-DOF safety: hold ``q1`` by a PD (``kc3``, ``kc4``) with the measured link force.
-
-    ``fs = kl (q1 − q2) − kc3 (q1 − q1_hold) − kc4 q̇1``: the first term balances the
-    link force on the actuator (eq. (1), from the measured positions), so the actuator
-    comes to rest exactly at ``q1_hold`` whatever the environment does to the tip.
-
-    Parameters
-    ----------
-    params : TeleoperatorParams
-        ``kc3`` (N/m) and ``kc4`` (N·s/m) of the hold PD.
-    period_s : float
-        s.
-    config : SafetyConfig
-    """
-
-    def __init__(self, params: Any, period_s: float, config: SafetyConfig) -> None:
-        from flexteleop.runtime.onedof import OneDofCommand
-
-        self._cmd = OneDofCommand
-        self.kc3 = float(params.gains.kc3)
-        self.kc4 = float(params.gains.kc4)
-        self.h = float(period_s)
-        self.config = config
-        self._q1_prev: float | None = None
-        self._dq1 = 0.0
-        self.kl = float(params.slave.kl)
-
-    def observe(self, reading: Any) -> None:
-        """Backward-difference actuator speed."""
-        if self._q1_prev is not None:
-            self._dq1 = (reading.q1 - self._q1_prev) / self.h
-        self._q1_prev = reading.q1
-
-    def hold_reference(self, reading: Any) -> float:
-        """``q1`` now, m."""
-        return float(reading.q1)
-
-    def hold_command(self, reading: Any, reference: float) -> Any:
-        """``fs = kl (q1 − q2) − kc3 (q1 − q1_hold) − kc4 q̇1``, ``fm = 0``."""
-        fs = (self.kl * (reading.q1 - reading.q2) - self.kc3 * (reading.q1 - reference)
-              - self.kc4 * self._dq1)
-        fs = max(-self.config.max_slave_force_N, min(self.config.max_slave_force_N, fs))
-        return self._cmd(reading.t, 0.0, fs)
-
-    def limit(self, command: Any) -> tuple[Any, bool, bool]:
-        """Saturate ``|fm|``, ``|fs|``; cut ``fs`` that speeds the actuator past its limit."""
-        c = self.config
-        fm = max(-c.max_master_force_N, min(c.max_master_force_N, command.fm))
-        fs = max(-c.max_slave_force_N, min(c.max_slave_force_N, command.fs))
-        sat_f = fm != command.fm or fs != command.fs
-        sat_v = abs(self._dq1) > c.max_slave_speed_m_s and fs * self._dq1 > 0.0
-        if sat_v:
-            fs = 0.0
-        if sat_f or sat_v:
-            command = self._cmd(command.t, fm, fs)
-        return command, sat_f, sat_v
-
-    def columns(self) -> dict[str, int]:
-        """``q1_m, q2_m, fs_N, fe_N``."""
-        return {"q1_m": 0, "q2_m": 1, "fs_N": 2, "fe_N": 3}
-
-    def log_row(self, row: Array, reading: Any, command: Any, plant: Any) -> None:
-        """Measured ``q1, q2``, the slave force and the true tissue force."""
-        row[0], row[1], row[2] = reading.q1, reading.q2, command.fs
-        fe = getattr(plant, "tip_force", None)
-        row[3] = fe() if fe is not None else 0.0
-
-    @staticmethod
-    def tip(reading: Any) -> Array:
-        """Measured tip as a 3-vector (x = q2), m."""
-        return np.array([reading.q2, 0.0, 0.0])
-
-
-class CtrBinding:
-    """CTR safety: hold the joints by the drive PD (``Kc3``, ``Kc4``); force/speed limits.
-
-    Parameters
-    ----------
-    gains : CtrGains
-        ``kc3``, ``kc4`` of the hold PD.
-    period_s : float
-        s.
-    config : SafetyConfig
-    """
-
-    def __init__(self, gains: Any, period_s: float, config: SafetyConfig) -> None:
-        self.k = np.diag(np.asarray(gains.kc3, dtype=np.float64))
-        self.d = np.diag(np.asarray(gains.kc4, dtype=np.float64))
-        self.h = float(period_s)
-        self.config = config
-        self.v = np.asarray(config.max_joint_speed, dtype=np.float64)
-        self._prev_target: Array | None = None
-
-    def observe(self, reading: Any) -> None:
-        """Nothing to track."""
-
-    def hold_reference(self, reading: Any) -> Array:
-        """The measured joints now, rad, rad, m."""
-        return np.array(reading.joints, dtype=np.float64)
-
-    def hold_command(self, reading: Any, reference: Array) -> Any:
-        """Joint PD to ``reference`` at rest, zero master force."""
-        from flexteleop.spatial.interfaces import CtrCommand, JointCommand
-
-        self._prev_target = reference.copy()
-        return CtrCommand(reading.t, np.zeros(3), JointCommand(reference, np.zeros(3),
-                                                               self.k, self.d),
-                          np.array(reading.tip, dtype=np.float64))
-
-    def limit(self, command: Any) -> tuple[Any, bool, bool]:
-        """Saturate ``|fs|`` and the joint-target speed ``|θ̇d| <= max_joint_speed``."""
-        fm, sat_f = _clip_norm(np.asarray(command.master_force, dtype=np.float64),
-                               self.config.max_master_force_N)
-        j = command.joints
-        target, rate = j.theta_d, j.theta_dot_d
-        sat_v = False
-        if self._prev_target is not None:
-            step = np.clip(target - self._prev_target, -self.v * self.h, self.v * self.h)
-            new_target = self._prev_target + step
-            new_rate = np.clip(rate, -self.v, self.v)
-            sat_v = bool(np.any(new_target != target) or np.any(new_rate != rate))
-            target, rate = new_target, new_rate
-        self._prev_target = np.array(target, dtype=np.float64)
-        if sat_f or sat_v:
-            command = replace(command, master_force=fm,
-                              joints=replace(j, theta_d=target, theta_dot_d=rate))
-        return command, sat_f, sat_v
-
-    def columns(self) -> dict[str, int]:
-        """Joints and the true tissue force."""
-        names = ["theta1_rad", "theta2_rad", "l_m", "fe_x_N", "fe_y_N", "fe_z_N"]
-        return {n: i for i, n in enumerate(names)}
-
-    def log_row(self, row: Array, reading: Any, command: Any, plant: Any) -> None:
-        """Measured joints and the plant's tip force (zeros if it has none)."""
-        row[0:3] = reading.joints
-        fe = getattr(plant, "tip_force", None)
-        row[3:6] = fe() if fe is not None else 0.0
-
-    @staticmethod
-    def tip(reading: Any) -> Array:
-        """Measured tip, m."""
-        return np.asarray(reading.tip, dtype=np.float64)
+#: The safety binding of a system (moved to :mod:`flexteleop.core.system`).
+SystemBinding = SafetyBinding
 
 
 class SupervisedController:
@@ -376,7 +205,7 @@ class SupervisedController:
                 fx, fy, fz = (float(v) for v in cmd.master_force)
                 if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)):
                     raise FloatingPointError("non-finite master force")
-                if not _all_finite(cmd.slave_command):
+                if not all_finite(cmd.slave_command):
                     raise FloatingPointError("non-finite slave command")
             except Exception as exc:  # any controller failure is a FAULT, never a crash
                 sup.fault(self.clock.now(), "controller", f"{type(exc).__name__}: {exc}")
@@ -581,30 +410,51 @@ def summary(loop: LoopResult, rate_hz: float, master: NetworkMaster, supervisor:
     }
 
 
-@dataclass
-class _System:
-    plant: Any
-    sensor: Any
-    controller: Any
-    binding: Any
-    rate_hz: float
-    initial_position: Array
-
-
-def build_system(scenario: Any, clock_factory: Callable[[float], Clock], *,
-                 rate_hz: float | None = None,
-                 config: SafetyConfig | None = None) -> tuple[_System, Clock]:
-    """The served parts of a scenario (1-DOF ``Scenario`` or ``CtrScenario``).
+def check_served(scenario: Any, rate_hz: float | None = None, *,
+                 system: System | None = None) -> tuple[System, float]:
+    """The System that serves ``scenario`` and the rate it is served at, Hz, both checked
+    (the CLI calls this before it binds a port).
 
     Parameters
     ----------
-    scenario : Scenario or CtrScenario
-        From :func:`flexteleop.onedof.load_scenario`.
+    scenario : object
+        A scenario of any registered kind (:func:`flexteleop.scenarios.load_scenario`),
+        or a user's object whose ``kind`` is ``package.module:Name`` of its System.
+    rate_hz : float, optional
+        Override of the scenario's rate, Hz.
+    system : System, optional
+        Serve with this System instead of the one the scenario's kind names.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``rate_hz``: no rate, or one that is not finite, not positive, or above
+        :data:`~flexteleop.core.system.MAX_SERVED_RATE_HZ`.
+    UnknownNameError
+        The scenario's kind names no System.
+    """
+    if rate_hz is not None:
+        check_served_rate(rate_hz)
+    sys_ = system if system is not None else system_of(scenario)
+    return sys_, check_served_rate(sys_.served_rate(scenario, rate_hz))
+
+
+def build_system(scenario: Any, clock_factory: Callable[[float], Clock], *,
+                 rate_hz: float | None = None, config: SafetyConfig | None = None,
+                 system: System | None = None) -> tuple[LoopParts, Clock]:
+    """The served parts of a scenario, through its System (:func:`check_served`).
+
+    Parameters
+    ----------
+    scenario : object
+        A scenario of any registered kind.
     clock_factory : callable
         ``period_s -> Clock``.
     rate_hz : float, optional
         Override of the scenario's rate, Hz (needed for a continuous-time 1-DOF scenario).
     config : SafetyConfig, optional
+    system : System, optional
+        Instead of the one the scenario's kind names.
 
     Raises
     ------
@@ -612,33 +462,9 @@ def build_system(scenario: Any, clock_factory: Callable[[float], Clock], *,
         No rate, or a bad one.
     """
     config = config if config is not None else SafetyConfig()
-    if rate_hz is not None and not (math.isfinite(float(rate_hz)) and float(rate_hz) > 0):
-        raise ParameterError("rate_hz", f"must be > 0, got {rate_hz}")
-    if getattr(scenario, "kind", None) == "ctr":
-        sc = scenario if rate_hz is None else replace(scenario, rate_hz=float(rate_hz))
-        setup = sc.build()
-        clock = clock_factory(1.0 / sc.rate_hz)
-        tip0 = np.asarray(setup.slave.backbone().positions[-1], dtype=np.float64)
-        return _System(setup.slave, setup.sensor, setup.controller,
-                       CtrBinding(sc.gains, 1.0 / sc.rate_hz, config), float(sc.rate_hz),
-                       tip0), clock
-    from flexteleop.onedof.spec import LoopSpec
-    from flexteleop.runtime.onedof import OneDofController, OneDofSensor, OneDofSlave
-
-    rate = rate_hz if rate_hz is not None else scenario.rate_hz
-    if rate is None:
-        raise ParameterError("rate_hz", f"scenario {scenario.name!r} is continuous-time; "
-                             "give a rate (--rate-hz)")
-    rate = float(rate)
-    # the scenario's controller, digital at the served rate (its delay in whole periods)
-    spec = LoopSpec.from_options(scenario.params, controller=scenario.controller,
-                                 rate_hz=rate, delay_s=scenario.delay_s,
-                                 environment=scenario.environment)
+    sys_, rate = check_served(scenario, rate_hz, system=system)
     clock = clock_factory(1.0 / rate)
-    ctrl = spec.make_controller()
-    return _System(OneDofSlave(scenario.params, scenario.environment), OneDofSensor(clock),
-                   OneDofController(ctrl), OneDofBinding(scenario.params, 1.0 / rate, config),
-                   rate, np.zeros(3)), clock
+    return sys_.loop_parts(scenario, clock, config), clock
 
 
 @contextmanager
@@ -667,13 +493,15 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
           realtime_priority: int | None = None, handle_signals: bool = True,
           should_stop: Callable[[], bool] | None = None,
           until_disabled: bool = False, stop_event: threading.Event | None = None,
-          on_tick: Callable[[int], None] | None = None) -> ServerRun:
+          on_tick: Callable[[int], None] | None = None,
+          system: System | None = None) -> ServerRun:
     """Serve a scenario's controller and slave to a network master for ``duration_s``.
 
     Parameters
     ----------
-    scenario : Scenario or CtrScenario
-        The teleoperator (its master and operator are the device's business).
+    scenario : object
+        The teleoperator, of any kind a :class:`~flexteleop.core.system.System` serves
+        (its master and operator are the device's business).
     transport : Transport
         The socket (``UdpEndpoint``), or any object with ``poll`` and ``send``.
     duration_s : float
@@ -696,6 +524,8 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
         End the run when the master disables after having enabled.
     on_tick : callable, optional
         ``on_tick(k)`` after every tick.
+    system : System, optional
+        Serve with this System instead of the one the scenario's ``kind`` names.
 
     Returns
     -------
@@ -715,16 +545,17 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
             return WallClock(period, cpu=cpu, realtime_priority=realtime_priority)
         return SimulatedClock(period)
 
-    system, clk = build_system(scenario, factory, rate_hz=rate_hz, config=config)
-    _warm_up(system)
+    parts, clk = build_system(scenario, factory, rate_hz=rate_hz, config=config,
+                               system=system)
+    _warm_up(parts)
     sup = Supervisor(config)
-    master = NetworkMaster(transport, sup, clk, system.initial_position)
-    ctrl = SupervisedController(system.controller, system.binding, sup, clk)
-    plant = _GuardedPlant(system.plant, sup, clk)
-    sensor = _GuardedSensor(system.sensor, sup, clk)
-    n = int(round(duration * system.rate_hz)) + 1
-    log = ServerLog(n, system.binding, master, ctrl, sup, clk)
-    monitor = OverrunMonitor(sup, 1.0 / system.rate_hz)
+    master = NetworkMaster(transport, sup, clk, parts.initial_position)
+    ctrl = SupervisedController(parts.controller, parts.binding, sup, clk)
+    plant = _GuardedPlant(parts.plant, sup, clk)
+    sensor = _GuardedSensor(parts.sensor, sup, clk)
+    n = int(round(duration * parts.rate_hz)) + 1
+    log = ServerLog(n, parts.binding, master, ctrl, sup, clk)
+    monitor = OverrunMonitor(sup, 1.0 / parts.rate_hz)
     stop_flag = stop_event if stop_event is not None else threading.Event()
     reason = ["duration"]
     tick_counter = [0]
@@ -759,11 +590,12 @@ def serve(scenario: Any, transport: Transport, *, duration_s: float,
         sup.command(t_end, "disable", True)
     master.send(np.zeros(3))
     cols = log.columns(loop)
-    summ = summary(loop, system.rate_hz, master, sup, ctrl)
+    summ = {"scenario": str(getattr(scenario, "name", "")), "stop": reason[0],
+            **summary(loop, parts.rate_hz, master, sup, ctrl)}
     return ServerRun(loop, cols, summ, list(sup.events), reason[0])
 
 
-def _warm_up(system: _System) -> None:
+def _warm_up(system: LoopParts) -> None:
     """One controller reset and step at rest before the clock starts.
 
     The first step of a controller pays one-time costs (the CTR controller builds and

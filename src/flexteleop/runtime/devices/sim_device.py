@@ -1,14 +1,12 @@
 """The simulated haptic device: a master that speaks the CRTK/UDP protocol.
 
 It runs in its own process (``flexteleop device sim``) and plays the master of a
-scenario:
-
-* 1-DOF: the master mass-damper of eq. (2) on the x axis (``m``, ``c`` of the
-  scenario), pushed by the scenario's operator force ``fh(t)`` and by the force the
-  server sends (:class:`~flexteleop.runtime.onedof.OneDofMaster`);
-* CTR: the scenario's master (:mod:`flexteleop.spatial.master`): an ideal position source
-  following its trajectory (step or waypoints; the force is felt, not obeyed), or the
-  3-axis mass-damper pushed by the operator (``type = "dynamic"``).
+scenario, as the scenario's System gives it
+(:meth:`~flexteleop.core.system.System.device_master`): for the 1-DOF teleoperator the
+master mass-damper of eq. (2) on the x axis pushed by the operator force ``fh(t)`` and
+by the force the server sends; for the tube robots the scenario's master (an ideal
+position source following its trajectory, whose force is felt, not obeyed, or the
+3-axis mass-damper pushed by the operator).
 
 Free-running (the default, as a real device): each device tick (its own wall clock,
 default 1 kHz) reads the server's latest ``servo_cf`` (by ``seq``), sends
@@ -41,6 +39,7 @@ import numpy as np
 from flexteleop._validation import check_nonnegative, check_positive
 from flexteleop.core.interfaces import Array
 from flexteleop.core.reprs import short_repr
+from flexteleop.core.system import System, check_served_rate, system_of
 from flexteleop.runtime.clock import WallClock
 from flexteleop.runtime.devices.crtk import (
     BadMessage,
@@ -66,23 +65,21 @@ class _TickTime:
         return self.k * self.period_s
 
 
-def device_master(scenario: Any, time_source: Any) -> Any:
-    """The master model of a scenario (module docstring), ``read()``/``advance()``.
+def device_master(scenario: Any, time_source: Any, system: System | None = None) -> Any:
+    """The master model of a scenario, ``read()``/``advance()``, from its System
+    (:meth:`~flexteleop.core.system.System.device_master`).
 
     Parameters
     ----------
-    scenario : Scenario or CtrScenario
+    scenario : object
+        A scenario of any kind a System serves.
     time_source : object with ``now()``
         The device's time, s.
+    system : System, optional
+        Instead of the one the scenario's ``kind`` names.
     """
-    if getattr(scenario, "kind", None) == "ctr":
-        from flexteleop.ctr.plant import CtrSlave
-
-        slave = CtrSlave(scenario.pair, np.asarray(scenario.joints), n_nodes=scenario.n_nodes)
-        return scenario.master.build(np.asarray(slave.backbone().positions[-1]))
-    from flexteleop.runtime.onedof import OneDofMaster
-
-    return OneDofMaster(scenario.params, scenario.operator, time_source)
+    sys_ = system if system is not None else system_of(scenario)
+    return sys_.device_master(scenario, time_source)
 
 
 @short_repr
@@ -108,8 +105,8 @@ class SimDevice:
 
     Parameters
     ----------
-    scenario : Scenario or CtrScenario
-        Whose master (and operator) to play.
+    scenario : object
+        Whose master (and operator) to play (any kind a System serves).
     transport : object with ``poll``/``send``
         A :class:`~flexteleop.runtime.devices.udp.UdpEndpoint` bound to an ephemeral port.
     server : tuple
@@ -127,13 +124,15 @@ class SimDevice:
         the server's rate.
     max_wall_s : float or None
         Lock-step: give up after this much wall time, s (default ``10 duration + 30``).
+    system : System, optional
+        Instead of the one the scenario's ``kind`` names.
     """
 
     def __init__(self, scenario: Any, transport: Any, server: tuple[str, int], *,
                  rate_hz: float = 1000.0, duration_s: float = 1.0, enable: bool = True,
                  silent_after_s: float | None = None, sync: bool = False,
-                 max_wall_s: float | None = None) -> None:
-        self.rate_hz = check_positive("rate_hz", rate_hz)
+                 max_wall_s: float | None = None, system: System | None = None) -> None:
+        self.rate_hz = check_served_rate(rate_hz)
         self.duration_s = check_positive("duration_s", duration_s)
         self.silent_after_s = (None if silent_after_s is None
                                else check_nonnegative("silent_after_s", silent_after_s))
@@ -141,7 +140,7 @@ class SimDevice:
         self.server = server
         self.enable = bool(enable)
         self.time = _TickTime(1.0 / self.rate_hz)
-        self.master = device_master(scenario, self.time)
+        self.master = device_master(scenario, self.time, system)
         self.sync = bool(sync)
         self.max_wall_s = (10.0 * self.duration_s + 30.0 if max_wall_s is None
                            else check_positive("max_wall_s", max_wall_s))
