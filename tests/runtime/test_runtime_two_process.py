@@ -125,6 +125,27 @@ def test_two_processes_teleoperate_the_ctr(tmp_path):
     assert len(on) > 1000 and err < 0.02 * step
 
 
+def test_two_processes_teleoperate_ctr5(tmp_path):
+    # the 5-DOF robot: its master steps by (3, -2, 4) mm from the initial tip at t = 0
+    # and holds until the circle starts at 0.7 s; the device plays 0.6 s of it
+    sc = load_scenario("ctr5")
+    summary, device, log, _ = _serve_with_device("ctr5", tmp_path, 0.6)
+    assert summary["stop"] == "disabled" and summary["faults"] == []
+    assert summary["scenario"] == "ctr5" and device["bad_replies"] == 0
+    on = np.nonzero(log["state_1"] == 1)[0]
+    p = np.c_[log["p_x_m"], log["p_y_m"], log["p_z_m"]]
+    q = np.c_[log["q_x_m"], log["q_y_m"], log["q_z_m"]]
+    step = float(np.linalg.norm(p[on[0]] - q[on[0]]))
+    assert step == pytest.approx(np.linalg.norm(sc.master["step"]), rel=1e-6)
+    # the robot's own joints are logged, with their units
+    assert {"alpha_1_rad", "alpha_3_rad", "beta_1_m", "beta_2_3_m", "fe_z_N"} <= set(log)
+    # as in simulation: within 2 % of the step after 0.4 s of ticks
+    sim = sc.with_duration(0.4).run()
+    assert sim.tip_error_m[-1] < 0.02 * step
+    err = np.linalg.norm(p[on[-1]] - q[on[-1]])
+    assert len(on) > 400 and err < 0.02 * step, (len(on), err, step)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_stops_safely_with_a_complete_log(tmp_path, sig):
     out = tmp_path / "out"

@@ -260,7 +260,11 @@ def system_of(scenario: Any) -> System:
         return SYSTEMS[kind]
     obj = import_object(kind, kind="system")
     if isinstance(obj, type):
-        obj = obj()
+        try:
+            obj = obj()
+        except Exception as exc:  # the user's class: anything it raises is named
+            raise UnknownNameError("system", kind, [], f"{kind}() failed: "
+                                   f"{type(exc).__name__}: {exc}") from exc
     if not isinstance(obj, System):
         raise UnknownNameError("system", kind, ["an object implementing "
                                                 "flexteleop.core.system.System"])
