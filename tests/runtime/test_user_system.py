@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from tests.runtime.test_runtime_safety import ScriptedMaster
 
 from flexteleop.core.system import SYSTEMS, System, system_of
 from flexteleop.errors import UnknownNameError
@@ -21,7 +22,6 @@ from flexteleop.runtime import SimulatedClock
 from flexteleop.runtime.devices.sim_device import device_master
 from flexteleop.runtime.safety import OperatingState
 from flexteleop.runtime.server import serve
-from tests.runtime.test_runtime_safety import ScriptedMaster
 
 H = 1e-3
 TAU_S = 0.02
