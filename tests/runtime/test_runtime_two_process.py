@@ -158,7 +158,12 @@ def test_signal_stops_safely_with_a_complete_log(tmp_path, sig):
         if server.poll() is None:
             server.kill()
             server.communicate(timeout=10)
-    assert server.returncode == 0, stderr
+    # the shell's status for the signal, one line saying what was kept, no traceback
+    assert server.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[sig], stderr
+    err = stderr.decode().strip().splitlines()
+    what = "interrupted (SIGINT)" if sig == signal.SIGINT else "terminated (SIGTERM)"
+    assert err[-1].startswith(f"error: {what}; kept the complete log of ")
+    assert str(out) in err[-1] and "Traceback" not in stderr.decode()
     summary = json.loads(stdout)
     assert summary["stop"] == "signal" and summary["state"] == "DISABLED"
     assert 1 <= summary["ticks"] < 60_000
@@ -167,5 +172,50 @@ def test_signal_stops_safely_with_a_complete_log(tmp_path, sig):
     assert log["t_s"].size == summary["ticks"] == len(rows) - 1
     np.testing.assert_allclose(np.diff(log["t_s"]), 1e-3, rtol=1e-9)  # no tick missing
     assert "stop" in (out / "teleop_1khz_events.csv").read_text()
-    assert json.loads((out / "teleop_1khz_summary.json").read_text())["ticks"] == \
-        summary["ticks"]
+    saved = json.loads((out / "teleop_1khz_summary.json").read_text())
+    assert saved["ticks"] == summary["ticks"]
+    # the summary file has what stdout has, and the provenance of the run
+    assert saved["scenario"] == "teleop_1khz" and saved["stop"] == "signal"
+    assert {k: v for k, v in saved.items() if k != "provenance"} == summary
+    prov = saved["provenance"]
+    assert prov["command"] == "flexteleop serve" and prov["parameters"]["duration_s"] == 60.0
+    assert sorted(prov["files"]) == sorted(p.name for p in out.iterdir())
+    assert "teleop_1khz" in prov["scenario"]["toml"]
+    assert json.loads(str(log["provenance"])) == prov
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_device_sim_exits_130_or_143_with_its_log_and_provenance(tmp_path, sig):
+    # a silent "server": a socket that only waits for the device's first pose, so the
+    # signal arrives while the device runs
+    import socket
+
+    csv = tmp_path / "dev.csv"
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(60.0)
+    port = sock.getsockname()[1]
+    dev = subprocess.Popen(
+        _cli("device", "sim", "teleop_1khz", "--connect", f"127.0.0.1:{port}",
+             "--duration-s", "60", "--out", str(csv), "--json"),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
+    try:
+        sock.recvfrom(4097)  # the device is in its loop
+        dev.send_signal(sig)
+        stdout, stderr = dev.communicate(timeout=TIMEOUT_S)
+    finally:
+        sock.close()
+        if dev.poll() is None:
+            dev.kill()
+            dev.communicate(timeout=10)
+    assert dev.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[sig], stderr
+    err = stderr.decode().strip().splitlines()
+    assert err[-1].startswith("error: ") and "kept the device log of " in err[-1]
+    assert "Traceback" not in stderr.decode()
+    info = json.loads(stdout)
+    rows = csv.read_text().splitlines()
+    assert rows[0].split(",")[:2] == ["t_s", "p_x_m"] and len(rows) - 1 == info["ticks"]
+    side = json.loads(csv.with_suffix(".json").read_text())
+    assert side["ticks"] == info["ticks"] and side["scenario"] == "teleop_1khz"
+    assert side["provenance"]["command"] == "flexteleop device sim"
+    assert side["provenance"]["files"] == ["dev.csv", "dev.json"]

@@ -3,11 +3,14 @@ folders and provenance."""
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
+import signal
+import threading
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 import click
 import numpy as np
@@ -139,3 +142,30 @@ def png_bytes(fig: Any, prov: Mapping[str, Any] | None = None, dpi: int = 130) -
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata=meta)
     return buf.getvalue()
+
+
+@contextlib.contextmanager
+def signals_stop(event: threading.Event) -> Iterator[list[int]]:
+    """For the duration, SIGINT and SIGTERM set ``event`` (a safe stop at the end of the
+    current tick, so the log stays complete) instead of unwinding; yields the list of the
+    signals caught, for :func:`exit_after_signal`."""
+    caught: list[int] = []
+
+    def handler(signum: int, frame: object) -> None:
+        caught.append(signum)
+        event.set()
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield caught
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def exit_after_signal(signum: int, kept: str) -> NoReturn:
+    """One line saying what a signal-stopped command kept, and the shell's status for the
+    signal: 130 after SIGINT, 143 after SIGTERM (README, docs/outputs.md)."""
+    what = "interrupted (SIGINT)" if signum == signal.SIGINT else "terminated (SIGTERM)"
+    click.echo(f"error: {what}; kept {kept}", err=True)
+    raise click.exceptions.Exit(128 + int(signum))

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import signal
 import threading
 
 import click
 
-from flexteleop.cli._common import emit_json
+from flexteleop.cli._common import cli_provenance, emit_json, exit_after_signal, signals_stop
 
 
 @click.group("device")
@@ -30,7 +29,7 @@ def device() -> None:
 @click.option("--sync", is_flag=True,
               help="Lock-step: advance one period per server reply (for loaded machines).")
 @click.option("--out", "out_csv", type=click.Path(dir_okay=False), default=None,
-              help="Write the device log (CSV) here.")
+              help="Write the device log here (CSV, and a JSON sidecar of the same stem).")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
 def sim(scenario: str, connect: str, allow_remote: bool, duration_s: float | None,
         rate_hz: float, no_enable: bool, silent_after_s: float | None, sync: bool,
@@ -41,6 +40,7 @@ def sim(scenario: str, connect: str, allow_remote: bool, duration_s: float | Non
     from flexteleop.runtime.devices.sim_device import SimDevice
     from flexteleop.runtime.devices.udp import NonLoopbackWarning, UdpEndpoint, parse_address
     from flexteleop.scenarios import load_scenario
+    from flexteleop.scenarios._reader import recording_scenario_reads
 
     if out_csv is not None:  # before the run: its folder must be writable
         from pathlib import Path
@@ -57,30 +57,30 @@ def sim(scenario: str, connect: str, allow_remote: bool, duration_s: float | Non
     from flexteleop.core.system import check_served_rate, system_of
 
     check_served_rate(rate_hz, "--rate-hz")
-    sc = load_scenario(scenario)
+    with recording_scenario_reads() as reads:
+        sc = load_scenario(scenario)
     system_of(sc)  # a kind no System serves fails here, before any socket
     duration = sc.duration_s if duration_s is None else duration_s
     check_positive("--duration-s", duration)
     stop = threading.Event()
-    old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with signals_stop(stop) as signals:
         with UdpEndpoint(_local_host(host), 0) as ep:
             dev = SimDevice(sc, ep, (host, port), rate_hz=rate_hz, duration_s=duration,
                             enable=not no_enable, silent_after_s=silent_after_s, sync=sync)
             run = dev.run(should_stop=stop.is_set)
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
+    info = {"scenario": sc.name, **run.summary()}
+    kept = "the summary on stdout (no --out, no log written)"
     if out_csv is not None:
-        run.save_csv(out_csv)
-    info = {"scenario": sc.name, "ticks": int(run.log["t_s"].size), "sent": run.sent,
-            "replies": run.replies, "bad_replies": run.bad_replies,
-            "final_state": run.final_state}
+        path = run.save_csv(out_csv, cli_provenance(scenario=reads[0] if reads else None),
+                            {"scenario": sc.name})
+        kept = f"the device log of {info['ticks']} ticks in {path} and its JSON sidecar"
     if as_json:
         emit_json(info)
     else:
         click.echo(f"{sc.name}: {info['ticks']} ticks, sent {run.sent}, "
                    f"{run.replies} replies, server state {run.final_state}")
+    if signals:
+        exit_after_signal(signals[0], kept)
 
 
 def _local_host(server_host: str) -> str:

@@ -1,20 +1,21 @@
 """``flexteleop serve SCENARIO``: run a scenario's controller and slave against a network master.
 
-The master connects over UDP (CRTK messages, ``docs/devices.md``). The log is written
-completely even when the run is stopped with Ctrl-C or SIGTERM (the loop stops at the
-end of a tick, then the files are written atomically).
+The master connects over UDP (CRTK messages, ``docs/devices.md``). The scenario, the
+System that serves it and the rate are checked before the port is bound. The log is
+written completely even when the run is stopped with Ctrl-C or SIGTERM (the loop stops
+at the end of a tick, then the files are written atomically); the command then says what
+it kept in one line and exits 130 (SIGINT) or 143 (SIGTERM).
 """
 
 from __future__ import annotations
 
-import signal
 import sys
 import threading
 import warnings
 
 import click
 
-from flexteleop.cli._common import emit_json
+from flexteleop.cli._common import cli_provenance, emit_json, exit_after_signal, signals_stop
 from flexteleop.cli._options import json_option, rate_option
 
 
@@ -50,6 +51,7 @@ def serve(scenario: str, listen: str, allow_remote: bool, duration_s: float | No
     from flexteleop.runtime.safety import SafetyConfig
     from flexteleop.runtime.server import serve as run_server
     from flexteleop.scenarios import load_scenario
+    from flexteleop.scenarios._reader import recording_scenario_reads
 
     if out_dir is not None:
         from flexteleop.files import check_output_dir
@@ -70,14 +72,14 @@ def serve(scenario: str, listen: str, allow_remote: bool, duration_s: float | No
     # robot), the System that serves it and the rate it is served at
     if rate_hz is not None:
         check_served_rate(rate_hz, "--rate-hz")
-    sc = load_scenario(scenario)
+    with recording_scenario_reads() as reads:
+        sc = load_scenario(scenario)
     check_served(sc, rate_hz)
     duration = sc.duration_s if duration_s is None else duration_s
     check_positive("--duration-s", duration)
     stop = threading.Event()
     # handlers first: a signal at any time from now on is a safe stop with a full log
-    old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with signals_stop(stop) as signals:
         with UdpEndpoint(host, port) as ep:
             h, p = ep.address
             click.echo(f"listening on {h}:{p}", err=True)
@@ -86,16 +88,17 @@ def serve(scenario: str, listen: str, allow_remote: bool, duration_s: float | No
                              cpu=cpu, realtime_priority=rt_priority,
                              until_disabled=until_disabled, handle_signals=False,
                              stop_event=stop)
-    finally:
-        for sig, handler in old.items():
-            signal.signal(sig, handler)
+    kept = "the summary on stdout (no --out, no log written)"
     if out_dir is not None:
-        for path in run.save(out_dir, sc.name):
+        prov = cli_provenance(scenario=reads[0] if reads else None)
+        paths = run.save(out_dir, sc.name, prov)
+        kept = f"the complete log of {run.loop.ticks} ticks in {out_dir} ({len(paths)} files)"
+        for path in paths:
             if not as_json:
                 click.echo(f"wrote {path}", err=True)
     s = run.summary
     if as_json:
-        emit_json({**s, "scenario": sc.name, "stop": run.stop_reason})
+        emit_json(s)
     else:
         click.echo(
             f"{sc.name}: {s['ticks']} ticks at {s['rate_hz']:g} Hz (achieved "
@@ -104,3 +107,5 @@ def serve(scenario: str, listen: str, allow_remote: bool, duration_s: float | No
             f"{s['messages']['received']} messages, "
             f"{sum(s['messages']['dropped'].values())} dropped; "
             f"{len(s['faults'])} faults; final state {s['state']} ({run.stop_reason})")
+    if signals:
+        exit_after_signal(signals[0], kept)

@@ -27,7 +27,7 @@ import math
 import os
 import signal
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -351,26 +351,35 @@ class ServerRun:
     events: list[Any] = field(default_factory=list)
     stop_reason: str = "duration"
 
-    def save(self, out_dir: str | os.PathLike[str], name: str = "serve") -> list[Path]:
+    def save(self, out_dir: str | os.PathLike[str], name: str = "serve",
+             provenance: Mapping[str, Any] | None = None) -> list[Path]:
         """Write ``<name>_log.csv``, ``<name>_log.npz``, ``<name>_events.csv`` and
         ``<name>_summary.json`` into ``out_dir`` as one group (:class:`~flexteleop.files.FileSet`:
-        all four appear, or none; the summary last)."""
+        all four appear, or none; the summary last).
+
+        ``provenance`` (:func:`flexteleop.files.provenance`, its ``files`` set to the four
+        names) goes into the summary (key ``provenance``) and the NPZ (docs/outputs.md).
+        """
         import csv
         import io
 
         from flexteleop.files import FileSet, csv_text, dumps_json, npz_bytes
 
         out = Path(out_dir)
+        names = [f"{name}_log.csv", f"{name}_log.npz", f"{name}_events.csv",
+                 f"{name}_summary.json"]
+        prov = None if provenance is None else {**provenance, "files": names}
+        summ = self.summary if prov is None else {**self.summary, "provenance": prov}
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n", quoting=csv.QUOTE_MINIMAL)
         w.writerow(("t_s", "kind", "detail"))
         for e in self.events:
             w.writerow((f"{e.t_s:.9g}", e.kind, e.detail))
         files = FileSet()
-        files.add_text(out / f"{name}_log.csv", csv_text(self.log))
-        files.add_bytes(out / f"{name}_log.npz", npz_bytes(self.log))
-        files.add_text(out / f"{name}_events.csv", buf.getvalue())
-        files.add_text(out / f"{name}_summary.json", dumps_json(self.summary))
+        files.add_text(out / names[0], csv_text(self.log))
+        files.add_bytes(out / names[1], npz_bytes(self.log, prov))
+        files.add_text(out / names[2], buf.getvalue())
+        files.add_text(out / names[3], dumps_json(summ))
         return files.commit()
 
 

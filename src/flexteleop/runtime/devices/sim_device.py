@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -93,11 +93,30 @@ class DeviceRun:
     bad_replies: int
     final_state: str
 
-    def save_csv(self, path: str | os.PathLike[str]) -> Path:
-        """Write the log atomically."""
-        from flexteleop.files import write_csv
+    def summary(self) -> dict[str, Any]:
+        """Ticks, datagrams sent, replies (and bad ones), the last state seen."""
+        return {"ticks": int(self.log["t_s"].size), "sent": int(self.sent),
+                "replies": int(self.replies), "bad_replies": int(self.bad_replies),
+                "final_state": self.final_state}
 
-        return write_csv(path, self.log)
+    def save_csv(self, path: str | os.PathLike[str],
+                 provenance: Mapping[str, Any] | None = None,
+                 extra: Mapping[str, Any] | None = None) -> Path:
+        """Write the log as ``path`` (CSV) and its JSON sidecar (same stem, ``.json``:
+        :meth:`summary`, ``extra`` and the ``provenance`` block) as one group, the JSON
+        last (:class:`~flexteleop.files.FileSet`; docs/outputs.md); returns the CSV's path."""
+        from flexteleop.files import FileSet, csv_text, dumps_json
+
+        csv_path = Path(path)
+        json_path = csv_path.with_suffix(".json")
+        side: dict[str, Any] = {**(extra or {}), **self.summary()}
+        if provenance is not None:
+            side["provenance"] = {**provenance, "files": [csv_path.name, json_path.name]}
+        files = FileSet()
+        files.add_text(csv_path, csv_text(self.log))
+        files.add_text(json_path, dumps_json(side))
+        files.commit()
+        return csv_path
 
 
 class SimDevice:
