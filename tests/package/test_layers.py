@@ -109,6 +109,43 @@ def test_the_kind_check_can_fail(tmp_path) -> None:
     assert sorted(f for f, _ in _kind_comparisons(tmp_path)) == ["a.py", "b.py", "c.py"]
 
 
+_BUILTIN_TYPES = {"dict", "list", "str", "int", "float", "bool", "tuple", "Mapping"}
+
+
+def _is_builtin_type_test(call: ast.Call) -> bool:
+    """``isinstance(sc, dict)``: a check of a TOML table, not of a scenario's type."""
+    return (getattr(call.func, "id", None) == "isinstance" and len(call.args) == 2
+            and isinstance(call.args[1], ast.Name) and call.args[1].id in _BUILTIN_TYPES)
+
+
+def _scenario_type_tests(folder: Path) -> list[tuple[str, int]]:
+    """``hasattr(sc, ...)`` / ``isinstance(scenario, ...)`` on a scenario: a dispatch on
+    what kind of scenario it is, which the System contract answers instead."""
+    bad = []
+    for path in folder.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                    and node.func.id in ("hasattr", "isinstance") and node.args
+                    and isinstance(node.args[0], ast.Name)
+                    and node.args[0].id in ("sc", "scenario")
+                    and not _is_builtin_type_test(node)):
+                bad.append((str(path.relative_to(folder)), node.lineno))
+    return bad
+
+
+@pytest.mark.parametrize("room", SHARED_ROOMS)
+def test_shared_rooms_test_no_scenario_type(room) -> None:
+    assert not _scenario_type_tests(SRC / room)
+
+
+def test_the_scenario_type_check_can_fail(tmp_path) -> None:
+    (tmp_path / "a.py").write_text('def f(sc):\n    return hasattr(sc, "compute_outputs")\n')
+    (tmp_path / "b.py").write_text("def g(scenario, S):\n    return isinstance(scenario, S)\n")
+    (tmp_path / "ok.py").write_text("def h(x, sc, S):\n    return isinstance(x, S) or "
+                                    "isinstance(sc, dict)\n")
+    assert sorted(f for f, _ in _scenario_type_tests(tmp_path)) == ["a.py", "b.py"]
+
+
 def test_every_registered_system_lives_in_a_system_package() -> None:
     from flexteleop.core.system import SYSTEMS as REGISTRY
 
