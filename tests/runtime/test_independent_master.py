@@ -33,7 +33,12 @@ STATES = {"DISABLED", "ENABLED", "PAUSED", "FAULT"}
 
 
 def _initial_tip(name):
-    """Where the slave's tip starts, m (the system's own answer, through its contract)."""
+    """Where the slave's tip starts, m (the system's own answer, through its contract).
+
+    One tick of its parts runs here too, so that numba's cache holds the kernels before
+    the server loads them (a cold compile would otherwise eat the bounded waits).
+    """
+    from flexteleop.core.interfaces import MasterReading
     from flexteleop.core.system import system_of
     from flexteleop.runtime.clock import SimulatedClock
     from flexteleop.runtime.safety import SafetyConfig
@@ -41,7 +46,12 @@ def _initial_tip(name):
 
     sc = load_scenario(name)
     parts = system_of(sc).loop_parts(sc, SimulatedClock(1.0 / RATE_HZ), SafetyConfig())
-    return np.asarray(parts.initial_position, dtype=float)
+    tip = np.asarray(parts.initial_position, dtype=float)
+    reading = parts.sensor.read(parts.plant)
+    master = MasterReading(0.0, tip.copy())
+    parts.controller.reset(reading, master)
+    parts.plant.advance(parts.controller.step(reading, master).slave_command, 1.0 / RATE_HZ)
+    return tip
 
 
 def _start_server(name, out):

@@ -129,6 +129,9 @@ def test_two_processes_teleoperate_ctr5(tmp_path):
     # the 5-DOF robot: its master steps by (3, -2, 4) mm from the initial tip at t = 0
     # and holds until the circle starts at 0.7 s; the device plays 0.6 s of it
     sc = load_scenario("ctr5")
+    # simulated first: it also compiles the kernels (numba's cache) before the two
+    # processes load them, so neither spends its bounded wait compiling
+    sim = sc.with_duration(0.4).run()
     summary, device, log, _ = _serve_with_device("ctr5", tmp_path, 0.6)
     assert summary["stop"] == "disabled" and summary["faults"] == []
     assert summary["scenario"] == "ctr5" and device["bad_replies"] == 0
@@ -140,7 +143,6 @@ def test_two_processes_teleoperate_ctr5(tmp_path):
     # the robot's own joints are logged, with their units
     assert {"alpha_1_rad", "alpha_3_rad", "beta_1_m", "beta_2_3_m", "fe_z_N"} <= set(log)
     # as in simulation: within 2 % of the step after 0.4 s of ticks
-    sim = sc.with_duration(0.4).run()
     assert sim.tip_error_m[-1] < 0.02 * step
     err = np.linalg.norm(p[on[-1]] - q[on[-1]])
     assert len(on) > 400 and err < 0.02 * step, (len(on), err, step)
