@@ -2,10 +2,10 @@
 
 import numpy as np
 
+from flexteleop.onedof.tick import OneDofMaster
 from flexteleop.runtime import SimulatedClock
 from flexteleop.runtime.devices.crtk import decode_master_message, encode_servo_reply
 from flexteleop.runtime.devices.sim_device import SimDevice
-from flexteleop.runtime.onedof import OneDofMaster
 from flexteleop.scenarios import load_scenario
 
 

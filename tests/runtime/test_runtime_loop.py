@@ -29,9 +29,9 @@ from flexteleop.onedof import (
     simulate_1dof,
 )
 from flexteleop.onedof.spec import LoopSpec
+from flexteleop.onedof.tick import simulate_1dof_loop
 from flexteleop.runtime import SimulatedClock, WallClock, run_loop
 from flexteleop.runtime import clock as clock_module
-from flexteleop.runtime.onedof import simulate_1dof_loop
 from flexteleop.scenarios import load_scenario
 from flexteleop.spatial.interfaces import Slave
 
@@ -291,3 +291,13 @@ def test_wall_clock_rejects_a_non_finite_spin():
     for bad in (-1e-4, math.nan, math.inf):
         with pytest.raises(ParameterError, match="spin_s"):
             WallClock(1e-3, spin_s=bad)
+
+
+def test_the_old_import_path_of_the_1dof_loop_parts_still_works():
+    # runtime/onedof.py moved to onedof/tick.py; the old path re-exports it for a release
+    import flexteleop.onedof.tick as new
+    import flexteleop.runtime.onedof as old
+
+    for name in new.__all__:
+        assert getattr(old, name) is getattr(new, name)
+    assert set(new.__all__) <= set(dir(old))
