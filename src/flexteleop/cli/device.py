@@ -56,12 +56,12 @@ def sim(scenario: str, connect: str, allow_remote: bool, duration_s: float | Non
     from flexteleop._validation import check_positive
     from flexteleop.core.system import check_served_rate, system_of
 
-    check_served_rate(rate_hz, "--rate-hz")
+    check_served_rate(rate_hz)
     with recording_scenario_reads() as reads:
         sc = load_scenario(scenario)
     system_of(sc)  # a kind no System serves fails here, before any socket
     duration = sc.duration_s if duration_s is None else duration_s
-    check_positive("--duration-s", duration)
+    check_positive("duration_s", duration)
     stop = threading.Event()
     with signals_stop(stop) as signals:
         with UdpEndpoint(_local_host(host), 0) as ep:

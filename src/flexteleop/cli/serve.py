@@ -71,12 +71,12 @@ def serve(scenario: str, listen: str, allow_remote: bool, duration_s: float | No
     # everything is checked before the port is bound: the option, the scenario (and its
     # robot), the System that serves it and the rate it is served at
     if rate_hz is not None:
-        check_served_rate(rate_hz, "--rate-hz")
+        check_served_rate(rate_hz)
     with recording_scenario_reads() as reads:
         sc = load_scenario(scenario)
     check_served(sc, rate_hz)
     duration = sc.duration_s if duration_s is None else duration_s
-    check_positive("--duration-s", duration)
+    check_positive("duration_s", duration)
     stop = threading.Event()
     # handlers first: a signal at any time from now on is a safe stop with a full log
     with signals_stop(stop) as signals:
