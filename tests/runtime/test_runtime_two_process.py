@@ -125,6 +125,29 @@ def test_two_processes_teleoperate_the_ctr(tmp_path):
     assert len(on) > 1000 and err < 0.02 * step
 
 
+def test_two_processes_teleoperate_ctr5(tmp_path):
+    # the 5-DOF robot: its master steps by (3, -2, 4) mm from the initial tip at t = 0
+    # and holds until the circle starts at 0.7 s; the device plays 0.6 s of it
+    sc = load_scenario("ctr5")
+    # simulated first: it also compiles the kernels (numba's cache) before the two
+    # processes load them, so neither spends its bounded wait compiling
+    sim = sc.with_duration(0.4).run()
+    summary, device, log, _ = _serve_with_device("ctr5", tmp_path, 0.6)
+    assert summary["stop"] == "disabled" and summary["faults"] == []
+    assert summary["scenario"] == "ctr5" and device["bad_replies"] == 0
+    on = np.nonzero(log["state_1"] == 1)[0]
+    p = np.c_[log["p_x_m"], log["p_y_m"], log["p_z_m"]]
+    q = np.c_[log["q_x_m"], log["q_y_m"], log["q_z_m"]]
+    step = float(np.linalg.norm(p[on[0]] - q[on[0]]))
+    assert step == pytest.approx(np.linalg.norm(sc.master["step"]), rel=1e-6)
+    # the robot's own joints are logged, with their units
+    assert {"alpha_1_rad", "alpha_3_rad", "beta_1_m", "beta_2_3_m", "fe_z_N"} <= set(log)
+    # as in simulation: within 2 % of the step after 0.4 s of ticks
+    assert sim.tip_error_m[-1] < 0.02 * step
+    err = np.linalg.norm(p[on[-1]] - q[on[-1]])
+    assert len(on) > 400 and err < 0.02 * step, (len(on), err, step)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_stops_safely_with_a_complete_log(tmp_path, sig):
     out = tmp_path / "out"
@@ -137,7 +160,12 @@ def test_signal_stops_safely_with_a_complete_log(tmp_path, sig):
         if server.poll() is None:
             server.kill()
             server.communicate(timeout=10)
-    assert server.returncode == 0, stderr
+    # the shell's status for the signal, one line saying what was kept, no traceback
+    assert server.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[sig], stderr
+    err = stderr.decode().strip().splitlines()
+    what = "interrupted (SIGINT)" if sig == signal.SIGINT else "terminated (SIGTERM)"
+    assert err[-1].startswith(f"error: {what}; kept the complete log of ")
+    assert str(out) in err[-1] and "Traceback" not in stderr.decode()
     summary = json.loads(stdout)
     assert summary["stop"] == "signal" and summary["state"] == "DISABLED"
     assert 1 <= summary["ticks"] < 60_000
@@ -146,5 +174,50 @@ def test_signal_stops_safely_with_a_complete_log(tmp_path, sig):
     assert log["t_s"].size == summary["ticks"] == len(rows) - 1
     np.testing.assert_allclose(np.diff(log["t_s"]), 1e-3, rtol=1e-9)  # no tick missing
     assert "stop" in (out / "teleop_1khz_events.csv").read_text()
-    assert json.loads((out / "teleop_1khz_summary.json").read_text())["ticks"] == \
-        summary["ticks"]
+    saved = json.loads((out / "teleop_1khz_summary.json").read_text())
+    assert saved["ticks"] == summary["ticks"]
+    # the summary file has what stdout has, and the provenance of the run
+    assert saved["scenario"] == "teleop_1khz" and saved["stop"] == "signal"
+    assert {k: v for k, v in saved.items() if k != "provenance"} == summary
+    prov = saved["provenance"]
+    assert prov["command"] == "flexteleop serve" and prov["parameters"]["duration_s"] == 60.0
+    assert sorted(prov["files"]) == sorted(p.name for p in out.iterdir())
+    assert "teleop_1khz" in prov["scenario"]["toml"]
+    assert json.loads(str(log["provenance"])) == prov
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_device_sim_exits_130_or_143_with_its_log_and_provenance(tmp_path, sig):
+    # a silent "server": a socket that only waits for the device's first pose, so the
+    # signal arrives while the device runs
+    import socket
+
+    csv = tmp_path / "dev.csv"
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(60.0)
+    port = sock.getsockname()[1]
+    dev = subprocess.Popen(
+        _cli("device", "sim", "teleop_1khz", "--connect", f"127.0.0.1:{port}",
+             "--duration-s", "60", "--out", str(csv), "--json"),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
+    try:
+        sock.recvfrom(4097)  # the device is in its loop
+        dev.send_signal(sig)
+        stdout, stderr = dev.communicate(timeout=TIMEOUT_S)
+    finally:
+        sock.close()
+        if dev.poll() is None:
+            dev.kill()
+            dev.communicate(timeout=10)
+    assert dev.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[sig], stderr
+    err = stderr.decode().strip().splitlines()
+    assert err[-1].startswith("error: ") and "kept the device log of " in err[-1]
+    assert "Traceback" not in stderr.decode()
+    info = json.loads(stdout)
+    rows = csv.read_text().splitlines()
+    assert rows[0].split(",")[:2] == ["t_s", "p_x_m"] and len(rows) - 1 == info["ticks"]
+    side = json.loads(csv.with_suffix(".json").read_text())
+    assert side["ticks"] == info["ticks"] and side["scenario"] == "teleop_1khz"
+    assert side["provenance"]["command"] == "flexteleop device sim"
+    assert side["provenance"]["files"] == ["dev.csv", "dev.json"]
