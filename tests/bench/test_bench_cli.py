@@ -9,7 +9,7 @@ import time
 import pytest
 from click.testing import CliRunner
 
-from flexteleop.bench.registry import BENCHMARKS, BenchRow, Timing, time_call
+from flexteleop.bench.registry import BENCHMARKS, BenchRow, MeasuredTime, time_call
 from flexteleop.cli.main import cli
 
 
@@ -17,8 +17,8 @@ from flexteleop.cli.main import cli
 def fake_suite():
     def suite(repeats: int) -> list[BenchRow]:
         return [
-            BenchRow("fake-suite", "fast op", Timing(1e-6, f"median of {repeats} calls"),
-                     "slow reference", Timing(4e-6, "median of 2 calls"), target_s=2e-6),
+            BenchRow("fake-suite", "fast op", MeasuredTime(1e-6, f"median of {repeats} calls"),
+                     "slow reference", MeasuredTime(4e-6, "median of 2 calls"), target_s=2e-6),
             BenchRow("fake-suite", "slow op", 5e-3, target_s=1e-3, measured="worst of 9 ticks"),
             BenchRow("fake-suite", "untargeted op", 3e-6, measured="mean of 9 ticks"),
         ]

@@ -3,12 +3,12 @@
 from flexteleop.bench.registry import (
     BENCHMARKS,
     BenchRow,
-    Timing,
+    MeasuredTime,
     bench_description,
     bench_names,
     run_benchmarks,
     time_call,
 )
 
-__all__ = ["BENCHMARKS", "BenchRow", "Timing", "bench_description", "bench_names",
+__all__ = ["BENCHMARKS", "BenchRow", "MeasuredTime", "bench_description", "bench_names",
            "run_benchmarks", "time_call"]

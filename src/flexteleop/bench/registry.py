@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 from flexteleop.core.registry import Registry
 
-__all__ = ["BENCHMARKS", "BenchRow", "Timing", "bench_names", "bench_description",
+__all__ = ["BENCHMARKS", "BenchRow", "MeasuredTime", "bench_names", "bench_description",
            "run_benchmarks", "time_call"]
 
 _BENCH_MODULES: tuple[str, ...] = (
@@ -29,19 +29,19 @@ _BENCH_MODULES: tuple[str, ...] = (
 )
 
 
-class Timing(float):
+class MeasuredTime(float):
     """A time in s (a float) that remembers how it was measured (:func:`time_call`)."""
 
     measured: str
 
-    def __new__(cls, seconds: float, measured: str) -> Timing:
+    def __new__(cls, seconds: float, measured: str) -> MeasuredTime:
         self = super().__new__(cls, seconds)
         self.measured = measured
         return self
 
 
 def _measured(value: float | None) -> str:
-    return value.measured if isinstance(value, Timing) else ""
+    return value.measured if isinstance(value, MeasuredTime) else ""
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,7 @@ class BenchRow:
         The project's goal for ``median_s``, s, if it has one.
     measured : str
         How ``median_s`` was measured, in words ("median of 50 calls"); taken from a
-        :class:`Timing` when not given.
+        :class:`MeasuredTime` when not given.
     reference_measured : str
         The same for ``reference_median_s``.
     """
@@ -85,7 +85,7 @@ class BenchRow:
             object.__setattr__(self, "reference_measured", _measured(self.reference_median_s))
         for name in ("median_s", "reference_median_s", "target_s"):
             v = getattr(self, name)
-            if isinstance(v, Timing):  # plain floats in the row (JSON, pickling)
+            if isinstance(v, MeasuredTime):  # plain floats in the row (JSON, pickling)
                 object.__setattr__(self, name, float(v))
 
     @property
@@ -133,11 +133,11 @@ def run_benchmarks(names: list[str] | None = None, repeats: int = 50) -> list[Be
     return rows
 
 
-def time_call(fn: Callable[[], object], repeats: int, warmup: int = 2) -> Timing:
+def time_call(fn: Callable[[], object], repeats: int, warmup: int = 2) -> MeasuredTime:
     """Median wall time of ``fn()`` over ``repeats`` calls after ``warmup`` calls, s.
 
     For very fast calls, each sample loops enough times to last about 1 ms so that
-    timer resolution does not dominate. The result says so (:attr:`Timing.measured`).
+    timer resolution does not dominate. The result says so (:attr:`MeasuredTime.measured`).
     """
     for _ in range(warmup):
         fn()
@@ -156,4 +156,4 @@ def time_call(fn: Callable[[], object], repeats: int, warmup: int = 2) -> Timing
         how = "one call" if n == 1 else f"median of {n} calls"
     else:  # each sample is the mean of `inner` calls
         how = f"mean of {inner} calls" if n == 1 else f"median of {n} means of {inner} calls"
-    return Timing(statistics.median(samples), how)
+    return MeasuredTime(statistics.median(samples), how)
