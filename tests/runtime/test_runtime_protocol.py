@@ -203,3 +203,37 @@ def test_docs_quote_the_code_s_defaults():
     assert f"({v[0]:g} rad/s, {v[1]:g} rad/s, {v[2]:g} m/s)" in doc
     assert f"({c.overrun_streak} deadline misses in a row" in doc
     assert f"until {WallClock(1e-3)._spin_ns * 1e-6:g} ms before the deadline" in doc
+
+
+def _padded(n_bytes):
+    """The issue's pose message padded with trailing JSON whitespace to ``n_bytes``."""
+    data = ISSUE_CP + b" " * (n_bytes - len(ISSUE_CP))
+    assert len(data) == n_bytes
+    return data
+
+
+def test_exactly_the_documented_maximum_is_accepted_one_byte_more_dropped():
+    # docs/devices.md: "at most **4096 bytes**" - the number as written, not the constant
+    assert decode_master_message(_padded(4096)).position == (0.01, 0.0, 0.05)
+    with pytest.raises(BadMessage) as info:
+        decode_master_message(_padded(4097))
+    assert info.value.kind == "oversized"
+
+
+def test_endpoint_delivers_the_maximum_whole_and_one_byte_more_as_oversized():
+    # a receive buffer of exactly the maximum would cut 4097 bytes to a valid 4096
+    with UdpEndpoint("127.0.0.1", 0) as ep, socket.socket(socket.AF_INET,
+                                                          socket.SOCK_DGRAM) as client:
+        client.sendto(_padded(4096), ep.address)
+        client.sendto(_padded(4097), ep.address)
+        got = []
+        for _ in range(200):  # bounded wait (1 s) for loopback delivery
+            got += ep.poll()
+            if len(got) == 2:
+                break
+            time.sleep(0.005)
+        assert [len(d) for d, _ in got] == [4096, 4097]
+        assert decode_master_message(got[0][0]).seq == 17
+        with pytest.raises(BadMessage) as info:
+            decode_master_message(got[1][0])
+        assert info.value.kind == "oversized"

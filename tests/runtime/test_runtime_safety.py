@@ -131,7 +131,14 @@ def test_fault_is_left_only_by_an_explicit_enable():
                   talking=lambda k: k <= 50 or k >= 190, duration=0.25)
     st = _state(run)
     assert st[100] == S.FAULT and st[199] == S.FAULT and st[200] == S.ENABLED
-    assert run.summary["state"] == "ENABLED" or run.summary["state"] == "DISABLED"
+    # the master kept talking after the enable and nothing else was commanded: every
+    # later tick is ENABLED, and the safe stop at the end of the run disables it
+    # (docs/devices.md), so the summary's final state is DISABLED, not FAULT
+    assert np.all(st[200:] == S.ENABLED)
+    assert run.summary["state"] == "DISABLED"
+    assert run.events[-1].kind == "state" and run.events[-1].detail.startswith(
+        "ENABLED->DISABLED")
+    assert [f["cause"] for f in run.summary["faults"]] == ["watchdog"]
 
 
 def test_bad_messages_are_dropped_and_counted_by_kind():
@@ -378,3 +385,54 @@ def test_saved_run_is_one_group_and_its_events_csv_parses(tmp_path, monkeypatch)
     with pytest.raises(OSError, match="disk full"):
         run.save(tmp_path / "bad", "x")
     assert not (tmp_path / "bad").exists() or not list((tmp_path / "bad").iterdir())
+
+
+def test_watchdog_faults_while_paused_too():
+    # docs/devices.md and the module docstring: the watchdog runs in ENABLED *and* PAUSED.
+    # The master falls silent at tick 100 while the loop is PAUSED (since tick 50).
+    cfg = SafetyConfig(watchdog_s=0.03)
+    last = 100
+    run, tr = _run(extras={5: ["enable"], 50: ["pause"]}, talking=lambda k: k <= last,
+                   duration=0.3, config=cfg)
+    st = _state(run)
+    t = run.log["t_s"]
+    assert np.all(st[50:last + 1] == S.PAUSED)
+    fault_tick = int(np.argmax(st == S.FAULT))
+    assert fault_tick > last
+    assert t[fault_tick] - t[last] > 0.03 and t[fault_tick - 1] - t[last] <= 0.03 + 1e-12
+    assert np.all(st[fault_tick:] == S.FAULT)
+    assert run.summary["faults"] == [{"t_s": pytest.approx(t[fault_tick]), "cause": "watchdog"}]
+    assert tr.sent[-1]["operating_state"] == "FAULT"
+
+
+@pytest.mark.parametrize(("state", "faults"), [
+    (S.DISABLED, False), (S.ENABLED, True), (S.PAUSED, True), (S.FAULT, False)])
+def test_supervisor_watchdog_runs_in_enabled_and_paused_only(state, faults):
+    sup = Supervisor(SafetyConfig(watchdog_s=0.03), state=state)
+    sup.check_watchdog(0.03, 0.0)  # exactly the limit: not yet
+    assert sup.faults == []
+    sup.check_watchdog(0.0301, 0.0)
+    assert [f.kind for f in sup.faults] == (["watchdog"] if faults else [])
+    assert sup.state == (S.FAULT if faults or state == S.FAULT else state)
+    # no message ever: infinitely old
+    sup2 = Supervisor(SafetyConfig(), state=state)
+    sup2.check_watchdog(0.0, None)
+    assert len(sup2.faults) == int(faults)
+
+
+def test_served_loop_accepts_a_maximum_size_datagram_and_drops_one_byte_more():
+    def sized(seq, n_bytes):
+        data = encode_master_message(seq, 0.0, (0.002, 0.0, 0.0))
+        return data + b" " * (n_bytes - len(data))  # trailing JSON whitespace
+
+    # the scripted master falls silent at tick 20 and the two sized poses follow, with
+    # seqs above its counter: neither is stale, and the 4096-byte one (a valid pose)
+    # keeps the watchdog quiet until the end
+    run, _ = _run(extras={5: ["enable"], 20: [sized(10_000, 4096)],
+                          21: [sized(10_001, 4097)]}, talking=lambda k: k < 20,
+                  duration=0.04)
+    m = run.summary["messages"]
+    assert m["dropped"]["oversized"] == 1
+    assert sum(m["dropped"].values()) == 1  # the 4096-byte one was accepted
+    assert m["received"] == m["accepted"] + 1
+    assert np.all(_state(run)[5:] == S.ENABLED)
