@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import json
 
+# dask[distributed] and pyarrow are required dependencies (pyproject.toml): a broken
+# install must fail these tests, not skip them
+import distributed  # noqa: F401
+import pyarrow.parquet as pq
 import pytest
 
-pytest.importorskip("distributed")
-pq = pytest.importorskip("pyarrow.parquet")
-
-from flexteleop.campaigns import load_campaign, run_campaign, run_case  # noqa: E402
-from flexteleop.cli.main import main  # noqa: E402
-from flexteleop.onedof.analysis.steady_state import analytic_steady_state  # noqa: E402
-from flexteleop.onedof.params import TeleoperatorParams  # noqa: E402
+from flexteleop.campaigns import load_campaign, run_campaign, run_case
+from flexteleop.cli.main import main
+from flexteleop.onedof.analysis.steady_state import analytic_steady_state
+from flexteleop.onedof.params import TeleoperatorParams
 
 PAPER = TeleoperatorParams.paper()
 
@@ -169,6 +170,42 @@ def test_cli_json_against_a_scheduler_address(client, tmp_path, capsys):
     assert doc["png"] == str(png) and png.read_bytes()[:4] == b"\x89PNG"
 
 
+def _runs(log):
+    """The distinct (ke, kc3) cases that ran (the warm-up reruns a case on each worker)."""
+    return {tuple(float(v) for v in line.split()) for line in log.read_text().splitlines()}
+
+
+def test_retry_failed_reruns_exactly_the_failed_rows_and_a_plain_rerun_keeps_them(
+        client, tmp_path):
+    marker, log = tmp_path / "fixed", tmp_path / "runs.txt"
+    camp = load_campaign(_campaign_file(tmp_path, {"raise_once_ke": 400.0,
+                                                   "marker": str(marker), "run_log": str(log)}))
+    out = tmp_path / "out"
+    s1 = run_campaign(camp, out, scheduler=client)
+    assert (s1.cases, s1.done, s1.failed) == (12, 10, 2)
+    assert len(_runs(log)) == 12
+    rows1 = _table(s1)
+    failed_ids = {r["case_id"] for r in rows1 if r["status"] == "failed"}
+    assert {r["environment.ke"] for r in rows1 if r["case_id"] in failed_ids} == {400.0}
+    marker.write_text("")  # the cause of the failure is gone
+    # without retry_failed: nothing runs, the failed rows stay as they were
+    log.write_text("")
+    s2 = run_campaign(camp, out, scheduler=client)
+    assert (s2.done, s2.failed, s2.skipped, s2.n_tasks) == (10, 2, 12, 0)
+    assert log.read_text() == ""
+    assert _table(s2) == rows1
+    # with retry_failed: exactly the two failed cases run again, and now succeed
+    s3 = run_campaign(camp, out, scheduler=client, retry_failed=True)
+    assert _runs(log) == {(400.0, 300.0), (400.0, 600.0)}
+    assert (s3.cases, s3.done, s3.failed, s3.skipped) == (12, 12, 0, 10)
+    rows3 = _table(s3)
+    assert sorted(r["index"] for r in rows3) == list(range(12))
+    assert all(r["status"] == "ok" and r["error"] == "" for r in rows3)
+    # the ok rows are the very rows of the first run (not recomputed)
+    ok1 = {r["case_id"]: r for r in rows1 if r["case_id"] not in failed_ids}
+    assert {r["case_id"]: r for r in rows3 if r["case_id"] in ok1} == ok1
+
+
 # Last: it leaves workers restarting.
 def test_a_case_that_always_kills_its_worker_is_a_failed_row(client, tmp_path):
     camp = load_campaign(_campaign_file(tmp_path, {"always_kill_ke": 200.0},
@@ -180,3 +217,4 @@ def test_a_case_that_always_kills_its_worker_is_a_failed_row(client, tmp_path):
     bad = [r for r in rows if r["status"] == "failed"]
     assert {r["environment.ke"] for r in bad} == {200.0}
     assert all("KilledWorker" in r["error"] for r in bad)
+
