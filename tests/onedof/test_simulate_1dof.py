@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from tests.oracles.onedof_reference import simulate_1dof_reference
+from tests.oracles.onedof_paper import PAPER_SEC_III, Contact, simulate_reference
 
 from flexteleop import (
     ParameterError,
@@ -28,7 +28,7 @@ from flexteleop.onedof import (
 )
 from flexteleop.onedof.analysis.steady_state import analytic_steady_state
 from flexteleop.onedof.controllers import make_controller
-from flexteleop.onedof.plant import DQ2, Q1, Q2, P
+from flexteleop.onedof.plant import DQ2, Q2, P
 
 PAPER = TeleoperatorParams.paper()
 # Softer master gains (and a little tip damping): stable at 2 kHz even with a 4-sample
@@ -51,45 +51,81 @@ def test_pushing_in_presses_the_tip_into_the_tissue(controller):
     assert r.fm_N[-1] == pytest.approx(-1.0, rel=1e-4)  # master resists: fh = -fm
 
 
-def _compare_with_reference(params, env, op, controller, derivative, duration, rtol):
+def test_the_papers_values_are_the_defaults():
+    assert PAPER.as_dict() == PAPER_SEC_III
+
+
+def _compare_with_reference(k, env, contact, op, fh, controller, derivative, duration, rtol,
+                            corners=(), output_dt_s=None, fs_rtol=None):
+    """The fast path on (params ``k``, ``env``, ``op``) against the paper-only oracle on
+    (``k``, ``contact``, ``fh``): the same system typed twice, compared column by column.
+
+    Errors are relative to each column's largest value; ``fs`` (default: ``rtol``) may
+    get its own: through the exact ``ḟm`` it sees ``p̈`` and ``q̈2``, so it amplifies the
+    first-order hold's state error of a curved ``fh`` by about ``kc4 kc2 / (kl m2)``."""
     fast = simulate_1dof(
         LoopSpec.from_options(
-            params,
+            PAPER.with_overrides(k),
             controller=controller,
             derivative=derivative,
             environment=env,
         ),
-        op, duration_s=duration)
-    t, z = simulate_1dof_reference(params, env, op, controller=controller,
-                                   duration_s=duration, derivative=derivative,
-                                   t_eval=fast.t_s, method="LSODA", rtol=1e-10, atol=1e-13)
-    for col, idx in (("p_m", P), ("q1_m", Q1), ("q2_m", Q2)):
-        scale = np.max(np.abs(getattr(fast, col)))
-        np.testing.assert_allclose(z[:, idx], getattr(fast, col), rtol=0, atol=rtol * scale)
+        op, duration_s=duration, output_dt_s=output_dt_s)
+    ref = simulate_reference(k, contact, fh, fast.t_s, controller=controller,
+                             tau_d_s=1e-3 if derivative == "filtered" else None,
+                             corners=corners)
+    for col in ("p_m", "q1_m", "q2_m", "fm_N", "fs_N", "fe_N"):
+        scale = np.max(np.abs(ref[col]))
+        tol = fs_rtol if (col == "fs_N" and fs_rtol is not None) else rtol
+        np.testing.assert_allclose(getattr(fast, col), ref[col], rtol=0,
+                                   atol=tol * max(scale, 1e-300), err_msg=col)
     return fast
+
+
+def _ramp(t):
+    return min(4.0 * t, 1.0)  # Ramp(slope=4.0, final=1.0)
+
+
+def _paper_sine(t):
+    return 2.0 * math.sin(math.pi * t)  # the paper's Sec. III fh = 2 sin(πt), N
 
 
 @pytest.mark.parametrize(
     ("controller", "derivative"),
-    [("proposed", "exact"), ("proposed", "filtered"), ("conventional", "exact")],
+    [("proposed", "exact"), ("proposed", "filtered"), ("conventional", "exact"),
+     ("feedforward", "exact")],
 )
 def test_fast_path_matches_solve_ivp_for_piecewise_linear_force(controller, derivative):
     # A ramp with its corner on the 1 ms grid: the first-order hold is exact, so the only
     # differences are the reference's tolerances.
-    _compare_with_reference(PAPER, SPRING, Ramp(slope=4.0, final=1.0), controller,
-                            derivative, 0.6, 1e-6)
+    _compare_with_reference(PAPER_SEC_III, SPRING, Contact(500.0), Ramp(slope=4.0, final=1.0),
+                            _ramp, controller, derivative, 0.6, 1e-6, corners=(0.25,))
 
 
 def test_fast_path_matches_solve_ivp_for_the_papers_sinusoid():
-    # FOH error bound h^2 max|f''| / 8 relative to the amplitude: (1e-3 pi)^2 / 8 = 1.2e-6.
-    _compare_with_reference(PAPER, SPRING, Sinusoid(2.0, 0.5), "proposed", "exact", 0.6, 5e-6)
+    # FOH error bound h^2 max|f''| / 8 relative to the amplitude: (1e-3 pi)^2 / 8 = 1.2e-6
+    # on the default 1 ms grid; 1.2e-8 on a 0.1 ms one, where fs can be compared too.
+    _compare_with_reference(PAPER_SEC_III, SPRING, Contact(500.0), Sinusoid(2.0, 0.5),
+                            _paper_sine, "proposed", "exact", 0.6, 5e-6, fs_rtol=2e-2)
+    _compare_with_reference(PAPER_SEC_III, SPRING, Contact(500.0), Sinusoid(2.0, 0.5),
+                            _paper_sine, "proposed", "exact", 0.6, 1e-6, output_dt_s=1e-4,
+                            fs_rtol=1e-4)
 
 
-@pytest.mark.parametrize("env", [UnilateralSpring(500.0, surface=2e-4),
-                                 KelvinVoigt(500.0, 5.0, surface=2e-4)])
-def test_unilateral_contact_matches_solve_ivp_with_events(env):
-    fast = _compare_with_reference(PAPER, env, Sinusoid(2.0, 1.0), "proposed", "exact", 1.0,
-                                   2e-5)
+def test_soft_gains_with_tip_damping_match_solve_ivp():
+    k = {**PAPER_SEC_III, "kc1": 1000.0, "kc2": 20.0, "c2": 1.0}
+    _compare_with_reference(k, KelvinVoigt(500.0, 5.0, unilateral=False), Contact(500.0, 5.0),
+                            Ramp(slope=4.0, final=1.0), _ramp, "proposed", "exact", 1.0, 1e-6,
+                            corners=(0.25,))
+
+
+@pytest.mark.parametrize(("env", "contact"), [
+    (UnilateralSpring(500.0, surface=2e-4), Contact(500.0, 0.0, 2e-4, unilateral=True)),
+    (KelvinVoigt(500.0, 5.0, surface=2e-4), Contact(500.0, 5.0, 2e-4, unilateral=True))])
+def test_unilateral_contact_matches_solve_ivp_with_events(env, contact):
+    fast = _compare_with_reference(PAPER_SEC_III, env, contact, Sinusoid(2.0, 1.0),
+                                   lambda t: 2.0 * math.sin(2.0 * math.pi * t), "proposed",
+                                   "exact", 1.0, 2e-6, output_dt_s=1e-4, fs_rtol=1e-4)
     # touched and left (a Kelvin-Voigt tissue may let go before q2 crosses back: no event)
     assert fast.n_events >= 1 and fast.n_switch_intervals >= 2
     free = fast.q2_m < env.surface

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from tests.oracles.onedof_paper import Contact, closed_loop_rhs
 
 from flexteleop import ConvergenceError, ParameterError, SimulationDivergedError, TeleoperatorParams
 from flexteleop.onedof import LinearSpring, LoopSpec
@@ -137,3 +138,35 @@ def test_positions_per_newton_are_consistent():
     assert ss.p_m_per_N == pytest.approx(ss.q2_m_per_N + 1 / PAPER.gains.kc1)
     assert PAPER.slave.kl * (ss.q1_m_per_N - ss.q2_m_per_N) == pytest.approx(1 / ss.force_ratio)
     assert np.isclose(500.0 * ss.q2_m_per_N, 1 / ss.force_ratio)
+
+
+def _oracle_dc(k, ke, controller):
+    """Rest state of the paper-only oracle under fh = 1 N: its RHS is affine in the state,
+    so the rest state solves one linear system built from RHS evaluations."""
+    rhs, _ = closed_loop_rhs(k, Contact(ke), lambda t: 1.0, controller, None)
+    f0 = rhs(0.0, np.zeros(6), True)
+    jac = np.column_stack([rhs(0.0, e, True) - f0 for e in np.eye(6)])
+    y = np.linalg.solve(jac, -f0)
+    return {"p": y[0], "q1": y[2], "q2": y[4]}  # the oracle's order: [p, ṗ, q1, q̇1, q2, q̇2]
+
+
+@given(params_and_ke(), st.sampled_from(["proposed", "conventional"]))
+def test_closed_forms_equal_the_rest_state_of_the_paper_only_oracle(pk, controller):
+    params, ke = pk
+    want = analytic_steady_state(params, ke, controller)
+    got = _oracle_dc(params.as_dict(), ke, controller)
+    assert got["p"] == pytest.approx(want.p_m_per_N, rel=1e-8)
+    assert got["q1"] == pytest.approx(want.q1_m_per_N, rel=1e-8)
+    assert got["q2"] == pytest.approx(want.q2_m_per_N, rel=1e-8)
+    assert 1.0 / got["p"] == pytest.approx(want.kt_N_per_m, rel=1e-8)
+    assert 1.0 / (ke * got["q2"]) == pytest.approx(want.force_ratio, rel=1e-8)  # fh / (−fe)
+
+
+def test_simulated_rest_state_equals_the_paper_only_oracle():
+    # the simulator's settled state under 1 N against the oracle's rest state (paper gains)
+    for controller in ("proposed", "conventional"):
+        got = measured_stiffness(LoopSpec.from_options(PAPER, controller=controller,
+                                                       environment=LinearSpring(500.0)))
+        want = _oracle_dc(PAPER.as_dict(), 500.0, controller)
+        assert got.kt_N_per_m == pytest.approx(1.0 / want["p"], rel=1e-6)
+        assert got.force_ratio == pytest.approx(1.0 / (500.0 * want["q2"]), rel=1e-6)

@@ -1,0 +1,209 @@
+"""Independent reference for the 1-DOF teleoperator, written from the paper alone.
+
+It imports nothing from flexteleop: the plant (eqs. (1)-(2)), the position-exchange
+controller (eqs. (3)-(5), with eq. (4) re-derived under the sign convention of
+docs/conventions.md: ``qd1 = q2 − fm/kl``), the conventional controller (paper ref. [8],
+reading note 5) and the contact laws are typed here again from the paper's Sec. II and
+docs/controllers-1dof.md, with their own right-hand side, their own state order and plain
+numbers for the parameters. ``scipy.integrate.solve_ivp`` integrates it, piecewise
+between the operator force's corners and the contact switches (located as events), so
+that no step straddles a kink.
+
+A changed coefficient in the code under test (``onedof/plant.py``, the controllers)
+therefore changes only one side of a comparison with this module.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+__all__ = ["PAPER_SEC_III", "Contact", "closed_loop_rhs", "simulate_reference"]
+
+#: The paper's Sec. III values, typed from the paper (gain units read by dimension,
+#: reading note 2): kg, N·s/m, N/m.
+PAPER_SEC_III: dict[str, float] = {
+    "m": 0.5, "c": 3.0,                                        # master, eq. (2)
+    "m1": 1.0, "c1": 3.0, "m2": 0.1, "c2": 0.0, "kl": 200.0,   # slave, eq. (1)
+    "kc1": 5000.0, "kc2": 5000.0, "kc3": 300.0, "kc4": 300.0,  # gains, eqs. (3), (5)
+}
+
+# This module's own state order (the paper's reading order, unlike the code's):
+# [p, ṗ, q1, q̇1, q2, q̇2] (+ zf, the filter state of ḟm, N, when filtered).
+_P, _V, _Q1, _V1, _Q2, _V2, _ZF = range(7)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """The force the environment applies to the tip, fe (N), positive into it.
+
+    ``fe = −ke (q2 − surface) − be q̇2``; ``unilateral``: only while ``q2 > surface``
+    and only pushing, ``fe = min(0, −ke δ − be q̇2)`` (a tissue in front of the tip).
+    ke in N/m, be in N·s/m, surface in m.
+    """
+
+    ke: float
+    be: float = 0.0
+    surface: float = 0.0
+    unilateral: bool = False
+
+    def push(self, q2: float, v2: float) -> float:
+        """``ke δ + be q̇2``, N: minus the force of the bilateral law."""
+        return self.ke * (q2 - self.surface) + self.be * v2
+
+    def in_contact(self, q2: float, v2: float) -> bool:
+        return (not self.unilateral) or (q2 > self.surface and self.push(q2, v2) > 0.0)
+
+
+def closed_loop_rhs(k: dict[str, float], contact: Contact, fh: Callable[[float], float],
+                    controller: str, tau_d_s: float | None):  # type: ignore[no-untyped-def]
+    """``rhs(t, y, touching) -> ẏ`` and ``forces(t, y, touching) -> (fm, fs, fe)``.
+
+    ``touching`` fixes the contact mode of a segment, so each segment is smooth.
+    ``tau_d_s`` None: the exact ḟm (accelerations measured); else the filtered
+    derivative ``s/(τ s + 1)`` of fm.
+    """
+    m, c, m1, c1, m2, c2, kl = (k[n] for n in ("m", "c", "m1", "c1", "m2", "c2", "kl"))
+    kc1, kc2, kc3, kc4 = (k[n] for n in ("kc1", "kc2", "kc3", "kc4"))
+    if controller not in ("proposed", "feedforward", "conventional"):
+        raise ValueError(controller)
+
+    def evaluate(t: float, y: np.ndarray, touching: bool):  # type: ignore[no-untyped-def]
+        p, v, q1, v1, q2, v2 = y[:6]
+        f_h = float(fh(t))
+        fe = -contact.push(q2, v2) if touching else 0.0
+        fl = kl * (q1 - q2)                                  # eq. (1), last line
+        if controller == "conventional":
+            fm = -kc1 * (p - q1) - kc2 * (v - v1)            # ref. [8]: p against q1
+            fs = -fm
+            dzf = 0.0
+        else:
+            fm = -kc1 * (p - q2) - kc2 * (v - v2)            # eq. (3)
+            a = (fm + f_h - c * v) / m                       # eq. (2)
+            a2 = (fl + fe - c2 * v2) / m2                    # eq. (1), tip
+            if tau_d_s is None:
+                dfm = -kc1 * (v - v2) - kc2 * (a - a2)       # d/dt of eq. (3)
+                dzf = 0.0
+            else:
+                dfm = dzf = (fm - y[_ZF]) / tau_d_s          # s/(τ s + 1) fm
+            qd1 = q2 - fm / kl                               # eq. (4), re-derived
+            vd1 = v2 - dfm / kl
+            fs = -kc3 * (q1 - qd1) - kc4 * (v1 - vd1)        # eq. (5)
+            if controller == "feedforward":
+                fs -= fm
+        ydot = [v, (fm + f_h - c * v) / m,
+                v1, (-fl + fs - c1 * v1) / m1,
+                v2, (fl + fe - c2 * v2) / m2]
+        if tau_d_s is not None and controller != "conventional":
+            ydot.append(dzf)
+        return np.array(ydot), (fm, fs, fe)
+
+    def rhs(t: float, y: np.ndarray, touching: bool) -> np.ndarray:
+        return evaluate(t, y, touching)[0]
+
+    def forces(t: float, y: np.ndarray, touching: bool) -> tuple[float, float, float]:
+        return evaluate(t, y, touching)[1]
+
+    return rhs, forces
+
+
+def simulate_reference(
+    k: dict[str, float],
+    contact: Contact,
+    fh: Callable[[float], float],
+    t_eval: np.ndarray,
+    *,
+    controller: str = "proposed",
+    tau_d_s: float | None = None,
+    corners: Sequence[float] = (),
+    rtol: float = 1e-10,
+    atol: float = 1e-13,
+) -> dict[str, np.ndarray]:
+    """Integrate the closed loop from rest (all positions, velocities and forces zero).
+
+    Parameters
+    ----------
+    k : dict
+        ``m, c, m1, c1, m2, c2, kl, kc1, kc2, kc3, kc4`` (SI), e.g. :data:`PAPER_SEC_III`.
+    contact : Contact
+    fh : callable(t) -> float
+        Operator force, N.
+    t_eval : ndarray, shape (n,)
+        Increasing output times from 0, s.
+    controller : "proposed", "feedforward" or "conventional"
+    tau_d_s : float or None
+        Filter time constant of ḟm, s (None: exact ḟm).
+    corners : sequence of float
+        Times where ``fh`` has a kink, s (integration restarts there).
+
+    Returns
+    -------
+    dict of ndarray, shape (n,)
+        ``t_s, p_m, q1_m, q2_m, v_m_s, v1_m_s, v2_m_s, fm_N, fs_N, fe_N``.
+    """
+    t_eval = np.asarray(t_eval, dtype=np.float64)
+    rhs, forces = closed_loop_rhs(k, contact, fh, controller, tau_d_s)
+    n_state = 7 if (tau_d_s is not None and controller != "conventional") else 6
+    y = np.zeros(n_state)
+    t_end = float(t_eval[-1])
+    stops = sorted({float(x) for x in corners if 0.0 < x < t_end} | {t_end})
+    ts: list[float] = []
+    ys: list[np.ndarray] = []
+    modes: list[bool] = []
+    t0, touching, i = 0.0, contact.in_contact(0.0, 0.0), 0
+    for t1 in stops:
+        while t0 < t1:
+            want = t_eval[i:]
+            grid = np.union1d(want[want <= t1], [t1])
+            sol = solve_ivp(rhs, (t0, t1), y, method="Radau", t_eval=grid[grid >= t0],
+                            events=_switch_events(contact, touching), args=(touching,),
+                            rtol=rtol, atol=atol)
+            if sol.status < 0:
+                raise RuntimeError(f"reference solve_ivp failed: {sol.message}")
+            for tt, yy in zip(sol.t, sol.y.T, strict=True):
+                if i < len(t_eval) and tt == t_eval[i]:
+                    ts.append(float(tt))
+                    ys.append(yy)
+                    modes.append(touching)
+                    i += 1
+            if sol.status == 1:  # a contact switch
+                t0 = next(float(e[0]) for e in sol.t_events if len(e))
+                y = next(e[0] for e in sol.y_events if len(e))
+                # the mode an instant later (the crossing goes the way q̇2 points)
+                now = contact.in_contact(y[_Q2] + 1e-12 * np.sign(y[_V2]), y[_V2])
+                if now == touching:  # grazed a boundary without crossing it: step past
+                    y = solve_ivp(rhs, (t0, t0 + 1e-9), y, method="Radau", args=(touching,),
+                                  rtol=rtol, atol=atol).y[:, -1]
+                    t0 += 1e-9
+                touching = now
+            else:
+                t0, y = t1, sol.y[:, -1]
+    if i != len(t_eval):
+        raise RuntimeError("reference output grid lost a point")
+    z = np.array(ys)
+    f = np.array([forces(t, yy, mo) for t, yy, mo in zip(ts, ys, modes, strict=True)])
+    return {"t_s": np.array(ts), "p_m": z[:, _P], "q1_m": z[:, _Q1], "q2_m": z[:, _Q2],
+            "v_m_s": z[:, _V], "v1_m_s": z[:, _V1], "v2_m_s": z[:, _V2],
+            "fm_N": f[:, 0], "fs_N": f[:, 1], "fe_N": f[:, 2]}
+
+
+def _switch_events(contact: Contact, touching: bool) -> list:  # type: ignore[type-arg]
+    """Terminal events where a unilateral contact starts or ends (none if bilateral)."""
+    if not contact.unilateral:
+        return []
+
+    def depth(t: float, y: np.ndarray, touching: bool) -> float:
+        return float(y[_Q2] - contact.surface)
+
+    def push(t: float, y: np.ndarray, touching: bool) -> float:
+        return contact.push(y[_Q2], y[_V2])
+
+    out = []
+    for g in ((depth, push) if contact.be > 0 else (depth,)):
+        g.terminal = True  # type: ignore[attr-defined]
+        g.direction = -1.0 if touching else 1.0  # type: ignore[attr-defined]
+        out.append(g)
+    return out
