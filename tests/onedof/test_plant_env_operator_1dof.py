@@ -1,6 +1,8 @@
 """Plant equations (1)-(2), environments and operator profiles."""
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,6 +24,8 @@ from flexteleop.onedof import (
     make_environment,
     make_operator,
 )
+from flexteleop.onedof import plant as plant_module
+from flexteleop.onedof.plant import DP, DQ1, DQ2, Q1, Q2, STATE_NAMES, P
 
 finite = st.floats(-10.0, 10.0)
 
@@ -126,3 +130,38 @@ def test_malformed_csv_raises_scenario_error_naming_file(tmp_path, text, match):
 def test_missing_csv_file(tmp_path):
     with pytest.raises(ScenarioError, match="cannot read"):
         SampledForce.from_csv(tmp_path / "nope.csv")
+
+
+_SYMBOL_NAMES = {"p": "p_m", "q1": "q1_m", "q2": "q2_m",
+                 "ṗ": "v_m_s", "q̇1": "v1_m_s", "q̇2": "v2_m_s"}
+
+
+def _documented_orders():
+    """Every ``x = [...]`` state order written in the plant's docstring and the docs."""
+    root = Path(__file__).parents[2]
+    texts = {"onedof/plant.py": plant_module.__doc__ or ""}
+    for name in ("conventions.md", "teleop-1dof.md"):
+        texts[name] = (root / "docs" / name).read_text(encoding="utf-8")
+    found = []
+    for where, text in texts.items():
+        for m in re.finditer(r"(?:x =|1-DOF state:) `?\[([^\]]+)\]", text):
+            found.append((where, [s.strip() for s in m.group(1).split(",")]))
+    return found
+
+
+def test_the_documented_state_order_is_the_codes():
+    orders = _documented_orders()
+    assert {w for w, _ in orders} >= {"onedof/plant.py", "conventions.md", "teleop-1dof.md"}
+    for where, symbols in orders:
+        assert [_SYMBOL_NAMES[s] for s in symbols] == list(STATE_NAMES), where
+    # and the code behaves in that order: the slots named ṗ, q̇1, q̇2 are the derivatives
+    # of those named p, q1, q2, and fh / m lands on ṗ's derivative (eq. 2)
+    plant = Plant1DOF(TeleoperatorParams.paper())
+    assert (P, Q1, Q2, DP, DQ1, DQ2) == tuple(range(6))
+    for pos, vel in ((P, DP), (Q1, DQ1), (Q2, DQ2)):
+        x = np.zeros(6)
+        x[vel] = 1.0
+        assert plant.derivative(x, np.zeros(4))[pos] == 1.0
+    xdot = plant.derivative(np.zeros(6), np.array([0.0, 0.0, 1.0, 0.0]))
+    assert xdot[DP] == 1.0 / TeleoperatorParams.paper().master.m
+    assert np.count_nonzero(xdot) == 1

@@ -2,7 +2,7 @@
 
 State vector (this order everywhere in flexteleop, shape ``(6,)``)::
 
-    x = [p, ṗ, q1, q̇1, q2, q̇2]        m, m/s, m, m/s, m, m/s
+    x = [p, q1, q2, ṗ, q̇1, q̇2]        m, m, m, m/s, m/s, m/s   (positions first)
 
 Input vector, shape ``(4,)``::
 
