@@ -58,9 +58,14 @@ def test_documented_niti_tube_design_is_consistent():
     E = 56e9
     tubes = {"inner": (0.50e-3, 0.30e-3), "outer": (0.625e-3, 0.56e-3)}
     pair = TubePair.paper_sec4e()
-    for od, idia in tubes.values():
+    # the docs' strains (2 digits) and the outer tube's strain-limited precurvature
+    documented_strain = {"inner": 0.0038, "outer": 0.0047}
+    for name, (od, idia) in tubes.items():
         EI = E * math.pi / 64 * (od**4 - idia**4)
         assert EI == pytest.approx(pair.tube1.EI, rel=0.01)
         strain = pair.tube1.precurvature * od / 2  # straightening a precurved tube
-        assert strain < 0.01 < 0.06  # far below NiTi's ~6-8 % recoverable strain
+        assert strain == pytest.approx(documented_strain[name], abs=0.5e-4 + 1e-12)  # ½ digit
+        assert strain < 0.06 / 10  # "far below" NiTi's 6-8 % recoverable strain
+    assert pair.tube1.precurvature == pytest.approx(15.0)  # "at 15 1/m"
+    assert 0.06 / (tubes["outer"][0] / 2) == pytest.approx(190.0, rel=0.02)  # "about 190 1/m"
     assert tubes["inner"][0] < tubes["outer"][1]  # the inner tube fits inside

@@ -88,8 +88,9 @@ def test_tubes_convergence_order() -> None:
 
 def test_tubes_reference_cases_cover_n_and_loads() -> None:
     """The seeded examples above include several tube counts and nonzero loads."""
-    if not _LOG:  # run alone
-        return
+    if not _LOG:  # run alone: run the examples here (derandomized, so the same ones)
+        test_tubes_agree_with_scipy_reference()
+    assert _LOG
     assert len({n for n, _ in _LOG}) >= 3
     assert any(f > 0 for _, f in _LOG)
 
