@@ -1,6 +1,7 @@
 """CLI: one `error:` line and status 1 for every error; outputs that record what produced
 them, get the umask, survive SIGTERM and partial reproduces (docs/outputs.md)."""
 
+import importlib
 import importlib.resources
 import json
 import os
@@ -78,10 +79,13 @@ def test_run_checks_out_before_simulating(tmp_path, kind, monkeypatch):
     import flexteleop.cli.run as run_mod
 
     def never(*a, **k):
-        raise AssertionError("simulated before checking --out")
+        # (no "--out" in this message: the CLI turns it into an error line too)
+        raise AssertionError("simulated too early")
 
     monkeypatch.setattr(run_mod, "_compute", never)
-    assert_one_error_line(invoke("run", "fig3", "--out", _bad_out(tmp_path, kind)), "--out")
+    res = invoke("run", "fig3", "--out", _bad_out(tmp_path, kind))
+    assert_one_error_line(res, "--out")
+    assert "too early" not in res.output
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 
@@ -92,9 +96,19 @@ def test_reproduce_checks_out_before_computing(tmp_path, kind, fake_figures):
     assert fake_figures["calls"] == []
 
 
-def test_analyze_checks_out_before_computing(tmp_path):
-    res = invoke("analyze", "transparency", "--out", _bad_out(tmp_path, "file"))
+@pytest.mark.parametrize("kind", ["file", "under-file", "proc"])
+def test_analyze_checks_out_before_computing(tmp_path, kind, monkeypatch):
+    # the module (the package re-exports a function of the same name)
+    tr_mod = importlib.import_module("flexteleop.onedof.analysis.transparency")
+
+    def never(*a, **k):
+        raise AssertionError("computed too early")
+
+    monkeypatch.setattr(tr_mod, "transparency", never)
+    res = invoke("analyze", "transparency", "--out", _bad_out(tmp_path, kind))
     assert_one_error_line(res, "--out")
+    assert "too early" not in res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 
 @pytest.mark.parametrize(
