@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tests.oracles.onedof_paper import PAPER_SEC_III, linear_model
 
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof import LinearSpring, LoopSpec, TeleoperatorParams
@@ -200,18 +201,24 @@ def test_user_controller_passivity_and_stability() -> None:
 
 
 def test_user_controller_stability_map_per_parameter_set() -> None:
+    # A (kc3, kc4) grid across the stability boundary (a stiff, underdamped actuator loop
+    # is unstable); each point against the eigenvalues of the paper-only oracle's loop
+    # with the same feed-forward fraction (tests/oracles/onedof_paper.py).
     p = TeleoperatorParams.paper()
-    kc1, kc3 = np.array([1e3, 5e3]), np.array([100.0, 300.0])
-    m_user = stability_map(
-        LoopSpec.from_options(p, controller=USER), ("kc1", kc1), ("kc3", kc3), absolute=False
-    )
-    m_ff = stability_map(
-        LoopSpec.from_options(p, controller="feedforward"),
-        ("kc1", kc1),
-        ("kc3", kc3),
-        absolute=False,
-    )
-    assert m_user.stable.shape == m_ff.stable.shape == (2, 2)
+    kc3, kc4 = np.logspace(1, 5, 6), np.logspace(0, 5, 6)
+    for controller, ff in ((USER, ALPHA), ("feedforward", 1.0), ("proposed", 0.0)):
+        m = stability_map(LoopSpec.from_options(p, controller=controller), ("kc3", kc3),
+                          ("kc4", kc4), absolute=False)
+        assert m.stable.shape == (6, 6)  # (ny, nx)
+        # the spectral abscissa, 1/s: it tells the feed-forward fractions apart where the
+        # stable/unstable verdict alone hardly does
+        want = np.array([[np.linalg.eigvals(linear_model(
+            {**PAPER_SEC_III, "kc3": x, "kc4": y}, 500.0, "proposed", ff=ff)[0]).real.max()
+            for x in kc3] for y in kc4])
+        assert (want < 0).any() and not (want < 0).all(), controller
+        np.testing.assert_array_equal(m.stable, want < 0, err_msg=controller)
+        # (atol: eigenvalues near zero of a matrix with entries up to ~1e6 are good to ~1e-8)
+        np.testing.assert_allclose(m.margin, want, rtol=1e-6, atol=1e-7, err_msg=controller)
 
 
 def test_unknown_controller_still_raises() -> None:

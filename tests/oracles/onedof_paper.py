@@ -20,8 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 
-__all__ = ["PAPER_SEC_III", "Contact", "closed_loop_rhs", "simulate_reference"]
+__all__ = ["PAPER_SEC_III", "Contact", "closed_loop_rhs", "digital_spectral_radius",
+           "linear_model", "llewellyn_eta", "simulate_reference"]
 
 #: The paper's Sec. III values, typed from the paper (gain units read by dimension,
 #: reading note 2): kg, N·s/m, N/m.
@@ -59,22 +61,28 @@ class Contact:
 
 
 def closed_loop_rhs(k: dict[str, float], contact: Contact, fh: Callable[[float], float],
-                    controller: str, tau_d_s: float | None):  # type: ignore[no-untyped-def]
+                    controller: str, tau_d_s: float | None, *, ff: float | None = None,
+                    fe_extra: Callable[[float], float] | None = None):  # type: ignore[no-untyped-def]
     """``rhs(t, y, touching) -> ẏ`` and ``forces(t, y, touching) -> (fm, fs, fe)``.
 
     ``touching`` fixes the contact mode of a segment, so each segment is smooth.
     ``tau_d_s`` None: the exact ḟm (accelerations measured); else the filtered
-    derivative ``s/(τ s + 1)`` of fm.
+    derivative ``s/(τ s + 1)`` of fm. ``ff``: a feed-forward ``−ff·fm`` added to the
+    proposed slave law (default 1 for "feedforward", 0 for "proposed").
+    ``fe_extra(t)``: a force on the tip (N) added to the contact's, a port input.
     """
     m, c, m1, c1, m2, c2, kl = (k[n] for n in ("m", "c", "m1", "c1", "m2", "c2", "kl"))
     kc1, kc2, kc3, kc4 = (k[n] for n in ("kc1", "kc2", "kc3", "kc4"))
     if controller not in ("proposed", "feedforward", "conventional"):
         raise ValueError(controller)
+    ff_gain = (1.0 if controller == "feedforward" else 0.0) if ff is None else ff
 
     def evaluate(t: float, y: np.ndarray, touching: bool):  # type: ignore[no-untyped-def]
         p, v, q1, v1, q2, v2 = y[:6]
         f_h = float(fh(t))
         fe = -contact.push(q2, v2) if touching else 0.0
+        if fe_extra is not None:
+            fe += float(fe_extra(t))
         fl = kl * (q1 - q2)                                  # eq. (1), last line
         if controller == "conventional":
             fm = -kc1 * (p - q1) - kc2 * (v - v1)            # ref. [8]: p against q1
@@ -92,8 +100,7 @@ def closed_loop_rhs(k: dict[str, float], contact: Contact, fh: Callable[[float],
             qd1 = q2 - fm / kl                               # eq. (4), re-derived
             vd1 = v2 - dfm / kl
             fs = -kc3 * (q1 - qd1) - kc4 * (v1 - vd1)        # eq. (5)
-            if controller == "feedforward":
-                fs -= fm
+            fs -= ff_gain * fm
         ydot = [v, (fm + f_h - c * v) / m,
                 v1, (-fl + fs - c1 * v1) / m1,
                 v2, (fl + fe - c2 * v2) / m2]
@@ -188,6 +195,90 @@ def simulate_reference(
     return {"t_s": np.array(ts), "p_m": z[:, _P], "q1_m": z[:, _Q1], "q2_m": z[:, _Q2],
             "v_m_s": z[:, _V], "v1_m_s": z[:, _V1], "v2_m_s": z[:, _V2],
             "fm_N": f[:, 0], "fs_N": f[:, 1], "fe_N": f[:, 2]}
+
+
+def linear_model(k: dict[str, float], ke: float, controller: str = "proposed", *,
+                 be: float = 0.0, ff: float | None = None):  # type: ignore[no-untyped-def]
+    """``(A, B, C)`` of the continuous closed loop with the exact ḟm, the tip on a
+    bilateral spring-damper ``(ke, be)`` (``ke = 0``: an open port).
+
+    The right-hand side is affine in the state and the inputs, so its columns at unit
+    vectors are exact. Inputs ``[fh, fe]`` (N, ``fe`` on the tip on top of the spring),
+    outputs ``[ṗ, q̇2]`` (m/s): ``C (sI − A)⁻¹ B`` is the teleoperator's admittance
+    two-port, with both port powers ``fh ṗ`` and ``fe q̇2`` flowing in.
+    """
+    u = [0.0, 0.0]
+    rhs, _ = closed_loop_rhs(k, Contact(ke, be), lambda t: u[0], controller, None, ff=ff,
+                             fe_extra=lambda t: u[1])
+    f0 = rhs(0.0, np.zeros(6), True)
+    a = np.column_stack([rhs(0.0, e, True) - f0 for e in np.eye(6)])
+    b = np.empty((6, 2))
+    for j in range(2):
+        u[j] = 1.0
+        b[:, j] = rhs(0.0, np.zeros(6), True) - f0
+        u[j] = 0.0
+    c = np.zeros((2, 6))
+    c[0, _V] = c[1, _V2] = 1.0
+    return a, b, c
+
+
+def llewellyn_eta(k: dict[str, float], omega: np.ndarray, controller: str = "proposed", *,
+                  ff: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Llewellyn's η(ω) of the open-port two-port, and ``min(Re y11, Re y22)`` (m/(N·s)).
+
+    η = (2 Re y11 Re y22 − Re(y12 y21)) / |y12 y21| from the admittance matrix
+    (Llewellyn's criterion is the same in every immittance form).
+    """
+    a, b, c = linear_model(k, 0.0, controller, ff=ff)
+    w = np.asarray(omega, dtype=np.float64)[:, None, None]
+    y = c @ np.linalg.solve(1j * w * np.eye(6) - a, b)  # shape (n, 2, 2)
+    prod = y[:, 0, 1] * y[:, 1, 0]
+    eta = (2.0 * y[:, 0, 0].real * y[:, 1, 1].real - prod.real) / np.abs(prod)
+    return eta, np.minimum(y[:, 0, 0].real, y[:, 1, 1].real)
+
+
+def digital_spectral_radius(k: dict[str, float], ke: float, rate_hz: float,
+                            controller: str = "proposed") -> float:
+    """Spectral radius of the digital loop without delay (docs/controllers-1dof.md).
+
+    The plant of eqs. (1)-(2) with the tip on a spring ``ke`` (N/m), its forces held
+    over each period ``T`` (zero-order hold, ``expm`` of the augmented matrix), and the
+    controller at the ticks with backward-difference velocities. State
+    ``[x_k (6), p_{k−1}, q1_{k−1}, q2_{k−1}, qd1_{k−1}]``; < 1 is stable.
+    """
+    m, c, m1, c1, m2, c2, kl = (k[n] for n in ("m", "c", "m1", "c1", "m2", "c2", "kl"))
+    kc1, kc2, kc3, kc4 = (k[n] for n in ("kc1", "kc2", "kc3", "kc4"))
+    t = 1.0 / rate_hz
+    a = np.zeros((6, 6))  # this module's order [p, ṗ, q1, q̇1, q2, q̇2]
+    a[_P, _V] = a[_Q1, _V1] = a[_Q2, _V2] = 1.0
+    a[_V, _V] = -c / m                                                   # eq. (2)
+    a[_V1, _Q1], a[_V1, _Q2], a[_V1, _V1] = -kl / m1, kl / m1, -c1 / m1  # eq. (1)
+    a[_V2, _Q1], a[_V2, _Q2], a[_V2, _V2] = kl / m2, -(kl + ke) / m2, -c2 / m2
+    b = np.zeros((6, 2))
+    b[_V, 0], b[_V1, 1] = 1.0 / m, 1.0 / m1                              # fm, fs
+    big = np.zeros((8, 8))
+    big[:6, :6], big[:6, 6:] = a * t, b * t
+    e = expm(big)
+    phi, gam = e[:6, :6], e[:6, 6:]
+
+    def tick(z: np.ndarray) -> np.ndarray:
+        x, (p_old, q1_old, q2_old, qd1_old) = z[:6], z[6:]
+        p, q1, q2 = x[_P], x[_Q1], x[_Q2]
+        v, v1, v2 = (p - p_old) / t, (q1 - q1_old) / t, (q2 - q2_old) / t
+        if controller == "conventional":
+            fm = -kc1 * (p - q1) - kc2 * (v - v1)
+            fs = -fm
+            qd1 = 0.0
+        else:
+            fm = -kc1 * (p - q2) - kc2 * (v - v2)
+            qd1 = q2 - fm / kl
+            fs = -kc3 * (q1 - qd1) - kc4 * (v1 - (qd1 - qd1_old) / t)
+            if controller == "feedforward":
+                fs -= fm
+        return np.concatenate([phi @ x + gam @ np.array([fm, fs]), [p, q1, q2, qd1]])
+
+    trans = np.column_stack([tick(e_j) for e_j in np.eye(10)])  # linear, no constant
+    return float(np.max(np.abs(np.linalg.eigvals(trans))))
 
 
 def _switch_events(contact: Contact, touching: bool) -> list:  # type: ignore[type-arg]
