@@ -2,7 +2,9 @@
 
 import math
 
+import numpy as np
 import pytest
+from tests.oracles.onedof_paper import PAPER_SEC_III, transmitted_ratio
 
 from flexteleop.figures import FigureConfig, get_figure
 from flexteleop.files.tables import UNIT_SUFFIXES
@@ -47,3 +49,14 @@ def test_force_scale_free_summary(results):
     s = results["force-scale-free"].summary
     assert math.isclose(s["feedforward"]["force_ratio_sim"], 1.0, rel_tol=1e-4)
     assert math.isclose(s["proposed"]["force_ratio_sim"], 1 + 200 / 300, rel_tol=1e-4)
+
+
+def test_transparency_at_the_probe_frequency_is_the_oracles(results):
+    # |Zt/Ze| at π rad/s over its DC value, against the paper-only oracle's transfer
+    # fh -> p (docs/analysis-1dof.md: 0.745)
+    s = results["transparency"].summary
+    for c in ("proposed", "conventional", "feedforward"):
+        r = transmitted_ratio(PAPER_SEC_III, 500.0, c, np.array([1e-9, math.pi]))
+        assert s[c]["ratio_at_pi_rad_s_over_dc"] == pytest.approx(abs(r[1]) / abs(r[0]),
+                                                                  rel=1e-9), c
+        assert s[c]["ratio_dc"] == pytest.approx(abs(r[0]), rel=1e-9), c

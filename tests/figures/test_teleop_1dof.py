@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from tests.oracles.onedof_paper import PAPER_SEC_III, digital_stability_threshold_hz
 
 from flexteleop.figures import FigureConfig, figure_names, get_figure
 from flexteleop.onedof import LoopSpec, TeleoperatorParams
@@ -75,7 +76,11 @@ def test_digital_rate_findings(figs, name):
     assert d["simulated_at_1kHz"]["diverged"] is True
     assert d["simulated_below"]["diverged"] is True
     assert d["simulated_above"]["diverged"] is False
-    assert 1000.0 < d["slowest_stable_rate_hz"] < 1e5
+    # against the paper-only oracle's zero-order-hold loop (fig3: proposed, fig4:
+    # conventional; the paper's gains, ke = 500 N/m), to the scan's rtol of 1e-4
+    controller = {"fig3": "proposed", "fig4": "conventional"}[name]
+    rate = digital_stability_threshold_hz(PAPER_SEC_III, 500.0, controller)
+    assert d["slowest_stable_rate_hz"] == pytest.approx(rate, rel=2e-4)
     assert f"{d['slowest_stable_rate_hz']:.0f} Hz" in figs[name].report
 
 

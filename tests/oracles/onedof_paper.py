@@ -21,9 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
+from scipy.optimize import brentq
 
 __all__ = ["PAPER_SEC_III", "Contact", "closed_loop_rhs", "digital_spectral_radius",
-           "linear_model", "llewellyn_eta", "simulate_reference"]
+           "digital_stability_threshold_hz", "linear_model", "llewellyn_eta",
+           "simulate_reference", "transmitted_ratio"]
 
 #: The paper's Sec. III values, typed from the paper (gain units read by dimension,
 #: reading note 2): kg, N·s/m, N/m.
@@ -237,6 +239,16 @@ def llewellyn_eta(k: dict[str, float], omega: np.ndarray, controller: str = "pro
     return eta, np.minimum(y[:, 0, 0].real, y[:, 1, 1].real)
 
 
+def transmitted_ratio(k: dict[str, float], ke: float, controller: str,
+                      omega: np.ndarray) -> np.ndarray:
+    """``Zt/Ze`` at ``omega`` (rad/s): ``Zt = fh/p`` (N/m) with the tip on the spring
+    ``Ze = ke``, from the transfer fh -> p of :func:`linear_model`; complex, shape (n,)."""
+    a, b, _ = linear_model(k, ke, controller)
+    w = np.atleast_1d(np.asarray(omega, dtype=np.float64))[:, None, None]
+    g = np.linalg.solve(1j * w * np.eye(6) - a, np.broadcast_to(b[:, :1], (w.shape[0], 6, 1)))
+    return 1.0 / (g[:, _P, 0] * ke)
+
+
 def digital_spectral_radius(k: dict[str, float], ke: float, rate_hz: float,
                             controller: str = "proposed") -> float:
     """Spectral radius of the digital loop without delay (docs/controllers-1dof.md).
@@ -279,6 +291,23 @@ def digital_spectral_radius(k: dict[str, float], ke: float, rate_hz: float,
 
     trans = np.column_stack([tick(e_j) for e_j in np.eye(10)])  # linear, no constant
     return float(np.max(np.abs(np.linalg.eigvals(trans))))
+
+
+def digital_stability_threshold_hz(k: dict[str, float], ke: float, controller: str, *,
+                                   lo: float = 500.0, hi: float = 40000.0) -> float:
+    """Lowest rate (Hz) from which :func:`digital_spectral_radius` stays below 1: a scan
+    of 300 rates over ``[lo, hi]`` (``hi`` must be stable), then ``brentq`` on the last
+    unstable-to-stable crossing."""
+    rates = np.linspace(lo, hi, 300)
+    rho = np.array([digital_spectral_radius(k, ke, f, controller) for f in rates])
+    if rho[-1] >= 1.0:
+        raise ValueError("unstable at the top of the scan")
+    bad = np.nonzero(rho >= 1.0)[0]
+    if bad.size == 0:
+        return lo
+    i = int(bad.max())
+    return float(brentq(lambda f: digital_spectral_radius(k, ke, f, controller) - 1.0,
+                        rates[i], rates[i + 1], xtol=1e-4))
 
 
 def _switch_events(contact: Contact, touching: bool) -> list:  # type: ignore[type-arg]

@@ -95,7 +95,9 @@ def figure_transparency(config: FigureConfig) -> FigureResult:
     from flexteleop.plotting.onedof_analysis import plot_transparency
 
     p = TeleoperatorParams.paper()
-    w = frequency_grid(1e-2, 1e3, 300)
+    # π rad/s itself on the grid: "at the probe frequency" is read there, not at the
+    # nearest log point (3.10 rad/s, where |Zt/Ze| is 0.746 instead of 0.745)
+    w = np.union1d(frequency_grid(1e-2, 1e3, 300), [PAPER_OMEGA])
     res = [
         transparency(LoopSpec.from_options(p, controller=c), ke=KE, omega=w) for c in CONTROLLERS
     ]
