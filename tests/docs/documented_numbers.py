@@ -14,6 +14,7 @@ _A = "docs/analysis-1dof.md"
 _R = "README.md"
 _NUM = "tests/onedof/test_analysis_paper_numbers.py"
 _FIG = "tests/figures/test_analysis_1dof_numbers.py"
+_RATES = "tests/onedof/test_digital_rate_claims.py"
 
 CHECKED: dict[tuple[str, str], str] = {
     (_A, "4.75"): f"{_NUM}::test_transparency_bandwidths",
@@ -39,15 +40,23 @@ CHECKED: dict[tuple[str, str], str] = {
     (_R, "5.3"): f"{_FIG}::test_slowest_stable_rates_equal_the_oracles_and_the_documented_values",
     (_R, "7.5"): f"{_FIG}::test_slowest_stable_rates_equal_the_oracles_and_the_documented_values",
     (_R, "1 s"): f"{_NUM}::test_transparency_bandwidths",
+    (_R, "529"): _RATES + "::test_the_readme_dynamic_and_static_stiffness_of_fig3",
+    (_R, "714"): _RATES + "::test_the_readme_dynamic_and_static_stiffness_of_fig3",
     (_R, "30 ms"): "tests/docs/test_documented_numbers.py::test_readme_quotes_the_runtime_defaults",
     (_R, "143"): "tests/cli/test_errors_and_outputs.py::test_sigterm_mid_simulation_leaves_nothing",
 }
 
-#: Numbers that define rather than report: the dB band of the bandwidth definition and
-#: the digit of "±3 dB".
-DEFINITIONAL: frozenset[str] = frozenset({"3"})
+#: Numbers that define rather than report, per file: the dB band of the bandwidth
+#: definition ("±3 dB"), a figure's number ("Fig. 3"), the paper's probe frequency
+#: ("the paper's 0.5 Hz probe", its input, Sec. III).
+DEFINITIONAL: frozenset[tuple[str, str]] = frozenset({
+    (_A, "3"),
+    (_R, "3"), (_R, "0.5"),
+})
 
 #: Passages in which every number must be checked: (file, start of the bullet/paragraph).
 SWEPT: tuple[tuple[str, str], ...] = (
     (_A, "* **Transparency bandwidth (±3 dB)"),
+    (_R, "* **Not quasi-static.**"),
+    (_R, "* **The passivity claim fails.**"),
 )

@@ -61,7 +61,8 @@ def test_every_number_of_a_swept_passage_is_checked(where, start):
     assert start in text, f"swept passage {start!r} is gone from {where}"
     passage = _passage(text, start)
     # the number part of each registered "number as written" ("1 s" -> "1")
-    listed = {_number_part(w) for (f, w) in CHECKED if f == where} | DEFINITIONAL
+    listed = {_number_part(w) for (f, w) in CHECKED if f == where} | {
+        n for (f, n) in DEFINITIONAL if f == where}
     found = [m.group(0) for m in NUMBER.finditer(passage)]
     assert found  # the pattern does see numbers here
     unchecked = sorted({n for n in found if n not in listed})
