@@ -60,6 +60,10 @@ def test_transparency_bandwidths(controller, written, digits):
             _ratio(PAPER_SEC_III, controller, [1e-9])[0])
         assert round(r, 3) == 0.745
         assert PAPER_SEC_III["kc4"] / PAPER_SEC_III["kc3"] == 1.0
+        # README "a 1 s time constant": the slowest pole of the loop on ke is real, −1/s
+        poles = np.linalg.eigvals(linear_model(PAPER_SEC_III, KE, "proposed")[0])
+        slowest = poles[np.argmax(poles.real)]
+        assert slowest.imag == 0.0 and -1.0 / slowest.real == pytest.approx(1.0, rel=1e-3)
 
 
 def test_proposed_violation_bands():
