@@ -42,7 +42,6 @@ _SAFETY = "tests/runtime/test_runtime_safety.py"
 _PROTO = "tests/runtime/test_runtime_protocol.py"
 _DASK = "tests/campaigns/test_campaign_dask.py"
 _SIM = "tests/onedof/test_simulate_1dof.py"
-_CTRL = "tests/onedof/test_controllers_1dof.py"
 
 MUTATIONS: tuple[Mutation, ...] = (
     # the safety layer
@@ -106,14 +105,14 @@ MUTATIONS: tuple[Mutation, ...] = (
              "return -g.kc1 * (dp - dq2)", (_SIM,), "solve_ivp"),
     Mutation("digital-qd1-derivative-dropped", "onedof/controllers/position_exchange.py",
              "        dqd1 = (qd1 - mem[-1]) / t", "        dqd1 = 0.0 * (qd1 - mem[-1]) / t",
-             (_SIM, _CTRL), "digital or delay"),
+             (_SIM,), "digital"),
     Mutation("conventional-kc2-on-p", "onedof/controllers/position_exchange.py",
              "        fm = -g.kc1 * (p - q1) - g.kc2 * (dp - dq1)",
              "        fm = -g.kc1 * (p - q1) - g.kc2 * (dp - 0.0 * dq1)", (_SIM,), "solve_ivp"),
     Mutation("conventional-digital-delay-ignored", "onedof/controllers/position_exchange.py",
              "        fm = -g.kc1 * (p - q1_del) - g.kc2 * (dp - (q1_del - q1_del_prev) / t)",
              "        fm = -g.kc1 * (p - q1) - g.kc2 * (dp - (q1_del - q1_del_prev) / t)",
-             (_SIM, _CTRL), "digital or delay"),
+             (_SIM,), "digital"),
     Mutation("plant-c1-doubled", "onedof/plant.py",
              "a[DQ1, DQ1] = -sl.c1 / sl.m1", "a[DQ1, DQ1] = -2 * sl.c1 / sl.m1",
              (_SIM,), "solve_ivp"),

@@ -4,7 +4,12 @@ import math
 
 import numpy as np
 import pytest
-from tests.oracles.onedof_paper import PAPER_SEC_III, Contact, simulate_reference
+from tests.oracles.onedof_paper import (
+    PAPER_SEC_III,
+    Contact,
+    simulate_digital_reference,
+    simulate_reference,
+)
 
 from flexteleop import (
     ParameterError,
@@ -165,6 +170,26 @@ def test_fast_digital_path_matches_per_tick_step_path(controller, delay):
     xs = _step_path(SOFT, SPRING, op, 2000.0, 0.5, controller, delay)
     np.testing.assert_allclose(fast.p_m, xs[:, P], rtol=0, atol=1e-9 * np.abs(xs[:, P]).max())
     np.testing.assert_allclose(fast.q2_m, xs[:, Q2], rtol=0, atol=1e-9 * np.abs(xs[:, Q2]).max())
+
+
+@pytest.mark.parametrize(("controller", "delay"), [("proposed", 0), ("proposed", 2),
+                                                   ("conventional", 1), ("feedforward", 3)])
+def test_fast_digital_path_matches_the_paper_only_digital_oracle(controller, delay):
+    # the per-tick path above runs the controller's own step(); this one is the digital
+    # law of docs/controllers-1dof.md typed again (tests/oracles/onedof_paper.py)
+    fast = simulate_1dof(
+        LoopSpec.from_options(SOFT, controller=controller, rate_hz=2000.0,
+                              delay_s=delay / 2000.0, environment=SPRING),
+        Sinusoid(2.0, 0.5), duration_s=0.5)
+    k = {**PAPER_SEC_III, "kc1": 1000.0, "kc2": 20.0, "c2": 1.0}  # SOFT
+    ref = simulate_digital_reference(k, 500.0, _paper_sine, 2000.0, 1000,
+                                     controller=controller, delay_samples=delay)
+    np.testing.assert_allclose(fast.t_s, ref["t_s"], rtol=0, atol=1e-12)
+    # fs: through q̇d1 it differences qd1 = q2 − fm/kl, which amplifies round-off
+    for col, tol in (("p_m", 1e-10), ("q1_m", 1e-10), ("q2_m", 1e-10), ("fm_N", 1e-10),
+                     ("fs_N", 1e-8)):
+        np.testing.assert_allclose(getattr(fast, col), ref[col], rtol=0,
+                                   atol=tol * np.abs(ref[col]).max(), err_msg=col)
 
 
 def _slope(x, y):

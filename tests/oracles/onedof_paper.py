@@ -25,7 +25,7 @@ from scipy.optimize import brentq
 
 __all__ = ["PAPER_SEC_III", "Contact", "closed_loop_rhs", "digital_spectral_radius",
            "digital_stability_threshold_hz", "linear_model", "llewellyn_eta",
-           "simulate_reference", "transmitted_ratio"]
+           "simulate_digital_reference", "simulate_reference", "transmitted_ratio"]
 
 #: The paper's Sec. III values, typed from the paper (gain units read by dimension,
 #: reading note 2): kg, N·s/m, N/m.
@@ -247,6 +247,78 @@ def transmitted_ratio(k: dict[str, float], ke: float, controller: str,
     w = np.atleast_1d(np.asarray(omega, dtype=np.float64))[:, None, None]
     g = np.linalg.solve(1j * w * np.eye(6) - a, np.broadcast_to(b[:, :1], (w.shape[0], 6, 1)))
     return 1.0 / (g[:, _P, 0] * ke)
+
+
+def _plant_matrices(k: dict[str, float], ke: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eqs. (1)-(2) with the tip on a spring ``ke``: ``A`` (6, 6) in this module's order
+    and ``B`` (6, 3) for the inputs ``[fm, fs, fh]``."""
+    m, c, m1, c1, m2, c2, kl = (k[n] for n in ("m", "c", "m1", "c1", "m2", "c2", "kl"))
+    a = np.zeros((6, 6))
+    a[_P, _V] = a[_Q1, _V1] = a[_Q2, _V2] = 1.0
+    a[_V, _V] = -c / m                                                   # eq. (2)
+    a[_V1, _Q1], a[_V1, _Q2], a[_V1, _V1] = -kl / m1, kl / m1, -c1 / m1  # eq. (1)
+    a[_V2, _Q1], a[_V2, _Q2], a[_V2, _V2] = kl / m2, -(kl + ke) / m2, -c2 / m2
+    b = np.zeros((6, 3))
+    b[_V, 0], b[_V1, 1], b[_V, 2] = 1.0 / m, 1.0 / m1, 1.0 / m           # fm, fs, fh
+    return a, b
+
+
+def simulate_digital_reference(k: dict[str, float], ke: float, fh: Callable[[float], float],
+                               rate_hz: float, n_ticks: int, *, controller: str = "proposed",
+                               delay_samples: int = 0) -> dict[str, np.ndarray]:
+    """The digital loop of docs/controllers-1dof.md, tick by tick, from rest.
+
+    Zero-order hold on ``fm, fs``; ``fh`` linear between ticks (first-order hold);
+    the plant advanced exactly over each period (``expm`` of an augmented matrix).
+    Velocities are backward differences; a delay of ``N = delay_samples`` periods on
+    every signal crossing between the sites; indices below 0 take the value at 0.
+
+    Returns
+    -------
+    dict of ndarray, shape (n_ticks + 1,)
+        ``t_s, p_m, q1_m, q2_m`` at the ticks and ``fm_N, fs_N`` held from each.
+    """
+    kc1, kc2, kc3, kc4, kl = (k[n] for n in ("kc1", "kc2", "kc3", "kc4", "kl"))
+    t, n = 1.0 / rate_hz, int(delay_samples)
+    a, b = _plant_matrices(k, ke)
+    # state [x (6), fm, fs, f, g]: u held, f' = g (the FOH slope), g' = 0
+    big = np.zeros((10, 10))
+    big[:6, :6], big[:6, 6:9] = a, b
+    big[8, 9] = 1.0
+    e = expm(big * t)
+    phi, gam = e[:6, :6], e[:6, 6:10]
+    ps, q1s, q2s, qd1s, fms, fss = [], [], [], [], [], []
+
+    def at(hist: list[float], i: int) -> float:
+        return hist[max(i, 0)]
+
+    x = np.zeros(6)
+    for i in range(n_ticks + 1):
+        ps.append(float(x[_P]))
+        q1s.append(float(x[_Q1]))
+        q2s.append(float(x[_Q2]))
+
+        def vel(hist: list[float], j: int) -> float:
+            return (at(hist, j) - at(hist, j - 1)) / t
+
+        if controller == "conventional":
+            fm = -kc1 * (ps[i] - at(q1s, i - n)) - kc2 * (vel(ps, i) - vel(q1s, i - n))
+            fs = -kc1 * (q1s[i] - at(ps, i - n)) - kc2 * (vel(q1s, i) - vel(ps, i - n))
+            qd1s.append(0.0)
+        else:
+            fm = -kc1 * (ps[i] - at(q2s, i - n)) - kc2 * (vel(ps, i) - vel(q2s, i - n))
+            fms.append(fm)
+            qd1s.append(q2s[i] - at(fms, i - n) / kl)
+            fs = -kc3 * (q1s[i] - qd1s[i]) - kc4 * (vel(q1s, i) - vel(qd1s, i))
+            if controller == "feedforward":
+                fs -= at(fms, i - n)
+            fms.pop()
+        fms.append(fm)
+        fss.append(fs)
+        f0, f1 = float(fh(i * t)), float(fh((i + 1) * t))
+        x = phi @ x + gam @ np.array([fm, fs, f0, (f1 - f0) / t])
+    return {"t_s": np.arange(n_ticks + 1) * t, "p_m": np.array(ps), "q1_m": np.array(q1s),
+            "q2_m": np.array(q2s), "fm_N": np.array(fms), "fs_N": np.array(fss)}
 
 
 def digital_spectral_radius(k: dict[str, float], ke: float, rate_hz: float,
