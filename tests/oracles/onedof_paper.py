@@ -330,18 +330,11 @@ def digital_spectral_radius(k: dict[str, float], ke: float, rate_hz: float,
     controller at the ticks with backward-difference velocities. State
     ``[x_k (6), p_{k−1}, q1_{k−1}, q2_{k−1}, qd1_{k−1}]``; < 1 is stable.
     """
-    m, c, m1, c1, m2, c2, kl = (k[n] for n in ("m", "c", "m1", "c1", "m2", "c2", "kl"))
-    kc1, kc2, kc3, kc4 = (k[n] for n in ("kc1", "kc2", "kc3", "kc4"))
+    kc1, kc2, kc3, kc4, kl = (k[n] for n in ("kc1", "kc2", "kc3", "kc4", "kl"))
     t = 1.0 / rate_hz
-    a = np.zeros((6, 6))  # this module's order [p, ṗ, q1, q̇1, q2, q̇2]
-    a[_P, _V] = a[_Q1, _V1] = a[_Q2, _V2] = 1.0
-    a[_V, _V] = -c / m                                                   # eq. (2)
-    a[_V1, _Q1], a[_V1, _Q2], a[_V1, _V1] = -kl / m1, kl / m1, -c1 / m1  # eq. (1)
-    a[_V2, _Q1], a[_V2, _Q2], a[_V2, _V2] = kl / m2, -(kl + ke) / m2, -c2 / m2
-    b = np.zeros((6, 2))
-    b[_V, 0], b[_V1, 1] = 1.0 / m, 1.0 / m1                              # fm, fs
+    a, b = _plant_matrices(k, ke)
     big = np.zeros((8, 8))
-    big[:6, :6], big[:6, 6:] = a * t, b * t
+    big[:6, :6], big[:6, 6:] = a * t, b[:, :2] * t  # fm, fs held
     e = expm(big)
     phi, gam = e[:6, :6], e[:6, 6:]
 
