@@ -175,7 +175,7 @@ ratio = 1.0 + kl / g.kc3  # eq. (8): fh/(-fe) at rest
 kt = 1.0 / (1.0 / g.kc1 + 1.0 / (ke * ratio))  # N/m
 check("held master force fm (last reply)", force_held, -FH_N, "N")
 check("held master position p (bridge)", p, FH_N / kt, "m")
-log = np.load(out / "serve" / f"{sc.name}_log.npz")
+log = np.load(out / "serve" / f"serve_{SCENARIO}_log.npz")
 enabled = np.nonzero(log["state_1"] == 1)[0]
 last = enabled[-1]  # the last ENABLED tick
 check("held master position p (server log)", log["p_x_m"][last], FH_N / kt, "m")

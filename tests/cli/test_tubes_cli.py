@@ -64,23 +64,23 @@ def test_tubes_cli_out_writes_the_backbone_with_provenance(tmp_path: Path, capsy
     code, _, err = _run(capsys, "solve", "fig5", "--joints", FIG5_JOINTS, "--out", str(out))
     assert code == 0, err
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["backbone.json", "backbone.npz", "backbone_tube_1.csv", "backbone_tube_2.csv",
-                     "backbone_tube_3.csv"]
+    assert names == ["tubes_solve_fig5.json", "tubes_solve_fig5.npz", "tubes_solve_fig5_tube1.csv",
+                     "tubes_solve_fig5_tube2.csv", "tubes_solve_fig5_tube3.csv"]
     sol = TubeRobot.from_toml("fig5").solve([0, 0.5, 3], [-0.15, -0.12, -0.12])
-    header = (out / "backbone_tube_2.csv").read_text().splitlines()[0].split(",")
+    header = (out / "tubes_solve_fig5_tube2.csv").read_text().splitlines()[0].split(",")
     assert header == ["s_m", "x_m", "y_m", "z_m", "theta_rad", "torsion_rad_per_m",
                       "n_x_N", "n_y_N", "n_z_N", "m_x_Nm", "m_y_Nm", "m_z_Nm"]
-    t2 = np.loadtxt(out / "backbone_tube_2.csv", delimiter=",", skiprows=1)
+    t2 = np.loadtxt(out / "tubes_solve_fig5_tube2.csv", delimiter=",", skiprows=1)
     # tube 2 is present up to its end β_2 + L_2 = -0.12 + 0.2 m
     assert t2[-1, 0] == pytest.approx(0.08, abs=1e-12)
-    t1 = np.loadtxt(out / "backbone_tube_1.csv", delimiter=",", skiprows=1)
+    t1 = np.loadtxt(out / "tubes_solve_fig5_tube1.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(t1[-1, 1:4], sol.tip_position_m, atol=1e-11)
-    with np.load(out / "backbone.npz") as z:
+    with np.load(out / "tubes_solve_fig5.npz") as z:
         np.testing.assert_allclose(z["positions_m"], sol.positions_m, atol=1e-15)
         prov = json.loads(str(z["provenance"]))
     assert prov["scenario"]["source"] == "fig5.toml" and "[[tube]]" in prov["scenario"]["toml"]
-    assert "backbone_tube_1.csv" in prov["files"]
-    summary = json.loads((out / "backbone.json").read_text())
+    assert "tubes_solve_fig5_tube1.csv" in prov["files"]
+    summary = json.loads((out / "tubes_solve_fig5.json").read_text())
     assert summary["robot_joint_names"][-1] == "beta_2_3" and "provenance" in summary
 
 

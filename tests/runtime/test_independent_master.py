@@ -177,7 +177,7 @@ def test_an_independent_master_drives_serve_for_3_s_at_1_khz(tmp_path, name):
     assert np.max(np.linalg.norm(forces, axis=1)) <= 10.0 * (1 + 1e-12)
     assert np.any(forces != 0.0)
     # the log agrees: the master pose the server used is the one sent
-    log = np.load(tmp_path / f"{name}_log.npz")
+    log = np.load(tmp_path / f"serve_{name}_log.npz")
     on = np.nonzero(log["state_1"] == 1)[0]
     assert on.size > 0 and log["t_s"].size == n_ticks
     p = np.c_[log["p_x_m"], log["p_y_m"], log["p_z_m"]]

@@ -80,7 +80,7 @@ def _serve_with_device(scenario, tmp_path, device_s, *server_extra):
     assert server.returncode == 0, stderr
     summary = json.loads(stdout)
     name = summary["scenario"]
-    log = dict(np.load(out / f"{name}_log.npz"))
+    log = dict(np.load(out / f"serve_{name}_log.npz"))
     return summary, json.loads(dev.stdout), log, out
 
 
@@ -104,9 +104,9 @@ def test_two_processes_teleoperate_the_1dof_system(tmp_path):
     assert q2 == pytest.approx(sim.q2_m[-1], rel=0.05), info
     assert fm == pytest.approx(sim.fm_N[-1], rel=0.05), info
     # the files: a CSV with the same rows as the NPZ, unit-suffixed columns, events
-    header = (out / "teleop_1khz_log.csv").read_text().splitlines()[0].split(",")
+    header = (out / "serve_teleop_1khz_log.csv").read_text().splitlines()[0].split(",")
     assert header[:3] == ["t_s", "wall_s", "state_1"] and "q2_m" in header
-    assert "ENABLED->DISABLED" in (out / "teleop_1khz_events.csv").read_text()
+    assert "ENABLED->DISABLED" in (out / "serve_teleop_1khz_events.csv").read_text()
 
 
 def test_two_processes_teleoperate_the_ctr(tmp_path):
@@ -169,12 +169,12 @@ def test_signal_stops_safely_with_a_complete_log(tmp_path, sig):
     summary = json.loads(stdout)
     assert summary["stop"] == "signal" and summary["state"] == "DISABLED"
     assert 1 <= summary["ticks"] < 60_000
-    log = np.load(out / "teleop_1khz_log.npz")
-    rows = (out / "teleop_1khz_log.csv").read_text().splitlines()
+    log = np.load(out / "serve_teleop_1khz_log.npz")
+    rows = (out / "serve_teleop_1khz_log.csv").read_text().splitlines()
     assert log["t_s"].size == summary["ticks"] == len(rows) - 1
     np.testing.assert_allclose(np.diff(log["t_s"]), 1e-3, rtol=1e-9)  # no tick missing
-    assert "stop" in (out / "teleop_1khz_events.csv").read_text()
-    saved = json.loads((out / "teleop_1khz_summary.json").read_text())
+    assert "stop" in (out / "serve_teleop_1khz_events.csv").read_text()
+    saved = json.loads((out / "serve_teleop_1khz_summary.json").read_text())
     assert saved["ticks"] == summary["ticks"]
     # the summary file has what stdout has, and the provenance of the run
     assert saved["scenario"] == "teleop_1khz" and saved["stop"] == "signal"

@@ -12,6 +12,7 @@ from __future__ import annotations
 import sys
 import threading
 import warnings
+from pathlib import Path
 
 import click
 
@@ -29,7 +30,7 @@ from flexteleop.cli._options import json_option, option, rate_option
               help="Loop time, s [default: the scenario's duration_s].")
 @rate_option("Controller rate, Hz [default: the scenario's; required if continuous].")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="Write <name>_log.csv/.npz, _events.csv and _summary.json here.")
+              help="Write serve_<file>_log.csv/.npz, _events.csv and _summary.json here.")
 @json_option("Print the summary as JSON.")
 @click.option("--watchdog-ms", type=float, default=30.0, show_default=True,
               help="FAULT after this long without a valid master message, ms.")
@@ -92,7 +93,9 @@ def serve(scenario: str, listen: str, allow_remote: bool, duration_s: float | No
     kept = "the summary on stdout (no --out, no log written)"
     if out_dir is not None:
         prov = cli_provenance(scenario=reads[0] if reads else None)
-        paths = run.save(out_dir, sc.name, prov)
+        # named after the command and the input file (docs/outputs.md, "Names")
+        stem = f"serve_{Path(scenario).name.removesuffix('.toml')}"
+        paths = run.save(out_dir, stem, prov)
         kept = f"the complete log of {run.loop.ticks} ticks in {out_dir} ({len(paths)} files)"
         for path in paths:
             if not as_json:

@@ -7,9 +7,9 @@ the base z axis, innermost first) followed by one translation per translation gr
 per-tube form ``--rotations-rad a1,..,aN --translations-m b1,..,bN`` stays available.
 Loads are in the base frame.
 
-``solve --out DIR`` writes the backbone: ``backbone_tube_<i>.csv`` per tube (the nodes
-where the tube is present), ``backbone.npz`` (every array) and ``backbone.json`` (summary
-and provenance, describing the other files: docs/outputs.md), as one group
+``solve --out DIR`` writes the backbone: ``tubes_solve_<robot>_tube<i>.csv`` per tube (the
+nodes where the tube is present), ``tubes_solve_<robot>.npz`` (every array) and
+``tubes_solve_<robot>.json`` (summary and provenance, describing the other files: docs/outputs.md), as one group
 (flexteleop.files.FileSet); the folder is checked before the solve.
 """
 
@@ -115,8 +115,8 @@ def list_robots(as_json: bool) -> None:
 @click.option("--tip-moment-Nm", "tip_moment", metavar="MX,MY,MZ", default=None,
               help="Moment on the innermost tube's tip, N·m, base frame.")
 @click.option("--out", "out", type=click.Path(path_type=Path), default=None,
-              help="Folder for the backbone: backbone_tube_<i>.csv, backbone.npz and "
-                   "backbone.json.")
+              help="Folder for the backbone: tubes_solve_<robot>_tube<i>.csv, "
+                   "tubes_solve_<robot>.npz and tubes_solve_<robot>.json.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 def solve(robot: str, joints: str | None, rotations_rad: str | None,
           translations_m: str | None, tip_force: str | None, tip_moment: str | None,
@@ -156,7 +156,7 @@ def solve(robot: str, joints: str | None, rotations_rad: str | None,
         "jacobian": sol.jacobian.tolist(),
     }
     if out is not None:
-        files = _write_backbone(out, r, sol, summary, robot_file)
+        files = _write_backbone(out, robot, r, sol, summary, robot_file)
         if not is_quiet() and not as_json:
             click.echo(f"wrote {', '.join(p.name for p in files)} to {out}", err=True)
     if as_json:
@@ -190,12 +190,15 @@ def backbone_columns(sol: TubeSolution, tube: int) -> dict[str, np.ndarray]:
     return cols
 
 
-def _write_backbone(out: Path, r: TubeRobot, sol: TubeSolution, summary: dict[str, Any],
+def _write_backbone(out: Path, robot: str, r: TubeRobot, sol: TubeSolution,
+                    summary: dict[str, Any],
                     robot_file: dict[str, str]) -> list[Path]:
     from ..files import FileSet, csv_text, dumps_json, npz_bytes
 
-    csvs = [out / f"backbone_tube_{i + 1}.csv" for i in range(r.n_tubes)]
-    npz, js = out / "backbone.npz", out / "backbone.json"
+    # named after the command and the robot file (docs/outputs.md, "Names")
+    stem = f"tubes_solve_{Path(robot).name.removesuffix('.toml')}"
+    csvs = [out / f"{stem}_tube{i + 1}.csv" for i in range(r.n_tubes)]
+    npz, js = out / f"{stem}.npz", out / f"{stem}.json"
     prov = cli_provenance(scenario=robot_file, files=[p.name for p in (*csvs, npz, js)])
     arrays = {"s_m": sol.s_m, "positions_m": sol.positions_m, "rotations_1": sol.rotations,
               "tube_angles_rad": sol.tube_angles_rad,
