@@ -9,8 +9,8 @@ Loads are in the base frame.
 
 ``solve --out DIR`` writes the backbone: ``tubes_solve_<robot>_tube<i>.csv`` per tube (the
 nodes where the tube is present), ``tubes_solve_<robot>.npz`` (every array) and
-``tubes_solve_<robot>.json`` (summary and provenance, describing the other files: docs/outputs.md), as one group
-(flexteleop.files.FileSet); the folder is checked before the solve.
+``tubes_solve_<robot>.json`` (summary and provenance, describing the other files:
+docs/outputs.md), as one group (flexteleop.files.FileSet); the folder is checked before the solve.
 """
 
 from __future__ import annotations
