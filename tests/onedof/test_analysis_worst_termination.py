@@ -101,3 +101,34 @@ def test_bad_bounds():
         terminated_growth_rate(S, {"ke": -1.0})
     with pytest.raises(ParameterError, match="spec"):
         terminated_growth_rate(LoopSpec.from_options(P, rate_hz=1000.0), {"ke": 1.0})
+
+
+@pytest.mark.filterwarnings("ignore:Setting the shape on a NumPy array:DeprecationWarning")
+def test_optimum_is_canonical_whatever_the_search_path():
+    """Two seeds take differential evolution along different paths; the arguments on
+    a bound are reported as that bound exactly, so the grip-stiffness corner (every
+    argument on a bound) comes out bit-identical, and no snap lost growth rate against
+    the plain optimiser's own best value."""
+    a = worst_passive_termination(S, n_starts=1, seed=0)
+    b = worst_passive_termination(S, n_starts=1, seed=7)
+    assert a.at_bound == {"mh": "lower", "bh": "lower", "kh": "upper", "ke": "lower",
+                          "be": "lower"}
+    assert a.termination == {"mh": 0.0, "bh": 0.0, "kh": TERMINATION_BOUNDS["kh"][1],
+                             "ke": 0.0, "be": 0.0}
+    assert a.free_arguments == {}
+    assert (a.termination, a.growth_rate_1_per_s, a.damping_to_stabilise_Ns_per_m) == (
+        b.termination, b.growth_rate_1_per_s, b.damping_to_stabilise_Ns_per_m)
+    # independent: the corner's growth rate from python-control's poles
+    assert a.growth_rate_1_per_s == pytest.approx(growth_by_control(P, a.termination),
+                                                  rel=1e-6)
+
+
+def test_interior_argument_is_reported_free():
+    """kh = 0: the operator mass sits on its bound, the tissue spring is interior (the
+    growth rate has a maximum in ke), the box of zero width is 'fixed'."""
+    w = worst_passive_termination(S, n_starts=1, bounds={"kh": (0.0, 0.0)})
+    assert w.at_bound["kh"] == "fixed" and w.at_bound["mh"] == "upper"
+    assert w.at_bound["ke"] == "interior" and set(w.free_arguments) == {"ke"}
+    ke = w.free_arguments["ke"]
+    g = lambda k: float(terminated_growth_rate(S, {**w.termination, "ke": k})[0])  # noqa: E731
+    assert g(ke) >= max(g(0.99 * ke), g(1.01 * ke))  # a maximum, not a bound

@@ -224,11 +224,14 @@ def figure_passivity(config: FigureConfig) -> FigureResult:
                       "hand_damping_to_stabilise_Ns_per_m":
                           _jf(wt.damping_to_stabilise_Ns_per_m),
                       "bounds": {k: list(v) for k, v in wt.bounds.items()},
-                      "growth_rate_per_start_1_per_s": wt.best_per_start_1_per_s}
+                      "growth_rate_per_start_1_per_s": wt.best_per_start_1_per_s,
+                      # what the optimum fixes (interior) apart from what sits on a bound
+                      "at_bound": wt.at_bound, "free_arguments": wt.free_arguments}
     wc = worst_passive_termination(LoopSpec.from_options(p, controller="conventional"),
                                    n_starts=1, seed=config.seed)
     worst["conventional_kh_max_1e4"] = {"termination": wc.termination,
-                                        "growth_rate_1_per_s": wc.growth_rate_1_per_s}
+                                        "growth_rate_1_per_s": wc.growth_rate_1_per_s,
+                                        "at_bound": wc.at_bound}
     summary["proposed"]["worst_passive_termination"] = worst
     g_old, _ = terminated_growth_rate(LoopSpec.from_options(p), {"mh": 7.08, "ke": 68.1})
     w0 = worst["kh_max_1e4"]
@@ -253,9 +256,10 @@ the worst case in the box):
 {rows_w}
 
 The worst case with kh ≤ 10⁴ N/m grows at {w0['growth_rate_1_per_s']:.3g} 1/s
-(kh = {t0['kh']:.4g} N/m, tip practically free: ke = {t0['ke']:.2g} N/m), against
+(kh = {t0['kh']:.4g} N/m, tip free: ke = {t0['ke']:.2g} N/m), against
 {float(g_old):.2g} 1/s for the earlier grid counterexample (7.08 kg on 68.1 N/m). Every
-row's optimum lies on the bound of kh or mh, so the growth rate rises with the box
+row's optimum lies on the bound of kh or mh (every argument but the kh = 0 rows' ke
+sits on a bound: `at_bound` in summary.json), so the growth rate rises with the box
 (it is not a property of the loop alone); an operator damping of
 {_fmt(w0['hand_damping_to_stabilise_Ns_per_m'] or math.inf)} N·s/m (the other parameters
 kept) removes this case. The starts agree to

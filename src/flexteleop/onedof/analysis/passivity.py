@@ -592,6 +592,10 @@ class WorstTermination:
     best_per_start_1_per_s : list of float
         Growth rate found by each start (how consistent the optimum is), 1/s.
     controller : str
+    at_bound : dict
+        Per name, where the optimum sits: ``"lower"`` or ``"upper"`` (the value in
+        ``termination`` is then that bound exactly, see :func:`worst_passive_termination`),
+        ``"fixed"`` (a box of zero width) or ``"interior"`` (a free argument).
     """
 
     termination: dict[str, float]
@@ -602,6 +606,12 @@ class WorstTermination:
     starts: int
     best_per_start_1_per_s: list[float]
     controller: str
+    at_bound: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def free_arguments(self) -> dict[str, float]:
+        """The termination's interior arguments (the ones the optimum fixes), SI."""
+        return {k: v for k, v in self.termination.items() if self.at_bound.get(k) == "interior"}
 
 
 def worst_passive_termination(
@@ -620,6 +630,19 @@ def worst_passive_termination(
     small values are resolved). The best start is kept; the spread of the starts is
     reported. A global optimiser gives no certificate: the growth rate found is a lower
     bound of the worst case in the box.
+
+    Each start's optimum is then made canonical, so that what is reported does not
+    depend on the optimiser's path (which rounding at the last bit, i.e. another CPU,
+    BLAS or scipy, changes): an argument within ``1e-6`` of the box width from a bound is
+    set to that bound exactly when the growth rate does not drop by more than
+    ``1e-9 max(1, |growth|)`` 1/s, and the remaining (interior) arguments are
+    re-maximised by Nelder-Mead (a fixed iteration cap). The growth rate is flat in an
+    argument at a bound (its value there carries no information) and quadratic about
+    an interior maximum; the eigenvalues are computed to about 1e-9 1/s there, so an
+    interior argument is fixed to about 1e-4 relative only (``ke`` of the ``kh = 0``
+    optimum: 144.865 ± 0.003 N/m), the growth rate to about 1e-8 relative and the
+    damping that removes it to about 1e-6. :attr:`WorstTermination.at_bound` says which
+    argument is which.
 
     Parameters
     ----------
@@ -672,20 +695,28 @@ def worst_passive_termination(
         return np.asarray(g)
 
     unit = [(0.0, 1.0)] * len(_TERM_NAMES)
-    best_x, best_g = np.zeros(5), -math.inf
+    best_x, best_g, best_where = np.zeros(5), -math.inf, {}
     per_start = []
     for i in range(int(n_starts)):
+        # Deterministic by construction: a fixed seed, the whole population evaluated
+        # in one call (updating="deferred", no workers), a fixed iteration cap (no
+        # time limit), then a deterministic local polish.
         de = scipy.optimize.differential_evolution(
             lambda x: -growth_batch(x), unit, seed=seed + i, tol=1e-10, maxiter=300,
-            polish=False, vectorized=True, updating="deferred")
+            polish=False, vectorized=True, updating="deferred", workers=1)
         loc = scipy.optimize.minimize(lambda x: -growth(x), de.x, method="L-BFGS-B",
                                       bounds=unit)
-        x_i, g_i = (loc.x, -float(loc.fun)) if -float(loc.fun) > -float(de.fun) else (
-            de.x, -float(de.fun))
+        x_i = np.asarray(loc.x if -float(loc.fun) > -float(de.fun) else de.x)
+        x_i, g_i, where_i = _canonical_optimum(growth, x_i, lo, span)
         per_start.append(g_i)
         if g_i > best_g:
-            best_x, best_g = np.asarray(x_i), g_i
+            best_x, best_g, best_where = x_i, g_i, where_i
     term = dict(zip(_TERM_NAMES, (float(v) for v in values(best_x)), strict=True))
+    for k, w in best_where.items():  # the bound exactly, not lo + span (10^{3x} - 1)/999
+        if w in ("lower", "fixed"):
+            term[k] = box[k][0]
+        elif w == "upper":
+            term[k] = box[k][1]
     g, f = terminated_growth_rate(spec, term)
 
     def with_bh(b: float) -> float:
@@ -697,11 +728,70 @@ def worst_passive_termination(
         while with_bh(hi_b) > 0.0 and hi_b < 1e6:
             hi_b *= 2.0
         if with_bh(hi_b) <= 0.0:
-            b_stab = float(scipy.optimize.brentq(with_bh, term["bh"], hi_b, xtol=1e-9))
+            # xtol far below the last digit reported; rtol at its floor (4 eps)
+            b_stab = float(scipy.optimize.brentq(with_bh, term["bh"], hi_b, xtol=1e-14))
     else:
         b_stab = term["bh"]
     return WorstTermination(term, float(g), float(f), b_stab, box, int(n_starts), per_start,
-                            LoopSpec.check(spec).controller_name)
+                            LoopSpec.check(spec).controller_name, dict(best_where))
+
+
+#: Arguments within this fraction of the box width from a bound are tried at the bound.
+_SNAP_SPAN = 1e-6
+#: Growth rate a snap to a bound may cost, relative to max(1, |growth|) 1/s.
+_SNAP_GROWTH = 1e-9
+#: Nelder-Mead tolerance on the interior search variables x in [0, 1] (finer than the
+#: rounding noise of the growth rate, ~1e-9 1/s, resolves about the optimum).
+_REFINE_XATOL = 1e-9
+
+
+def _canonical_optimum(
+    growth: Callable[[FloatArray], float], x: FloatArray, lo: FloatArray, span: FloatArray
+) -> tuple[FloatArray, float, dict[str, str]]:
+    """Snap an optimum's arguments to the bounds they sit on and re-maximise the rest.
+
+    ``x`` are the search variables in ``[0, 1]`` (0 is the lower bound, 1 the upper);
+    ``lo``, ``span`` the box, SI. Returns the canonical ``x``, its growth rate (1/s) and
+    per name ``"lower"``, ``"upper"``, ``"fixed"`` (zero width) or ``"interior"``.
+    """
+    x = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
+    val = lo + span * (10.0 ** (3.0 * x) - 1.0) / 999.0
+    g = growth(x)
+    where: dict[str, str] = {}
+    for j, k in enumerate(_TERM_NAMES):
+        if span[j] == 0.0:
+            where[k] = "fixed"
+            x[j] = 0.0
+            continue
+        where[k] = "interior"
+        for side, xb, dist in (("lower", 0.0, val[j] - lo[j]),
+                               ("upper", 1.0, lo[j] + span[j] - val[j])):
+            if dist > _SNAP_SPAN * span[j]:
+                continue
+            trial = x.copy()
+            trial[j] = xb
+            g_t = growth(trial)
+            if g_t >= g - _SNAP_GROWTH * max(1.0, abs(g)):
+                x, g, where[k] = trial, g_t, side
+                break
+    free = [j for j, k in enumerate(_TERM_NAMES) if where[k] == "interior"]
+    if free:
+        def neg(y: FloatArray) -> float:
+            z = x.copy()
+            z[free] = y
+            return -growth(z)
+
+        y0 = x[free]
+        step = np.where(y0 > 0.5, -1e-3, 1e-3)
+        simplex = np.vstack([y0, y0 + np.diag(step)])
+        nm = scipy.optimize.minimize(
+            neg, y0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * len(free),
+            options={"xatol": _REFINE_XATOL, "fatol": 1e-14 * max(1.0, abs(g)),
+                     "initial_simplex": simplex, "maxiter": 200 * len(free)})
+        if -float(nm.fun) >= g:
+            x[free] = nm.x
+            g = -float(nm.fun)
+    return x, float(g), where
 
 
 def _period(rate_hz: float | None) -> float | None:
