@@ -35,4 +35,4 @@ def test_one_pass_tables_match_the_code(which):
                                 c.tip_distance * 1e3, c.relative_error, c.one_pass_residual,
                                 c.exact_iterations])
     np.testing.assert_allclose(computed[:, :6], table[:, :6], rtol=6e-3)
-    assert np.all(np.abs(computed[:, 6] - table[:, 6]) <= 2)  # Newton counts (fastmath)
+    assert np.all(np.abs(computed[:, 6] - table[:, 6]) <= 2)  # Newton counts

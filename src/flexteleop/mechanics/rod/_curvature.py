@@ -29,7 +29,7 @@ from flexteleop._validation import check_positive
 from flexteleop.core.reprs import short_repr
 from flexteleop.core.types import FloatArray
 from flexteleop.errors import ParameterError, SensorError
-from flexteleop.mechanics.rod._kernels import _FM, log_so3
+from flexteleop.mechanics.rod._kernels import log_so3
 from flexteleop.mechanics.rod._rod import MAX_NODES, Rod
 
 __all__ = ["CurvatureEstimate", "CurvatureEstimator", "estimate_curvature"]
@@ -125,7 +125,7 @@ def _lp_operators(
     return D[0], D[1], D[2]
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy")
 def _apply_banded(lo, hi, W, x, out):  # pragma: no cover - compiled
     """out[r, k, :] = Σ_i W[r, k, i − lo[k]] x[i, :] for i in [lo[k], hi[k]), r = 0, 1, 2.
 
@@ -162,7 +162,7 @@ def _apply_banded(lo, hi, W, x, out):  # pragma: no cover - compiled
         out[2, k, 2] = c2
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy")
 def _bishop_curvature(x, d1, d2, R_base, out_u, out_R):  # pragma: no cover - compiled
     """Body curvature in the rotation-minimising frame (double reflection, Wang 2008).
 

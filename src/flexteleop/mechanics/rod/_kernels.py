@@ -92,20 +92,22 @@ INFO_SIZE = 6
 #: so that a step across to a nearby branch is not taken for a bifurcation.
 BIFURCATION_STEP = 1e-3
 
-#: LLVM fast-math flags that keep IEEE NaN/inf semantics (the blow-up checks rely on
-#: them): fused multiply-add contraction and reassociation only.
-_FM = {"contract", "reassoc", "nsz", "arcp"}
+# No fastmath: with contraction (FMA) and reassociation LLVM may round a kernel
+# differently from one compilation to the next (how it inlines and vectorises) and from
+# one CPU to the next; a run that compiled the kernels and one that loaded them from
+# numba's cache gave different ctr-palpation numbers and verdicts (issue 24). Without it
+# every operation rounds as written. Cost: within noise (a 50-node rod solve, 115 µs).
 
 #: Bound on |m_b| relative to the stiffness scale used to flag blow-up (1/m · N·m²).
 _BLOWUP = 1e150
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _cross(ax, ay, az, bx, by, bz):  # pragma: no cover - compiled
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _ab(t2):  # pragma: no cover - compiled
     """a = sin t / t, b = (1 − cos t) / t² from t² (Horner series for t < 0.6 rad)."""
     if t2 < 0.36:
@@ -125,7 +127,7 @@ def _ab(t2):  # pragma: no cover - compiled
     return math.sin(t) / t, (1.0 - math.cos(t)) / t2
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _rodrigues(wx, wy, wz):  # pragma: no cover - compiled
     """exp([w]×) as 9 scalars, row-major (Rodrigues' formula)."""
     a, b = _ab(wx * wx + wy * wy + wz * wz)
@@ -142,7 +144,7 @@ def _rodrigues(wx, wy, wz):  # pragma: no cover - compiled
     )
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _rot_vec(wx, wy, wz, vx, vy, vz):  # pragma: no cover - compiled
     """exp([w]×) v (Rodrigues applied to a vector)."""
     a, b = _ab(wx * wx + wy * wy + wz * wz)
@@ -151,7 +153,7 @@ def _rot_vec(wx, wy, wz, vx, vy, vz):  # pragma: no cover - compiled
     return vx + a * cx + b * ccx, vy + a * cy + b * ccy, vz + a * cz + b * ccz
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _dexpinv(tx, ty, tz, vx, vy, vz):  # pragma: no cover - compiled
     """Truncated dexp⁻¹_{−θ}(v) = v + ½ θ×v + (1/12) θ×(θ×v) (enough for order 4).
 
@@ -204,13 +206,13 @@ def refine_nodes(u_nodes, out):  # pragma: no cover - compiled
                                 + 9.0 * u_nodes[i + 1, k] - u_nodes[i + 2, k]) / 16.0
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _curv(uf, e, q, kx, ky, kz, mx, my, mz):  # pragma: no cover - compiled
     """u = û + K⁻¹ m_b, eq. (17), with û the sample ``q`` (0 start, 1 mid, 2 end) of element e."""
     return uf[e, q, 0] + kx * mx, uf[e, q, 1] + ky * my, uf[e, q, 2] + kz * mz
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _rhs(ux, uy, uz, nx, ny, nz, mx, my, mz, fx, fy, fz):  # pragma: no cover - compiled
     """Body-frame balance, eq. (16): (dn_b/ds, dm_b/ds) = (−u×n − f_b, −u×m − e3×n)."""
     cx, cy, cz = _cross(ux, uy, uz, nx, ny, nz)
@@ -219,19 +221,19 @@ def _rhs(ux, uy, uz, nx, ny, nz, mx, my, mz, fx, fy, fz):  # pragma: no cover - 
     return dnx, dny, dnz, -cx + ny, -cy - nx, -cz  # −e3 × n = (n_y, −n_x, 0)
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _stage(c, nx, ny, nz, mx, my, mz, dnx, dny, dnz, dmx, dmy, dmz):  # pragma: no cover
     """Runge–Kutta stage state (n + c dn, m + c dm)."""
     return nx + c * dnx, ny + c * dny, nz + c * dnz, mx + c * dmx, my + c * dmy, mz + c * dmz
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _rk4(h6, k1, k2, k3, k4):  # pragma: no cover - compiled
     """Classical RK4 increment h/6 (k1 + 2 k2 + 2 k3 + k4) of one component."""
     return h6 * (k1 + 2.0 * (k2 + k3) + k4)
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _body_load(RL, ff, e, q, g00, g01, g02, g10, g11, g12, g20, g21, g22):  # pragma: no cover
     """Gᵀ R_Lᵀ f: sample ``q`` of the base-frame distributed force of element e, body frame."""
     fx, fy, fz = ff[e, q, 0], ff[e, q, 1], ff[e, q, 2]
@@ -242,7 +244,7 @@ def _body_load(RL, ff, e, q, g00, g01, g02, g10, g11, g12, g20, g21, g22):  # pr
             g02 * ax + g12 * ay + g22 * az)
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _matmul9(g00, g01, g02, g10, g11, g12, g20, g21, g22, e):  # pragma: no cover - compiled
     """G E for G given by its 9 entries and E a row-major 9-tuple."""
     return (
@@ -278,7 +280,7 @@ def _store_node(Gs, ws, us, k, g, nx, ny, nz, mx, my, mz, ux, uy, uz):  # pragma
     us[k, 2] = uz
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _later_stage(c, kx_, ky_, kz_, dnx, dny, dnz, dmx, dmy, dmz, nx, ny, nz, mx, my, mz,
                  uf, e, q, kx, ky, kz, has_f, bx, by, bz):  # pragma: no cover - compiled
     """Stage 2, 3 or 4 of RKMK4 from the previous stage's slopes ``k``, ``dn``, ``dm``.
@@ -299,7 +301,7 @@ def _later_stage(c, kx_, ky_, kz_, dnx, dny, dnz, dmx, dmy, dmz, nx, ny, nz, mx,
     return ox, oy, oz, ax, ay, az, bmx, bmy, bmz
 
 
-@njit(cache=True, fastmath=_FM, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def integrate_tip_to_base(uf, kinv, h, n, Fb, Mb, RL, ff, has_f, store,
                           Gs, ws, us, th):  # pragma: no cover - compiled
     """Integrate eqs. (15)–(17) from the tip (s = L) to the base (s = 0), RKMK4.
@@ -446,7 +448,7 @@ def _fd_jacobian(uf, kinv, h, n, F, M, RL, ff, has_f, R0, rx, ry, rz, fd_step, J
         J[2, k] = (sz - rz) / fd_step
 
 
-@njit(cache=True, fastmath=_FM, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _linear_jacobian(Gs, ws, us, kinv, h, n, J):  # pragma: no cover - compiled
     """Approximate ∂ρ/∂ω (3, 3) from the stored pass, by the linearised rod equations.
 
@@ -483,7 +485,7 @@ def _linear_jacobian(Gs, ws, us, kinv, h, n, J):  # pragma: no cover - compiled
     _lin_column(Gs, J, 2, 0.0, 0.0, 1.0, z2)
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _lin_init(fx, fy, fz, mx, my, mz, ex, ey, ez):  # pragma: no cover - compiled
     """Initial (η, δn_b, δm_b) = (0, F_b × ω, M_b × ω) for ω = e."""
     bx, by, bz = _cross(fx, fy, fz, ex, ey, ez)
@@ -491,7 +493,7 @@ def _lin_init(fx, fy, fz, mx, my, mz, ex, ey, ez):  # pragma: no cover - compile
     return (0.0, 0.0, 0.0, bx, by, bz, cx, cy, cz)
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _lin_rhs(ws, us, k, kx, ky, kz, z):  # pragma: no cover - compiled
     """Right-hand side of the linearised rod equations at node k, for z = (η, δn_b, δm_b)."""
     ux, uy, uz = us[k, 0], us[k, 1], us[k, 2]
@@ -506,7 +508,7 @@ def _lin_rhs(ws, us, k, kx, ky, kz, z):  # pragma: no cover - compiled
     return (fax, fay, faz, fbx, fby, fbz, -t1x - t2x + z[4], -t1y - t2y - z[3], -t1z - t2z)
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _lin_heun(ws, us, j, k, kx, ky, kz, hs, z):  # pragma: no cover - compiled
     """One Heun step (length hs < 0) of the linearised equations from node j to node k."""
     d = _lin_rhs(ws, us, j, kx, ky, kz, z)
@@ -635,7 +637,7 @@ def _newton(uf, kinv, h, n, F, M, ff, has_f, R0, RL, J, have_J, rx, ry, rz, res,
     return it, n_int, res, max_rot, status, stored_is_RL, have_J
 
 
-@njit(cache=True, fastmath=_FM, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _write_output(Gs, ws, us, uf, h, R0, p0, n, out):  # pragma: no cover - compiled
     """Packed output (n, 21) from the tip-relative pass (see :func:`solve_kernel`).
 
@@ -703,7 +705,7 @@ def _write_output(Gs, ws, us, uf, h, R0, p0, n, out):  # pragma: no cover - comp
         out[j, 20] = uz
 
 
-@njit(cache=True, fastmath=_FM, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _shape_change(us, uref, h, n):  # pragma: no cover - compiled
     """Φ = ∫₀ᴸ |u − u_ref| ds (trapezoid on the nodes), rad.
 
@@ -1150,7 +1152,7 @@ def solve_rod_fast(u_nodes, kinv, length, F, M, R0, p0, exact, tol, max_iter, ou
                         out, info)
 
 
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _jacobi_rhs(kx, ky, kz, ux, uy, uz, nx, ny, nz, mx, my, mz, z, o):  # pragma: no cover
     """Linearised equilibrium (Jacobi) equations, body frame, one column z = (ξ, δm).
 

@@ -65,9 +65,11 @@ STATUS_NONFINITE = 2
 STATUS_SINGULAR = 4
 STATUS_UNDER_RESOLVED = 3
 
-#: fastmath flags of the integration loop: reassociation and contraction (FMA) only;
-#: no "nnan"/"ninf", so the non-finite checks stay valid.
-_FM = {"reassoc", "contract", "arcp", "nsz"}
+# No fastmath: with contraction (FMA) and reassociation LLVM may round a kernel
+# differently from one compilation to the next (how it inlines and vectorises) and from
+# one CPU to the next; a run that compiled the kernels and one that loaded them from
+# numba's cache gave different ctr-palpation numbers and verdicts (issue 24). Without it
+# every operation rounds as written. Cost: within noise (a 50-node rod solve, 115 µs).
 
 #: Largest frame rotation accepted across one step, rad (resolution diagnostic).
 MAX_ROTATION_PER_STEP = 0.5
@@ -182,7 +184,7 @@ def build_segments(beta, length, sec_a, sec_b, sec_u, nsec, lin_density, f_dist,
     return ns
 
 
-@njit(cache=True, inline="always", fastmath=_FM)
+@njit(cache=True, inline="always")
 def _rhs(y, dy, N, pres, useg, fL, kb, kt, w, kr, iK):  # type: ignore[no-untyped-def]
     """d/ds of the state (Rucker et al. 2010, eqs. 6-12, in the Bishop frame).
 
@@ -276,7 +278,7 @@ def _store(node, k, s, y, N, ux, uy, kt, pres):  # type: ignore[no-untyped-def]
         node[k, NODE_TH + j] = y[Y_TH + j]
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True)
 def run_pass(x, RL0, alpha, beta, F, M, kb, kt, seg_s, seg_n, seg_pres, seg_u, seg_f, nseg,
              res, tip, store, node):  # type: ignore[no-untyped-def]
     """One tip-to-base integration for unknowns ``x``; fills ``res`` and ``tip``.
