@@ -30,3 +30,39 @@ def test_matches_scipy_on_random_matrices(scale):
         want = scipy.linalg.expm(a)
         err = np.max(np.abs(expm_small(a) - want)) / np.max(np.abs(want))
         assert err < 1e-12
+
+
+@pytest.mark.parametrize("coupling", [1e3, 1e6, 1e9])
+def test_badly_scaled_matrix_is_exact_to_rounding(coupling):
+    """exp([[a, c], [0, d]]) = [[e^a, c (e^a − e^d)/(a − d)], [0, e^d]]: a large coupling
+    c makes the 1-norm large with small eigenvalues (the simulator's FOH matrices are so);
+    balancing keeps every entry at rounding level (unbalanced: ~1e-8 at c = 1e6)."""
+    a_, d_ = -1.0, -2.5
+    m = np.array([[a_, coupling], [0.0, d_]])
+    want = np.array([[np.exp(a_), coupling * (np.exp(a_) - np.exp(d_)) / (a_ - d_)],
+                     [0.0, np.exp(d_)]])
+    got = expm_small(m)
+    assert np.all(np.abs(got - want) <= 1e-14 * np.abs(want) + 1e-300)
+
+
+def test_simulator_discretisation_matches_scipy():
+    """The 1-DOF closed loop's FOH matrix (feed-forward controller, ke = 500 N/m, 1 ms):
+    against scipy's expm (Al-Mohy & Higham 2009, another algorithm) to 1e-13."""
+    import flexteleop.onedof.closed_loop as cl
+    from flexteleop.onedof import Constant, LinearSpring, LoopSpec, TeleoperatorParams
+    from flexteleop.onedof.simulate import _build_setup, _check_inputs
+
+    seen = []
+    spec = LoopSpec.from_options(TeleoperatorParams.paper(), controller="feedforward",
+                                 environment=LinearSpring(500.0))
+    law = _check_inputs(spec.params, spec.environment, Constant(1.0))
+    orig = cl._expm
+    cl._expm = lambda x: (seen.append(np.array(x)), orig(x))[1]
+    try:
+        _build_setup(spec, law, 1e-3)
+    finally:
+        cl._expm = orig
+    m = seen[-1]
+    assert np.linalg.norm(m, 1) > 1e4 > 1e3 * np.max(np.abs(np.linalg.eigvals(m)))
+    want = scipy.linalg.expm(m)
+    assert np.max(np.abs(expm_small(m) - want)) <= 1e-13 * np.max(np.abs(want))

@@ -4,7 +4,8 @@
 13x13 matrix after the simulator's numba kernel ran, cost 5-20 ms per call on a loaded
 machine (against 15 µs single-threaded); that was most of a 16 ms simulation. This
 is the same algorithm on numpy's small-matrix operations, which stay on the calling
-thread: scaling and squaring with a diagonal Padé approximant of degree 3, 5, 7, 9
+thread (and LAPACK's balancing, ``dgebal``, which calls no threaded BLAS): balancing,
+then scaling and squaring with a diagonal Padé approximant of degree 3, 5, 7, 9
 or 13 chosen by the 1-norm (Higham, "The scaling and squaring method for the matrix
 exponential revisited", SIAM J. Matrix Anal. Appl. 26(4), 2005, Algorithm 2.3; the
 thresholds θ_m and coefficients b_j are its Table 2.3 and eq. (2.4)). Its backward
@@ -16,6 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.linalg
 
 from flexteleop.core.types import FloatArray
 
@@ -57,6 +59,20 @@ def expm_small(a: FloatArray) -> FloatArray:
     1.0
     """
     a = np.asarray(a, dtype=np.float64)
+    if a.shape[0] < 2:
+        return _expm_pade(a)
+    # Balance first: exp(a) = D exp(D⁻¹ a D) D⁻¹ with D a diagonal of powers of 2 (exact).
+    # The simulator's discretisation matrices are badly scaled (1-norm ~1e5 against
+    # eigenvalues below 10: the input columns of the FOH augmentation), and scaling and
+    # squaring on the raw matrix squares ~15 times and loses ~1e-8 relative (a change of
+    # one unit in the last place of a gain moved the simulated |Zt| by 1e-7; issue 24).
+    # Balanced, the norm is ~20 and the result agrees with scipy's expm to ~1e-14.
+    b, (d, _) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
+    return _expm_pade(b) * d[:, None] / d[None, :]
+
+
+def _expm_pade(a: FloatArray) -> FloatArray:
+    """Scaling and squaring of the diagonal Padé approximants (Higham 2005, Alg. 2.3)."""
     n = a.shape[0]
     eye = np.eye(n)
     norm = float(np.max(np.sum(np.abs(a), axis=0))) if n else 0.0
