@@ -48,6 +48,7 @@ nav:
       - Campaigns: campaigns.md
       - Devices and serving: devices.md
       - Outputs: outputs.md
+      - Mutation testing: mutation-testing.md
       - Reading notes on the paper: reading-notes.md
   - API reference:
       - flexteleop: reference/flexteleop.md
@@ -57,6 +58,7 @@ nav:
       - Tube pair teleoperator: reference/flexteleop.ctr.md
       - Tube pair controllers: reference/flexteleop.ctr.controllers.md
       - 5-DOF controllers: reference/flexteleop.ctr5.controllers.md
+      - Spatial controllers (shared): reference/flexteleop.spatial.controllers.md
       - Cosserat rod: reference/flexteleop.mechanics.rod.md
       - Tube pair model: reference/flexteleop.mechanics.tubes.pair.md
       - Torsional model: reference/flexteleop.mechanics.tubes.torsional.md

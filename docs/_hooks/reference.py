@@ -23,6 +23,7 @@ PACKAGES: tuple[tuple[str, str], ...] = (
     ("flexteleop.ctr", "Spatial teleoperator: tube pair"),
     ("flexteleop.ctr.controllers", "Spatial controllers: tube pair"),
     ("flexteleop.ctr5.controllers", "Spatial controllers: 5-DOF robot"),
+    ("flexteleop.spatial.controllers", "Spatial controllers: the shared base and laws"),
     ("flexteleop.mechanics.rod", "Cosserat rod"),
     ("flexteleop.mechanics.tubes.pair", "Tube pair (torsion-free model)"),
     ("flexteleop.mechanics.tubes.torsional", "N-tube torsional model"),
