@@ -235,3 +235,20 @@ def test_gain_tradeoff_counts_and_bounds_as_documented(tradeoff_fig):
                    xtol=1e-6)
     assert round(cross) == 11258
     assert s["low_kc2_gains"]["violations_rad_s"][0][0] == pytest.approx(cross, rel=1e-6)
+
+
+def test_the_low_kc2_gains_are_not_called_passing_anywhere():
+    # Issue 18: REPORT.md shows the second gain set fails above ~1e4 rad/s, so no listing
+    # may call it "gains that pass" (or "passive"). The verdict itself is checked against
+    # the oracle's η above; here the words that describe it.
+    from pathlib import Path
+
+    from flexteleop.figures.registry import FIGURES
+
+    eta, _ = llewellyn_eta({**PAPER_SEC_III, **LOW_KC2}, np.array([2e4, 1e5]))
+    assert eta.max() < 1.0  # not absolutely stable: the words below must say so
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    row = next(line for line in readme.splitlines() if line.startswith("| `passivity` |"))
+    description = FIGURES.description("passivity")
+    for words in (row, description):
+        assert "low-kc2" in words and "pass " not in words.replace("passivity", ""), words

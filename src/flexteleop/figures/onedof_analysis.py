@@ -39,7 +39,7 @@ PAPER_OMEGA = math.pi  # the paper's probe fh = 2 sin(πt), rad/s
 #: Low-kc2 gains from an earlier trade-off search: |kt/ke − 1| < 10 % and η ≥ 1 on
 #: 0.01–1.1e4 rad/s, but NOT absolutely stable: η falls like 1/ω above 1.13e4 rad/s
 #: (the all-frequency verdict of the passivity figure).
-PASSIVE_GAINS = {"kc1": 5000.0, "kc2": 2.5, "kc3": 20000.0, "kc4": 5000.0}
+LOW_KC2_GAINS = {"kc1": 5000.0, "kc2": 2.5, "kc3": 20000.0, "kc4": 5000.0}
 
 
 _HDR_T = ("| controller | kt(ω→0) N/m | formula N/m | kt/ke | 3-dB bandwidth rad/s "
@@ -61,7 +61,7 @@ def _ff_rows(q: dict[str, Any], f: dict[str, Any], abs_gains: bool) -> str:
         f"{_fmt(f['bandwidth_rad_s'])} |",
         f"| absolutely stable (paper gains) | {q['absolutely_stable']} | "
         f"{f['absolutely_stable']} |",
-        f"| absolutely stable, all ω (low-kc2 gains {PASSIVE_GAINS}) | — | {abs_gains} |",
+        f"| absolutely stable, all ω (low-kc2 gains {LOW_KC2_GAINS}) | — | {abs_gains} |",
     ]
     return "\n".join(rows)
 
@@ -108,7 +108,7 @@ def figure_transparency(config: FigureConfig) -> FigureResult:
     )
     res.append(
         transparency(
-            LoopSpec.from_options(p.with_overrides(PASSIVE_GAINS), controller="proposed"),
+            LoopSpec.from_options(p.with_overrides(LOW_KC2_GAINS), controller="proposed"),
             ke=KE,
             omega=w,
         )
@@ -123,7 +123,7 @@ def figure_transparency(config: FigureConfig) -> FigureResult:
         i = int(np.argmin(np.abs(w - PAPER_OMEGA)))
         formula = get_linear_controller(r.controller).kt_formula(
             param_arrays(p if key != "proposed_passive_gains"
-                         else p.with_overrides(PASSIVE_GAINS)), KE)
+                         else p.with_overrides(LOW_KC2_GAINS)), KE)
         summary[key] = {
             "kt_dc_N_per_m": r.kt_dc_N_per_m, "kt_formula_N_per_m": float(formula),
             "ratio_dc": r.ratio_dc, "bandwidth_rad_s": r.bandwidth_rad_s,
@@ -153,7 +153,7 @@ force-displacement loop is not a steady-state measurement. DC transparency is al
 off by the force scale (kt/ke = {_fmt(s['proposed']['ratio_dc'])}); the feed-forward
 variant removes it (kt/ke = {_fmt(s['feedforward']['ratio_dc'])}, limited by kc1 only)
 and widens the band to {_fmt(s['feedforward']['bandwidth_rad_s'])} rad/s. The low-kc2
-gains {PASSIVE_GAINS} give {_fmt(s['proposed_passive_gains']['bandwidth_rad_s'])} rad/s
+gains {LOW_KC2_GAINS} give {_fmt(s['proposed_passive_gains']['bandwidth_rad_s'])} rad/s
 (they are not absolutely stable: see passivity).
 """
     table = {"omega_rad_s": w}
@@ -181,21 +181,26 @@ gains {PASSIVE_GAINS} give {_fmt(s['proposed_passive_gains']['bandwidth_rad_s'])
     return FigureResult("transparency", fig, table, summary, report)
 
 
-@register("passivity", "Llewellyn's eta(w) at the paper's gains and at passive gains")
+# REPORT.md names a case for what it is; summary.json keeps its historical keys.
+_CASE_LABELS = {"proposed_passive_gains": "proposed, low-kc2 gains"}
+
+
+@register("passivity", "Llewellyn's eta(w) at the paper's gains and at low-kc2 gains "
+                       "(neither absolutely stable)")
 def figure_passivity(config: FigureConfig) -> FigureResult:
     """η(ω) for the three controllers; the paper's Sec. II-D passivity claim."""
     from flexteleop.plotting.onedof_analysis import plot_eta
 
     p = TeleoperatorParams.paper()
     res = [absolute_stability(LoopSpec.from_options(p, controller=c)) for c in CONTROLLERS]
-    pp = p.with_overrides(PASSIVE_GAINS)
+    pp = p.with_overrides(LOW_KC2_GAINS)
     res.append(absolute_stability(LoopSpec.from_options(pp, controller="proposed")))
     res.append(absolute_stability(LoopSpec.from_options(p, controller="proposed", rate_hz=20000.0)))
     fig = plot_eta(res)[0].figure
     ax = fig.axes[0]
     lines = [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
     lines[3].set_label("proposed, gains " + ", ".join(f"{k}={v:g}" for k, v in
-                                                       PASSIVE_GAINS.items())
+                                                       LOW_KC2_GAINS.items())
                        + (" (abs. stable)" if res[3].absolutely_stable else ""))
     ax.legend(fontsize=7)
     keys = [*CONTROLLERS, "proposed_passive_gains", "proposed_20kHz"]
@@ -289,7 +294,8 @@ closes; 0 starts one that reaches DC. Two-port passivity (`Y + Yᴴ ⪰ 0`) and 
 | case | absolutely stable | two-port passive | inf η | violated bands (rad/s) | range checked |
 |---|---|---|---|---|---|
 """ + "\n".join(
-        f"| {k} | {v['absolutely_stable']} | {v['passive']} | {_fmt(v['min_eta'])} | "
+        f"| {_CASE_LABELS.get(k, k)} | {v['absolutely_stable']} | {v['passive']} | "
+        f"{_fmt(v['min_eta'])} | "
         + ("; ".join(_band(a, b) for a, b in v["violations_rad_s"]) or "none")
         + f" | {_band(*v['verdict_range_rad_s'])} |" for k, v in summary.items()
         if "verdict_range_rad_s" in v) + f"""
@@ -304,7 +310,7 @@ slave free) over
 (grid points). So some passive operator/environment pair destabilises it; the spring
 ke = 500 N/m alone does not (closed loop stable). {destab} The conventional controller,
 a passive mechanical network, is absolutely stable for all ω, as the paper says.
-**The low-kc2 gains {PASSIVE_GAINS} are not absolutely stable either:** they pass on
+**The low-kc2 gains {LOW_KC2_GAINS} are not absolutely stable either:** they pass on
 0.01–10⁴ rad/s, but η < 1 above {_fmt(lk['violations_rad_s'][0][0] if
 lk['violations_rad_s'] else math.nan)} rad/s and η → 0 like 1/ω
 (η ≈ {' + '.join(f"{c:.4g}·ω^{k:g}" for c, k in res[3].eta_high_terms)}). The
@@ -345,11 +351,11 @@ def figure_gain_tradeoff(config: FigureConfig) -> FigureResult:
         ok[i] = ri.absolutely_stable
         n_high_fail += int(bool(ri.violations) and ri.violations[-1][1] == math.inf)
     ref = min_eta_batch(LoopSpec.from_options(p, controller="proposed"), w, {})
-    pas = min_eta_batch(LoopSpec.from_options(p, controller="proposed"), w, PASSIVE_GAINS)
-    pas_all = absolute_stability(LoopSpec.from_options(p.with_overrides(PASSIVE_GAINS)))
+    pas = min_eta_batch(LoopSpec.from_options(p, controller="proposed"), w, LOW_KC2_GAINS)
+    pas_all = absolute_stability(LoopSpec.from_options(p.with_overrides(LOW_KC2_GAINS)))
     kt_p = float(get_linear_controller("proposed").kt_formula(param_arrays(p), KE))
     kt_g = float(get_linear_controller("proposed").kt_formula(
-        param_arrays(p.with_overrides(PASSIVE_GAINS)), KE))
+        param_arrays(p.with_overrides(LOW_KC2_GAINS)), KE))
     # Second family: kc2 = 0 (with kc2 > 0 the exact high-frequency asymptote fails in
     # every sample: η ~ C/ω).
     fam = _kc2_zero_family(p, rng, 300)
@@ -366,7 +372,7 @@ def figure_gain_tradeoff(config: FigureConfig) -> FigureResult:
         "best_transparency_error_absolutely_stable": _jf(best),
         "best_gains": {k: float(v[i_best]) for k, v in g.items()} if ok.any() else None,
         "paper_gains": {"transparency_error": marks[0][0], "min_eta": marks[0][1]},
-        "low_kc2_gains": {**PASSIVE_GAINS, "transparency_error": marks[1][0],
+        "low_kc2_gains": {**LOW_KC2_GAINS, "transparency_error": marks[1][0],
                           "min_eta_grid": marks[1][1], "pass_grid": bool(pas[1]),
                           "absolutely_stable_all_omega": pas_all.absolutely_stable,
                           "violations_rad_s": [[a, _jf(b)] for a, b in pas_all.violations]},
@@ -390,7 +396,7 @@ transparency error |kt/ke − 1| (ke = {KE:g} N/m) and min η over 200 frequenci
 screen is re-checked **for all ω** (exact asymptotes + refined grid, passivity figure):
 {100 * ok.mean():.2f} % ({int(ok.sum())} sets) are absolutely stable; best error among
 them {_fmt(best)}. Paper gains: error {_fmt(marks[0][0])}, min η {_fmt(marks[0][1])}.
-Low-kc2 gains {PASSIVE_GAINS}: error {_fmt(marks[1][0])}, pass the grid screen
+Low-kc2 gains {LOW_KC2_GAINS}: error {_fmt(marks[1][0])}, pass the grid screen
 ({bool(pas[1])}), absolutely stable for all ω: {pas_all.absolutely_stable} (η < 1 in
 {'; '.join(_band(a, b) for a, b in pas_all.violations) or 'none'} rad/s).
 
@@ -458,7 +464,7 @@ def figure_stability_map(config: FigureConfig) -> FigureResult:
         ke=KE,
         n_omega=150,
     )
-    p2 = p.with_overrides({"kc3": PASSIVE_GAINS["kc3"], "kc4": PASSIVE_GAINS["kc4"]})
+    p2 = p.with_overrides({"kc3": LOW_KC2_GAINS["kc3"], "kc4": LOW_KC2_GAINS["kc4"]})
     m2 = stability_map(
         LoopSpec.from_options(p2),
         ("kc1", np.logspace(1, 5, n)),
@@ -470,8 +476,8 @@ def figure_stability_map(config: FigureConfig) -> FigureResult:
     a1, a2 = fig.subplots(1, 2)
     plot_stability_map(m1, a1, [(300.0, 300.0, "paper")])
     plot_stability_map(m2, a2, [(5000.0, 5000.0, "paper"),
-                                (PASSIVE_GAINS["kc1"], PASSIVE_GAINS["kc2"], "chosen")])
-    a2.set_title(f"proposed, kc3={PASSIVE_GAINS['kc3']:g}, kc4={PASSIVE_GAINS['kc4']:g}",
+                                (LOW_KC2_GAINS["kc1"], LOW_KC2_GAINS["kc2"], "chosen")])
+    a2.set_title(f"proposed, kc3={LOW_KC2_GAINS['kc3']:g}, kc4={LOW_KC2_GAINS['kc4']:g}",
                  fontsize=9)
     summary = {
         "kc3_kc4": {"stable_fraction": m1.stable_fraction,
@@ -498,7 +504,7 @@ stable fraction {m1.stable_fraction:.3f}, screen-passing fraction
 {summary['kc3_kc4']['absolutely_stable_fraction']:.3f} — no choice of the slave gains alone
 passes even the screen at the paper's kc2 = 5000 N·s/m. The
 spring-loaded loop is unstable only for a stiff, underdamped actuator loop (large kc3,
-small kc4). Over (kc1, kc2) with kc3 = {PASSIVE_GAINS['kc3']:g}, kc4 = {PASSIVE_GAINS['kc4']:g}:
+small kc4). Over (kc1, kc2) with kc3 = {LOW_KC2_GAINS['kc3']:g}, kc4 = {LOW_KC2_GAINS['kc4']:g}:
 screen-passing fraction {summary['kc1_kc2']['absolutely_stable_fraction']:.3f},
 all of it at small kc2.
 """
@@ -518,7 +524,7 @@ def figure_digital_stability(config: FigureConfig) -> FigureResult:
     slow = {c: rate_stability_threshold(p, ke=KE, controller=c) for c in CONTROLLERS}
     slow_delay = {c: rate_stability_threshold(p, ke=KE, controller=c, delay_s=0.0005)
                   for c in CONTROLLERS}
-    pp = p.with_overrides(PASSIVE_GAINS)
+    pp = p.with_overrides(LOW_KC2_GAINS)
     slow_passive = {c: rate_stability_threshold(pp, ke=KE, controller=c)
                     for c in ("proposed", "feedforward")}
     # simulation on both sides of the slowest stable rate (proposed, ke = 500 N/m)
@@ -573,7 +579,7 @@ contact, ∞ = stable up to 10⁸ N/m):
 {_fmt(slow['proposed'], 5)} Hz, conventional {_fmt(slow['conventional'], 5)} Hz,
 feed-forward {_fmt(slow['feedforward'], 5)} Hz. The paper's gains (kc2 = 5000 N·s/m on a
 0.5 kg master: kc2·T/m must stay small) are **unstable at the common 1 kHz servo rate**.
-With the low-kc2 gains {PASSIVE_GAINS}: proposed {_fmt(slow_passive['proposed'], 5)} Hz,
+With the low-kc2 gains {LOW_KC2_GAINS}: proposed {_fmt(slow_passive['proposed'], 5)} Hz,
 feed-forward {_fmt(slow_passive['feedforward'], 5)} Hz. A 0.5 ms delay (whole
 samples at every rate shown) lowers the proposed loop's limit to
 {_fmt(lim1.ke_max_N_per_m['proposed'][-1])} N/m at {rates[-1]:g} Hz (from
@@ -693,7 +699,7 @@ def figure_force_scale_free(config: FigureConfig) -> FigureResult:
         for c in ("proposed", "feedforward")
     }
     abg = absolute_stability(
-        LoopSpec.from_options(p.with_overrides(PASSIVE_GAINS), controller="feedforward")
+        LoopSpec.from_options(p.with_overrides(LOW_KC2_GAINS), controller="feedforward")
     )
     tr = {
         c: transparency(LoopSpec.from_options(p, controller=c), ke=KE)
