@@ -13,7 +13,7 @@ import signal
 from pathlib import Path
 from typing import Any
 
-from flexteleop.campaigns import KIND_RUNNERS, METRICS
+from flexteleop.campaigns import METRICS, run_scenario
 
 
 def runner(case: Any, data: dict[str, Any]) -> dict[str, Any]:
@@ -28,5 +28,5 @@ def runner(case: Any, data: dict[str, Any]) -> dict[str, Any]:
         os.kill(os.getpid(), signal.SIGKILL)
     if ke == opts.get("raise_ke"):
         raise RuntimeError("deliberate failure of this case")
-    outcome = KIND_RUNNERS["1dof"](case, data)
+    outcome = run_scenario(case, data)
     return {m: METRICS[m](outcome) for m in case.metrics}

@@ -114,12 +114,22 @@ def test_metric_names_carry_units():
         assert name.endswith(UNIT_SUFFIXES), name
 
 
-def test_run_case_failure_is_a_row_not_an_exception():
-    # Load checks each value with the first value of the other axes; the combination
-    # (1 kHz, 0.5 ms) is not a whole number of periods and fails only when it runs.
-    c = parse_campaign(_data(fixed={"params.kc2": 50.0},
-                             axes={"controller.rate_hz": [2000.0, 1000.0],
-                                   "controller.delay_s": [0.0, 0.0005]}), "t.toml")
+_MIXED = {"controller.rate_hz": [2000.0, 1000.0], "controller.delay_s": [0.0, 0.0005]}
+
+
+def test_a_refused_combination_is_refused_at_load():
+    # Each value alone is accepted (with the first value of the other axis); only the
+    # combination (1 kHz, 0.5 ms) is not a whole number of periods.
+    with pytest.raises(ScenarioError, match=r"\[axes\].*controller.rate_hz = 1000.0, "
+                       r"controller.delay_s = 0.0005 is refused.*whole number"):
+        parse_campaign(_data(fixed={"params.kc2": 50.0}, axes=_MIXED), "t.toml")
+
+
+def test_run_case_failure_is_a_row_not_an_exception(monkeypatch):
+    # Beyond CHECK_ALL_LIMIT combinations the load checks each value with the first
+    # value of the other axes only; the refused combination then fails when it runs.
+    monkeypatch.setattr("flexteleop.campaigns._spec.CHECK_ALL_LIMIT", 1)
+    c = parse_campaign(_data(fixed={"params.kc2": 50.0}, axes=_MIXED), "t.toml")
     rows = [run_case(case) for case in c.cases()]
     assert [r["status"] for r in rows[:3]] == ["ok", "ok", "ok"]
     bad = rows[3]
@@ -187,3 +197,36 @@ def test_every_ctr_metric_on_a_short_press():
         for name in _all_metrics("ctr"):
             v = row[name]
             assert v is None or isinstance(v, bool | float), name
+
+
+@pytest.mark.parametrize(("rate", "why"), [
+    (1e9, "accurate up to 200000 Hz"),          # simulate_1dof's rate bound
+    (1000.5, "output_dt_s: must be a whole number of periods"),  # fig3's 1 ms output step
+])
+def test_a_rate_the_run_refuses_is_refused_at_load_naming_the_axis(rate, why):
+    with pytest.raises(ScenarioError, match=r"\[axes\] controller.rate_hz: value") as exc:
+        parse_campaign(_data(axes={"controller.rate_hz": [1000.0, rate]}), "t.toml")
+    assert why in str(exc.value)
+
+
+def test_a_run_too_large_for_memory_is_refused_at_load():
+    with pytest.raises(ScenarioError, match=r"\[fixed\].*duration_s: the run needs .* GiB"):
+        parse_campaign(_data(fixed={"scenario.duration_s": 1e7}), "t.toml")
+
+
+def test_the_case_count_is_taken_before_the_grid_is_made():
+    # 10^7 values: refused from num alone (making them and checking each would hang)
+    huge = {"grid": {"start": 1.0, "stop": 2.0, "num": 10_000_000}}
+    with pytest.raises(ScenarioError, match=r"num: 10000000 values: more than 2000000"):
+        parse_campaign(_data(axes={"environment.ke": huge}), "t.toml")
+    # 2000 x 2000 values, each axis short: the product is refused before any check
+    two = {"environment.ke": {"grid": {"start": 1.0, "stop": 2.0, "num": 2000}},
+           "params.kc3": {"grid": {"start": 1.0, "stop": 2.0, "num": 2000}}}
+    with pytest.raises(ScenarioError, match=r"4000000 cases \(more than 2000000\)"):
+        parse_campaign(_data(axes=two), "t.toml")
+
+
+def test_cases_with_a_limit_makes_only_the_first():
+    c = parse_campaign(_data(axes={"environment.ke": [100.0, 200.0, 400.0],
+                                   "params.kc3": [300.0, 600.0]}), "t.toml")
+    assert c.cases(4) == c.cases()[:4] and len(c.cases(100)) == c.n_cases == 6

@@ -12,11 +12,12 @@ from __future__ import annotations
 from flexteleop.core.lazy import lazy_exports
 
 _LAZY = {
-    **dict.fromkeys(["Axis", "Campaign", "Case", "apply_overrides", "case_id", "load_campaign",
-                     "parse_campaign", "shipped_campaigns"], "flexteleop.campaigns._spec"),
-    **dict.fromkeys(["METRICS", "GROWTH_LIMIT", "Metric", "RunOutcome"],
+    **dict.fromkeys(["Axis", "Campaign", "CampaignScenario", "Case", "apply_overrides",
+                     "case_id", "load_campaign", "parse_campaign", "shipped_campaigns"],
+                    "flexteleop.campaigns._spec"),
+    **dict.fromkeys(["METRICS", "GROWTH_LIMIT", "CampaignResult", "Metric", "RunOutcome"],
                     "flexteleop.campaigns._metrics"),
-    **dict.fromkeys(["KIND_RUNNERS", "run_batch", "run_case"], "flexteleop.campaigns._run"),
+    **dict.fromkeys(["run_batch", "run_case", "run_scenario"], "flexteleop.campaigns._run"),
     **dict.fromkeys(["CampaignSummary", "run_campaign"], "flexteleop.campaigns._execute"),
     **dict.fromkeys(["CampaignPlotData", "campaign_plot_data", "read_results"],
                     "flexteleop.campaigns._plotdata"),

@@ -16,6 +16,12 @@
 * **Resume.** A case whose id (content hash) already has a row in the folder is
   skipped: a rerun runs only the missing cases. Failed rows are kept unless
   ``retry_failed``.
+* **Interrupts.** A KeyboardInterrupt (Ctrl-C; the CLI turns SIGTERM into one too)
+  stops the loop, closes the LocalCluster cleanly and is re-raised as
+  :class:`CampaignInterrupted`, which says how many cases the folder keeps (their part
+  files; a rerun resumes from them). The LocalCluster's worker processes ignore SIGINT
+  (:func:`dask_setup`), so a Ctrl-C at the terminal, which reaches the whole process
+  group, stops the campaign and not its workers mid-task.
 * **Worker faults.** A worker that dies takes its running batch with it; the scheduler
   resubmits that batch to another worker (up to ``distributed.scheduler.allowed-failures``
   times). If a batch still cannot finish (``KilledWorker``), its cases are resubmitted
@@ -50,7 +56,8 @@ from flexteleop.campaigns._table import (
 from flexteleop.errors import ParameterError
 from flexteleop.files import check_output_dir, write_json
 
-__all__ = ["CampaignSummary", "run_campaign", "write_campaign_json"]
+__all__ = ["CampaignInterrupted", "CampaignSummary", "dask_setup", "run_campaign",
+           "write_campaign_json"]
 
 #: Largest share of compute time that scheduling may take.
 OVERHEAD_TARGET = 0.1
@@ -95,6 +102,8 @@ class CampaignSummary:
         Elapsed time of the call, s.
     workers : int
         Workers at the start.
+    first_error : str
+        The message of the first selected case with a ``failed`` row (empty if none).
     """
 
     cases: int
@@ -110,11 +119,46 @@ class CampaignSummary:
     overhead_fraction: float = 0.0
     wall_s: float = 0.0
     workers: int = 0
+    first_error: str = ""
 
     def as_json(self) -> dict[str, Any]:
         """``{"cases", "done", "failed", "skipped", "table"}`` (the CLI's ``--json``)."""
         return {"cases": self.cases, "done": self.done, "failed": self.failed,
                 "skipped": self.skipped, "table": str(self.table)}
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """:func:`run_campaign` was interrupted; what the results folder keeps.
+
+    A KeyboardInterrupt still, so that code which stops on Ctrl-C stops here too.
+
+    Attributes
+    ----------
+    kept : int
+        Selected cases whose row is in the folder's part files (this run's and earlier).
+    total : int
+        Cases selected.
+    parts : Path
+        The part files' folder (``DIR/parts``).
+    """
+
+    def __init__(self, kept: int, total: int, parts: Path) -> None:
+        super().__init__(f"{kept} of {total} cases kept in {parts}")
+        self.kept, self.total, self.parts = kept, total, parts
+
+
+def dask_setup(worker: Any) -> None:
+    """Worker preload of the campaign's LocalCluster: ignore SIGINT.
+
+    A Ctrl-C at the terminal goes to the whole process group; the campaign process
+    stops its workers itself (cleanly, by closing the cluster), so a worker must not
+    die of it mid-task with a traceback.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _schema(campaign: Campaign) -> Any:
@@ -186,7 +230,7 @@ class _Client:
         env.update(WORKER_ENV)
         with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                        dashboard_address=None,
+                                        dashboard_address=None, preload=[__name__],
                                         silence_logs=logging.ERROR if quiet_logs else
                                         logging.WARNING)
         self.client = Client(self.cluster)
@@ -259,11 +303,9 @@ def run_campaign(
     t_start = time.perf_counter()
     out = check_output_dir(out_dir, "out_dir")
     out.mkdir(parents=True, exist_ok=True)
-    cases = campaign.cases()
-    if max_cases is not None:
-        if max_cases < 1:
-            raise ParameterError("max_cases", f"must be >= 1, got {max_cases}")
-        cases = cases[:max_cases]
+    if max_cases is not None and max_cases < 1:
+        raise ParameterError("max_cases", f"must be >= 1, got {max_cases}")
+    cases = campaign.cases(max_cases)
     schema = _schema(campaign)
     write_campaign_json(campaign, out)
     existing, _ = read_parts(out)
@@ -273,19 +315,26 @@ def run_campaign(
     stats: dict[str, Any] = {"batch_size": 0, "n_tasks": 0, "compute_s": 0.0,
                              "task_overhead_s": 0.0, "workers": 0}
     if todo:
-        _execute(todo, out, schema, scheduler, workers, progress, stats)
+        try:
+            _execute(todo, out, schema, scheduler, workers, progress, stats)
+        except KeyboardInterrupt as exc:  # the cluster is closed by now (_execute)
+            rows, _ = read_parts(out)
+            kept = sum(1 for c in cases if c.id in rows)
+            raise CampaignInterrupted(kept, len(cases), out / "parts") from exc
     all_ids = [c.id for c in campaign.cases()]
     pq_path, csv_path, _ = consolidate(out, all_ids, schema)
     rows, _ = read_parts(out)
     selected = [rows.get(c.id) for c in cases]
     failed = sum(1 for r in selected if r is not None and r["status"] == "failed")
     done = sum(1 for r in selected if r is not None and r["status"] != "failed")
+    first_error = next((str(r["error"]) for r in selected
+                        if r is not None and r["status"] == "failed"), "")
     frac = (stats["n_tasks"] * stats["task_overhead_s"] / stats["compute_s"]
             if stats["compute_s"] > 0 else 0.0)
     summary = CampaignSummary(len(cases), done, failed, skipped, pq_path, csv_path,
                               stats["batch_size"], stats["n_tasks"], stats["compute_s"],
                               stats["task_overhead_s"], frac, time.perf_counter() - t_start,
-                              stats["workers"])
+                              stats["workers"], first_error)
     doc = dataclasses.asdict(summary)
     doc.update(table=str(pq_path), csv=str(csv_path))
     write_json(out / "summary.json", doc)

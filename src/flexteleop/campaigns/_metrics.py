@@ -25,15 +25,35 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["GROWTH_LIMIT", "METRICS", "Metric", "RunOutcome", "growth_ratio"]
+__all__ = ["GROWTH_LIMIT", "METRICS", "CampaignResult", "Metric", "RunOutcome",
+           "growth_ratio"]
 
 #: ``growth_ratio_1`` above this means "unstable by simulation".
 GROWTH_LIMIT: float = 2.0
 _EPS_SPEED = 1e-12  # m/s: a run at rest has ratio 1, not 0/0
+
+
+class CampaignResult(Protocol):
+    """What the shared metrics read of a run's result: the result exports itself, so no
+    metric asks which system produced it.
+
+    Every time series has shape (n,), time first; ``t_s`` in s.
+    """
+
+    @property
+    def t_s(self) -> Any: ...
+    def speed_m_s(self) -> Any:
+        """The speed whose envelope shows a growing mode, m/s."""
+    def tracking_error_m(self) -> Any:
+        """``|p − q|`` (the master against the tip), m."""
+    def tip_force_norm_N(self) -> Any:
+        """``|fe|``, N."""
+    def health_flagged(self) -> bool:
+        """A run-health monitor stopped the run (False where a system has none)."""
 
 
 @dataclass(frozen=True)
@@ -43,10 +63,10 @@ class RunOutcome:
     Attributes
     ----------
     kind : str
-        ``"1dof"`` or ``"ctr"``.
-    scenario : Scenario or CtrScenario
-        The built scenario.
-    result : SimulationResult, CtrSimulationResult or None
+        The scenario kind (``[scenario] kind``).
+    scenario : object
+        The built scenario; ``settling_fraction`` (dimensionless) is read of it.
+    result : CampaignResult or None
         None when the run diverged.
     diverged : str or None
         The divergence message, or None.
@@ -100,44 +120,43 @@ def growth_ratio(t: np.ndarray, speed: np.ndarray) -> float:
     return float((np.max(last) + _EPS_SPEED) / (np.max(second) + _EPS_SPEED))
 
 
-# -- 1-DOF ---------------------------------------------------------------------------------
-def _speed_1dof(r: Any) -> np.ndarray:
-    return np.hypot(r.v_m_s, r.v2_m_s)
+# -- every kind: read through CampaignResult -----------------------------------------------
+def _growth(o: RunOutcome) -> float:
+    r: CampaignResult = o.result
+    return growth_ratio(r.t_s, r.speed_m_s())
 
 
-def _growth_1dof(o: RunOutcome) -> float:
-    return growth_ratio(o.result.t_s, _speed_1dof(o.result))
+def _flagged(o: RunOutcome) -> bool:
+    r: CampaignResult = o.result
+    return r.health_flagged()
 
 
-def _steady(o: RunOutcome) -> Any:
-    from flexteleop.errors import ParameterError
-    from flexteleop.onedof.analysis.force_displacement import force_displacement
-
-    try:
-        return force_displacement(o.result, t_start_s=0.5 * float(o.result.t_s[-1]))
-    except ParameterError:  # no motion in the window: no slope
-        return None
+def _stable(o: RunOutcome) -> bool:
+    return o.diverged is None and not _flagged(o) and _growth(o) <= GROWTH_LIMIT
 
 
+def _tracking(o: RunOutcome) -> np.ndarray:
+    r: CampaignResult = o.result
+    return np.asarray(r.tracking_error_m())
+
+
+def _tip_force(o: RunOutcome) -> np.ndarray:
+    r: CampaignResult = o.result
+    return np.asarray(r.tip_force_norm_N())
+
+
+# -- the linear 1-DOF analyses (results with steady_slopes(); scenarios with a spec) -------
 def _felt(o: RunOutcome) -> float | None:
     r = o.result
     if np.ptp(r.fh_N[r.t_s >= 0.5 * r.t_s[-1]]) == 0.0:  # a held force: no slope to fit
         return None
-    fd = _steady(o)
+    fd = r.steady_slopes()
     return None if fd is None else fd.operator_slope_N_per_m
 
 
 def _env_slope(o: RunOutcome) -> float | None:
-    fd = _steady(o)
+    fd = o.result.steady_slopes()
     return None if fd is None else fd.environment_slope_N_per_m
-
-
-def _force_ratio_1dof(o: RunOutcome) -> float | None:
-    r = o.result
-    if np.ptp(r.fe_N[r.t_s >= 0.5 * r.t_s[-1]]) == 0.0:
-        return None
-    fd = _steady(o)
-    return None if fd is None else fd.force_ratio
 
 
 def _linear_env(o: RunOutcome) -> tuple[float, float] | None:
@@ -166,64 +185,6 @@ def _contrast_1dof(o: RunOutcome) -> float | None:
     kb = analytic_steady_state(s.params, env[0], s.controller).kt_N_per_m
     ki = analytic_steady_state(s.params, 2.0 * env[0], s.controller).kt_N_per_m
     return ki / kb - 1.0
-
-
-def _settling_1dof(o: RunOutcome) -> float:
-    from flexteleop.spatial.metrics import settling_time
-
-    r = o.result
-    return settling_time(r.t_s, r.p_m, float(r.p_m[-1]), 0.02 * abs(float(r.p_m[-1])))
-
-
-# -- CTR -----------------------------------------------------------------------------------
-def _speed_ctr(r: Any) -> np.ndarray:
-    dt = np.diff(r.t_s)
-    v = np.linalg.norm(np.diff(r.tip_position_m, axis=0), axis=1) / dt
-    return np.concatenate([[0.0], v])
-
-
-def _growth_ctr(o: RunOutcome) -> float:
-    return growth_ratio(o.result.t_s, _speed_ctr(o.result))
-
-
-def _ctr_metrics(o: RunOutcome) -> Any:
-    from flexteleop.ctr.scenario import ctr_run_metrics
-
-    return ctr_run_metrics(o.result, o.scenario.settling_fraction)
-
-
-def _force_ratio_ctr(o: RunOutcome) -> float | None:
-    r = o.result
-    fe = float(np.linalg.norm(r.tip_force_N[-1]))
-    if fe == 0.0:
-        return None
-    return float(np.linalg.norm(r.master_force_N[-1])) / fe
-
-
-# -- shared --------------------------------------------------------------------------------
-def _growth(o: RunOutcome) -> float:
-    return _growth_1dof(o) if o.kind == "1dof" else _growth_ctr(o)
-
-
-def _flagged(o: RunOutcome) -> bool:
-    """The run-health monitor stopped the run (CTR kinds: ``result.health``; a 1-DOF
-    result has none, and its ``status`` is the integrator's code)."""
-    verdict = getattr(o.result, "health", None)
-    return verdict is not None and not verdict.ok
-
-
-def _stable(o: RunOutcome) -> bool:
-    return o.diverged is None and not _flagged(o) and _growth(o) <= GROWTH_LIMIT
-
-
-def _tracking(o: RunOutcome) -> np.ndarray:
-    r = o.result
-    return np.abs(r.p_m - r.q2_m) if o.kind == "1dof" else r.tip_error_m
-
-
-def _tip_force(o: RunOutcome) -> np.ndarray:
-    r = o.result
-    return np.abs(r.fe_N) if o.kind == "1dof" else np.linalg.norm(r.tip_force_N, axis=1)
 
 
 _BOTH = ("1dof", "ctr")
@@ -267,12 +228,11 @@ _LIST = [
     Metric("force_ratio_1", _BOTH, float,
            "1-DOF: least-squares slope of fh on -fe over the second half of the run; "
            "CTR: |fs| / |fe| at the end (empty without contact force)",
-           lambda o: _force_ratio_1dof(o) if o.kind == "1dof" else _force_ratio_ctr(o)),
+           lambda o: o.result.force_ratio_1()),
     Metric("settling_time_s", _BOTH, float,
            "1-DOF: time after which |p - p_end| <= 2 % |p_end|; CTR: time after which "
            "|p - q| <= settling_fraction x step (inf: never)",
-           lambda o: _settling_1dof(o) if o.kind == "1dof" else
-           _ctr_metrics(o).settling_time_s),
+           lambda o: o.result.settling_time_s(o.scenario.settling_fraction)),
     Metric("contrast_1", ("1dof",), float,
            "felt-stiffness contrast of an inclusion twice as stiff as the environment, "
            "kt(2 ke) / kt(ke) - 1, closed-form steady state (analysis.steady_state)",
@@ -280,9 +240,9 @@ _LIST = [
     # CTR
     Metric("tip_settling_time_s", ("ctr",), float,
            "time after which |q - q_end| <= settling band (CtrRunMetrics)",
-           lambda o: _ctr_metrics(o).tip_settling_time_s),
+           lambda o: o.result.run_metrics(o.scenario.settling_fraction).tip_settling_time_s),
     Metric("final_master_force_N", ("ctr",), float, "|fs| at the end of the run",
-           lambda o: _ctr_metrics(o).final_master_force_N),
+           lambda o: o.result.run_metrics(o.scenario.settling_fraction).final_master_force_N),
     Metric("health_flagged_bool", ("ctr", "ctr5"), bool,
            "the run-health monitor stopped the run as diverging or oscillating "
            "(result.status != 'ok', flexteleop.spatial.health)", _flagged),

@@ -1,12 +1,11 @@
 """Running one case: :func:`run_case` builds the scenario from plain data, runs it, and
 returns its table row. Never raises for a bad case: the row says ``failed`` and why.
 
-Runners by scenario kind (:data:`KIND_RUNNERS`) turn ``(case, scenario data)`` into a
-:class:`~flexteleop.campaigns._metrics.RunOutcome`. A new system (the 5-DOF robot) adds
-its kind here: a function that parses its scenario data, runs it and returns the
-outcome, and its metrics in :data:`~flexteleop.campaigns.METRICS` list the kind.
-A campaign may also name its own runner, ``runner = "module:function"``, called as
-``function(case, data)`` and returning a mapping of metric name to value (a
+A case's scenario is parsed by :func:`flexteleop.scenarios.parse_scenario` (any
+registered kind) and run with its ``run()``; the metrics read its result through
+:class:`~flexteleop.campaigns._metrics.CampaignResult`, so a new system needs nothing
+here. A campaign may also name its own runner, ``runner = "module:function"``, called
+as ``function(case, data)`` and returning a mapping of metric name to value (a
 :class:`~flexteleop.errors.SimulationDivergedError` it raises gives a ``diverged``
 row).
 """
@@ -19,14 +18,14 @@ import os
 import socket
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from flexteleop.campaigns._metrics import METRICS, RunOutcome
-from flexteleop.campaigns._spec import Case
+from flexteleop.campaigns._spec import CampaignScenario, Case
 from flexteleop.errors import SimulationDivergedError
 
-__all__ = ["KIND_RUNNERS", "STATUSES", "run_batch", "run_case"]
+__all__ = ["STATUSES", "run_batch", "run_case", "run_scenario"]
 
 #: Row statuses: a finished run, a run stopped by divergence (both "done"), a failure.
 STATUSES = ("ok", "diverged", "failed")
@@ -38,24 +37,17 @@ def _version() -> str:
     return str(flexteleop.__version__)
 
 
-def _run_scenario(case: Case, data: dict[str, Any]) -> RunOutcome:
+def run_scenario(case: Case, data: dict[str, Any]) -> RunOutcome:
     """Parse the case's scenario (``flexteleop.scenarios.parse_scenario``, any registered
     kind) and run it; a divergence is an outcome, not an error."""
     from flexteleop.scenarios import parse_scenario
 
-    scenario = parse_scenario(data, case.source, case.base_dir, kind=case.kind)
+    scenario: CampaignScenario = parse_scenario(data, case.source, case.base_dir,
+                                                kind=case.kind)
     try:
         return RunOutcome(case.kind, scenario, scenario.run())
     except SimulationDivergedError as exc:
         return RunOutcome(case.kind, scenario, None, str(exc))
-
-
-#: Scenario kind -> runner ``(case, data) -> RunOutcome``.
-KIND_RUNNERS: dict[str, Callable[[Case, dict[str, Any]], RunOutcome]] = {
-    "1dof": _run_scenario,
-    "ctr": _run_scenario,
-    "ctr5": _run_scenario,
-}
 
 
 def _cell(value: Any) -> Any:
@@ -105,7 +97,7 @@ def run_case(case: Case) -> dict[str, Any]:
             for name in case.metrics:
                 metrics[name] = _plain_metric(values.get(name))
         else:
-            outcome = KIND_RUNNERS[case.kind](case, data)
+            outcome = run_scenario(case, data)
             if outcome.diverged is not None:
                 status, error = "diverged", outcome.diverged
             for name in case.metrics:

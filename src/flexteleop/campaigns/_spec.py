@@ -51,9 +51,9 @@ import json
 import math
 import os
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from flexteleop.errors import FlexTeleopError, ScenarioError
 from flexteleop.scenarios._reader import ScenarioReader, read_scenario_file, scenario_kind
@@ -79,6 +79,21 @@ DEFAULT_SEED_KEYS: dict[str, str | None] = {"1dof": None, "ctr": "sensor.seed",
 #: Analytic boundaries a ``[plot] boundary`` may name.
 BOUNDARIES = ("digital-stability",)
 _MAX_CASES = 2_000_000
+#: Campaigns with at most this many combinations of axis values have every one checked
+#: at load (:func:`_check_values`).
+CHECK_ALL_LIMIT = 20_000
+
+
+class CampaignScenario(Protocol):
+    """What a campaign asks of a parsed scenario of any kind."""
+
+    settling_fraction: float  # settling band of the ``settling_time_s`` metric, 1
+
+    def check(self) -> None:
+        """Raise what :meth:`run` would refuse before it computes anything."""
+
+    def run(self) -> Any:
+        """Simulate; the result satisfies :class:`~flexteleop.campaigns._metrics.CampaignResult`."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -265,29 +280,20 @@ class Campaign:
     @property
     def n_cases(self) -> int:
         """Number of cases of the full expansion."""
-        n = math.prod(len(a.values) for a in self.grid_axes)
-        if self.sample_axes:
-            n *= len(self.sample_axes[0].values)
-        return n * len(self.seeds)
+        return _count(self.grid_axes, self.sample_axes, self.seeds)
 
-    def cases(self) -> list[Case]:
-        """All cases, in grid order (last axis fastest), then sample point, then seed."""
-        grid = list(itertools.product(*(a.values for a in self.grid_axes)))
-        if self.sample_axes:
-            points = list(zip(*(a.values for a in self.sample_axes), strict=True))
-        else:
-            points = [()]
-        keys = [a.key for a in self.grid_axes] + [a.key for a in self.sample_axes]
+    def cases(self, limit: int | None = None) -> list[Case]:
+        """The cases, in grid order (last axis fastest), then sample point, then seed;
+        only the first ``limit`` when given (the others are not made)."""
+        keys = [a.key for a in self.axes]
         digest = base_digest(self.base)
         out: list[Case] = []
-        for g in grid:
-            for p in points:
-                for seed in self.seeds:
-                    out.append(Case(
-                        self.name, len(out), self.kind, self.base, self.scenario_source,
-                        self.base_dir, tuple(zip(keys, (*g, *p), strict=True)), seed,
-                        self.seed_key, self.metrics, self.runner, self.runner_options,
-                        digest))
+        combos = itertools.product(_combinations(self.grid_axes, self.sample_axes), self.seeds)
+        for values, seed in itertools.islice(combos, limit):
+            out.append(Case(
+                self.name, len(out), self.kind, self.base, self.scenario_source,
+                self.base_dir, tuple(zip(keys, values, strict=True)), seed,
+                self.seed_key, self.metrics, self.runner, self.runner_options, digest))
         return out
 
 
@@ -363,6 +369,8 @@ class _CampaignReader(ScenarioReader):
         start = self.number(sec, "start", self.required(sec, rng, "start"))
         stop = self.number(sec, "stop", self.required(sec, rng, "stop"))
         num = self.integer(sec, "num", self.required(sec, rng, "num"), 1)
+        if num > _MAX_CASES:  # refused before the values are made
+            raise self.fail(sec, "num", f"{num} values: more than {_MAX_CASES} cases")
         if form == "log":
             if start <= 0 or stop <= 0:
                 raise self.fail(sec, "start" if start <= 0 else "stop",
@@ -387,12 +395,12 @@ def _logspace(a: float, b: float, n: int) -> list[float]:
 
 
 def _unique(rd: ScenarioReader, key: str, values: tuple[Any, ...]) -> tuple[Any, ...]:
-    seen: list[str] = []
+    seen: set[Any] = set()
     for v in values:
-        text = json.dumps(_canonical(v), sort_keys=True)
+        text = v if isinstance(v, float) else json.dumps(_canonical(v), sort_keys=True)
         if text in seen:
             raise rd.fail("axes", key, f"duplicate value {v!r} (cases would repeat)")
-        seen.append(text)
+        seen.add(text)
     return values
 
 
@@ -402,6 +410,8 @@ def _sample(rd: _CampaignReader, data: Mapping[str, Any]) -> tuple[Axis, ...]:
     sec = rd.table("sample", data["sample"], ("method", "n", "seed", "axes"))
     method = rd.string("sample", "method", sec.get("method", "lhs"), ("lhs", "random"))
     n = rd.integer("sample", "n", rd.required("sample", sec, "n"), 1)
+    if n > _MAX_CASES:  # refused before the points are drawn
+        raise rd.fail("sample", "n", f"{n} points: more than {_MAX_CASES} cases")
     seed = rd.integer("sample", "seed", sec.get("seed", 0), 0)
     axes_tab = rd.table("sample.axes", rd.required("sample", sec, "axes"), None)
     if not axes_tab:
@@ -453,12 +463,16 @@ def _seeds(rd: _CampaignReader, sec: Mapping[str, Any]) -> tuple[int, ...]:
 
 def _check_scenario(rd: ScenarioReader, section: str, key: str | None, kind: str,
                     data: Mapping[str, Any], source: str, base_dir: str | None,
-                    what: str) -> None:
-    """Parse ``data`` as a scenario; a failure is reported under ``[section] key``."""
+                    what: str, runs: bool = True) -> None:
+    """Parse ``data`` as a scenario and, when the campaign ``runs`` it (no custom runner),
+    ask it what its run would refuse (``check()``, :class:`CampaignScenario`); a failure
+    is reported under ``[section] key``."""
     from flexteleop.scenarios import parse_scenario
 
     try:
-        parse_scenario(data, source, base_dir, kind=kind)
+        scenario: CampaignScenario = parse_scenario(data, source, base_dir, kind=kind)
+        if runs:
+            scenario.check()
     except FlexTeleopError as exc:
         raise rd.fail(section, key, f"{what}: {exc}") from None
 
@@ -467,10 +481,13 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<string>",
                    base_dir: str | os.PathLike[str] | None = None) -> Campaign:
     """Check a parsed campaign mapping and build a :class:`Campaign`.
 
-    Besides the types and ranges of every key, each axis value is applied alone to the
-    base scenario, and the result is parsed as a scenario, so that a key that does not
-    exist or a value the scenario refuses is reported here (combinations of values are
-    checked when a case runs; a refused combination is a failed row).
+    Besides the types and ranges of every key, the case count is taken from the axes'
+    lengths (at most 2,000,000), then each axis value is applied alone to the base
+    scenario, parsed as a scenario and checked as its run would check it (the
+    scenario's ``check()``), so that a key that does not exist or a value the scenario
+    or its run refuses is reported here with its key. When the campaign has at most
+    :data:`CHECK_ALL_LIMIT` combinations of axis values, every combination is checked
+    too (larger campaigns: a refused combination is a failed row).
 
     The parameters are those of the scenario parser
     :func:`flexteleop.scenarios.parse_scenario`; ``base_dir`` is where a relative
@@ -493,7 +510,6 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<string>",
     scen_path = Path(scen)
     if not scen_path.is_absolute() and base_dir is not None:
         scen_path = Path(base_dir) / scen
-    from flexteleop.campaigns._run import KIND_RUNNERS
     from flexteleop.scenarios import SCENARIO_KINDS
 
     try:  # a file beside the campaign first, else a shipped scenario by name
@@ -509,9 +525,6 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<string>",
         mod, sep, fn = runner.partition(":")
         if not sep or not mod or not fn:
             raise rd.fail("campaign", "runner", f"must be 'module:function', got {runner!r}")
-    if runner is None and kind not in KIND_RUNNERS:
-        raise rd.fail("campaign", "scenario", f"no campaign runner for {kind!r} scenarios "
-                      f"(known: {', '.join(KIND_RUNNERS)}; or give runner = ...)")
     options = rd.table("campaign.runner_options", sec.get("runner_options", {}), None)
     if options and runner is None:
         raise rd.fail("campaign", "runner_options", "only with a custom runner")
@@ -547,7 +560,7 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<string>",
     except ScenarioError as exc:
         raise rd.fail("fixed", None, str(exc)) from None
     _check_scenario(rd, "fixed", None, kind, base, ssource, sbase_s,
-                    "the base scenario with these overrides is refused")
+                    "the base scenario with these overrides is refused", runner is None)
 
     axes_tab = rd.table("axes", data.get("axes", {}), None)
     grid_axes = tuple(rd.axis(k, v) for k, v in axes_tab.items())
@@ -558,33 +571,77 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<string>",
             raise rd.fail("sample.axes", a.key, "is also a grid axis")
     if seed_key is not None and seed_key in seen + [a.key for a in sample_axes]:
         raise rd.fail("campaign", "seed_key", f"{seed_key} is also an axis")
-    # Each value with the first value of every other axis (one at a time around the
-    # first case): unknown keys and refused values are named here.
-    firsts = [(a.key, a.values[0]) for a in grid_axes + sample_axes]
-    if firsts:
-        _check_scenario(rd, "axes", None, kind, apply_overrides(base, firsts), ssource,
-                        sbase_s, "the first case (first value of every axis) is refused")
-    for j, a in enumerate(grid_axes + sample_axes):
-        section = "axes" if a in grid_axes else "sample.axes"
-        for v in (a.values if a in grid_axes else a.values[:1]):
-            items = [*firsts[:j], (a.key, v), *firsts[j + 1:]]
-            try:
-                trial = apply_overrides(base, items)
-            except ScenarioError as exc:
-                raise rd.fail(section, a.key, str(exc)) from None
-            _check_scenario(rd, section, a.key, kind, trial, ssource, sbase_s,
-                            f"value {v!r} is refused")
+    n_cases = _count(grid_axes, sample_axes, seeds)
+    if n_cases > _MAX_CASES:  # counted from the axes' lengths, before any case is made
+        raise rd.fail("axes", None, f"{n_cases} cases (more than {_MAX_CASES})")
+    _check_values(rd, kind, base, grid_axes, sample_axes, ssource, sbase_s,
+                  runner is None)
     if seed_key is not None and runner is None:
         trial = apply_overrides(base, [(seed_key, seeds[0])])
         _check_scenario(rd, "campaign", "seed_key", kind, trial, ssource, sbase_s,
                         f"{seed_key} does not take a seed")
 
     plot = _plot(rd, data, [a.key for a in grid_axes + sample_axes], metrics)
-    camp = Campaign(name, description, kind, base, ssource, sbase_s, grid_axes, sample_axes,
+    return Campaign(name, description, kind, base, ssource, sbase_s, grid_axes, sample_axes,
                     seeds, seed_key, tuple(metrics), runner, dict(options), plot, source)
-    if camp.n_cases > _MAX_CASES:
-        raise rd.fail("axes", None, f"{camp.n_cases} cases (more than {_MAX_CASES})")
-    return camp
+
+
+def _count(grid_axes: Sequence[Axis], sample_axes: Sequence[Axis], seeds: Sequence[int]
+           ) -> int:
+    """Cases of the expansion, from the axes' lengths (no case is made)."""
+    n = math.prod(len(a.values) for a in grid_axes)
+    if sample_axes:
+        n *= len(sample_axes[0].values)
+    return n * len(seeds)
+
+
+def _check_values(rd: ScenarioReader, kind: str, base: Mapping[str, Any],
+                  grid_axes: Sequence[Axis], sample_axes: Sequence[Axis], source: str,
+                  base_dir: str | None, runs: bool) -> None:
+    """Refuse at load what a case would refuse when it runs.
+
+    Every combination of axis values is built, parsed and checked (the scenario's
+    ``check()``: the rate, the output step, the run's size) when there are at most
+    :data:`CHECK_ALL_LIMIT` of them; beyond that, each value of each axis with the first
+    value of every other axis (a refused combination of values that are each accepted
+    is then a failed row).
+    """
+    axes = (*grid_axes, *sample_axes)
+    if not axes:
+        return
+    firsts = [(a.key, a.values[0]) for a in axes]
+    _check_scenario(rd, "axes", None, kind, apply_overrides(base, firsts), source,
+                    base_dir, "the first case (first value of every axis) is refused", runs)
+    section = {a.key: "axes" if a in grid_axes else "sample.axes" for a in axes}
+    # Each value alone first, so that a refused value is named with its own key.
+    for j, a in enumerate(axes):
+        for v in (a.values if a in grid_axes else a.values[:1]):
+            items = [*firsts[:j], (a.key, v), *firsts[j + 1:]]
+            try:
+                trial = apply_overrides(base, items)
+            except ScenarioError as exc:
+                raise rd.fail(section[a.key], a.key, str(exc)) from None
+            _check_scenario(rd, section[a.key], a.key, kind, trial, source, base_dir,
+                            f"value {v!r} is refused", runs)
+    if _count(grid_axes, sample_axes, (0,)) > CHECK_ALL_LIMIT:
+        return
+    keys = [a.key for a in axes]
+    for combo in _combinations(grid_axes, sample_axes):
+        trial = apply_overrides(base, list(zip(keys, combo, strict=True)))
+        what = ", ".join(f"{k} = {v!r}" for k, v in zip(keys, combo, strict=True))
+        _check_scenario(rd, "axes", None, kind, trial, source, base_dir,
+                        f"the case {what} is refused", runs)
+
+
+def _combinations(grid_axes: Sequence[Axis], sample_axes: Sequence[Axis]
+                  ) -> Iterator[tuple[Any, ...]]:
+    """Axis values of each case in expansion order (grid, last axis fastest, then the
+    sample point), made one at a time."""
+    points: Iterable[tuple[Any, ...]] = (
+        list(zip(*(a.values for a in sample_axes), strict=True)) if sample_axes else [()])
+    for g in itertools.product(*(a.values for a in grid_axes)):
+        for p in points:
+            yield (*g, *p)
 
 
 def _plot(rd: _CampaignReader, data: Mapping[str, Any], axes: list[str],

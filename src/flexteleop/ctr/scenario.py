@@ -28,7 +28,7 @@ from flexteleop.ctr.controllers.position_exchange import (
 )
 from flexteleop.ctr.plant import CtrSlave, JointDynamics, MasslessJoints, RodMethod
 from flexteleop.ctr.sensor import MIN_STATIONS, BackboneShapeSensor
-from flexteleop.ctr.simulate import CtrSimulationResult, simulate_ctr_teleop
+from flexteleop.ctr.simulate import CtrSimulationResult, check_run_size, simulate_ctr_teleop
 from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.mechanics.tubes.pair import JointLimits, PairTube, TubePair
 from flexteleop.operators import OperatorForce
@@ -310,6 +310,11 @@ class CtrScenario:
         return simulate_ctr_teleop(setup.slave, setup.sensor, setup.master, setup.controller,
                                    self.duration_s, snapshot_times_s=self.snapshot_times_s,
                                    progress=progress)
+
+    def check(self) -> None:
+        """Raise what :meth:`run` would refuse before it computes anything (the run's
+        size), without building the rod (a campaign asks it of every case at load)."""
+        check_run_size(self.duration_s, self.rate_hz)
 
 
 # -- results ------------------------------------------------------------------------------

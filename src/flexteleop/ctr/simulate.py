@@ -17,6 +17,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -45,6 +46,9 @@ from flexteleop.spatial.interfaces import (
     ShapeSensor,
     Slave,
 )
+
+if TYPE_CHECKING:
+    from flexteleop.ctr.scenario import CtrRunMetrics
 
 __all__ = ["CtrGroundTruthRecorder", "CtrSimulationResult",
            "simulate_ctr_teleop"]
@@ -140,6 +144,26 @@ class CtrSimulationResult(RunVerdict):
         return write_npz(path, {**self.to_columns(), "snapshot_times_s": self.snapshot_times_s,
                                 "snapshots_m": self.snapshots_m})
 
+    # What a campaign's metrics read of a run (flexteleop.campaigns._metrics).
+    def run_metrics(self, settling_fraction: float = 0.02) -> CtrRunMetrics:
+        """Settling times and final errors and forces
+        (:func:`flexteleop.ctr.scenario.ctr_run_metrics`)."""
+        from flexteleop.ctr.scenario import ctr_run_metrics
+
+        return ctr_run_metrics(self, settling_fraction)
+
+    def force_ratio_1(self) -> float | None:
+        """``|fs| / |fe|`` at the end of the run, dimensionless; None without contact force."""
+        fe = float(np.linalg.norm(self.tip_force_N[-1]))
+        if fe == 0.0:
+            return None
+        return float(np.linalg.norm(self.master_force_N[-1])) / fe
+
+    def settling_time_s(self, fraction: float) -> float:
+        """First time after which ``|p − q| <= fraction × step`` to the end, s (``inf``:
+        never; :class:`~flexteleop.ctr.scenario.CtrRunMetrics`)."""
+        return float(self.run_metrics(fraction).settling_time_s)
+
 
 class CtrGroundTruthRecorder:
     """Records a CTR run tick by tick into preallocated arrays (a loop Recorder).
@@ -205,6 +229,22 @@ class CtrGroundTruthRecorder:
             self.verdict = self.monitor.update(k, t, master.position, tip, rec["th"][k])
 
 
+def check_run_size(duration_s: float, rate_hz: float) -> float:
+    """The checks :func:`simulate_ctr_teleop` makes of its length before it builds anything;
+    returns the period, s.
+
+    Raises
+    ------
+    ParameterError
+        ``duration_s`` (s) or ``rate_hz`` (Hz) not positive, or the run's ticks would not
+        fit in memory (:func:`~flexteleop._validation.check_allocation`).
+    """
+    duration_s = check_positive("duration_s", duration_s)
+    h = 1.0 / check_positive("rate_hz", rate_hz)
+    check_allocation("duration_s", duration_s / h + 1, 25, hint="shorten the duration")
+    return h
+
+
 def simulate_ctr_teleop(
     slave: Slave,
     sensor: ShapeSensor,
@@ -263,9 +303,7 @@ def simulate_ctr_teleop(
     ConvergenceError
         From the controller (see its documentation).
     """
-    duration_s = check_positive("duration_s", duration_s)
-    h = 1.0 / check_positive("rate_hz", controller.rate_hz)
-    check_allocation("duration_s", duration_s / h + 1, 25, hint="shorten the duration")
+    h = check_run_size(duration_s, controller.rate_hz)
     n = int(round(duration_s / h)) + 1
     check_positive("divergence_bound", divergence_bound)
     snap_times = as_finite_array("snapshot_times_s", list(snapshot_times_s), (None,))

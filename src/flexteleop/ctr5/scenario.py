@@ -29,7 +29,11 @@ from flexteleop.core.progress import Progress
 from flexteleop.core.registry import Registry
 from flexteleop.ctr5.controllers import Ctr5Conventional, Ctr5Gains, Ctr5PositionExchange
 from flexteleop.ctr5.master import step_circle_trajectory
-from flexteleop.ctr5.simulate import Ctr5SimulationResult, simulate_ctr5_teleop
+from flexteleop.ctr5.simulate import (
+    Ctr5SimulationResult,
+    check_ctr5_run_size,
+    simulate_ctr5_teleop,
+)
 from flexteleop.errors import FlexTeleopError, SimulationDivergedError, UnknownNameError
 from flexteleop.mechanics.tubes.torsional import TubeRobot
 from flexteleop.scenarios import SCENARIO_KINDS
@@ -145,6 +149,11 @@ class Ctr5Scenario:
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=110)
         return res.to_columns(), summary, buf.getvalue(), f"{res.message}; {wall:.3g} s"
+
+    def check(self) -> None:
+        """Raise what :meth:`run` would refuse before it computes anything (the run's
+        size), without building the robot (a campaign asks it of every case at load)."""
+        check_ctr5_run_size(self.duration_s, self.rate_hz, len(self.joints))
 
 
 def ctr5_metrics(res: Ctr5SimulationResult, t_circle_s: float,

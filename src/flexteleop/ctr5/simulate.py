@@ -152,6 +152,24 @@ class Ctr5Recorder:
             self.verdict = self.monitor.update(k, t, v["p"][k], v["q"][k], self.th[k])
 
 
+def check_ctr5_run_size(duration_s: float, rate_hz: float, n_joints: int) -> float:
+    """The checks :func:`simulate_ctr5_teleop` makes of its length before it builds
+    anything; returns the period, s.
+
+    Raises
+    ------
+    ParameterError
+        ``duration_s`` (s) or ``rate_hz`` (Hz) not positive, or the run's ticks would not
+        fit in memory (:func:`~flexteleop._validation.check_allocation`).
+    """
+    duration_s = check_positive("duration_s", duration_s)
+    h = 1.0 / check_positive("rate_hz", rate_hz)
+    # recorded per tick: six 3-vectors, joints and targets, flags, margin and time
+    check_allocation("duration_s", duration_s / h + 1, 18 + 2 * n_joints + 4,
+                     hint="shorten the duration or lower rate_hz")
+    return h
+
+
 def simulate_ctr5_teleop(slave: Slave, sensor: ShapeSensor, master: Master, controller: Any,
                          duration_s: float, *, divergence_bound: float = 1.0,
                          progress: Progress | None = None, health: HealthLimits | None = None
@@ -188,12 +206,8 @@ def simulate_ctr5_teleop(slave: Slave, sensor: ShapeSensor, master: Master, cont
         ``duration_s × rate_hz`` ticks would not fit in memory
         (:func:`~flexteleop._validation.check_allocation`).
     """
-    duration_s = check_positive("duration_s", duration_s)
-    h = 1.0 / check_positive("rate_hz", controller.rate_hz)
     nj = int(np.asarray(slave.joint_positions()).size)
-    # recorded per tick: six 3-vectors, joints and targets, flags, margin and time
-    check_allocation("duration_s", duration_s / h + 1, 18 + 2 * nj + 4,
-                     hint="shorten the duration or lower rate_hz")
+    h = check_ctr5_run_size(duration_s, controller.rate_hz, nj)
     n = int(round(duration_s / h)) + 1
     robot = getattr(slave, "robot", None)
     names = list(getattr(robot, "joint_names", [f"joint_{j + 1}" for j in range(nj)]))

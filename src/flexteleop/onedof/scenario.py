@@ -118,7 +118,7 @@ from flexteleop.errors import ParameterError, UnknownNameError
 from flexteleop.onedof.controllers.base import DERIVATIVES
 from flexteleop.onedof.environment import ENVIRONMENTS, Environment1DOF
 from flexteleop.onedof.params import PAPER_PARAMETER_NAMES, TeleoperatorParams
-from flexteleop.onedof.simulate import SimulationResult, simulate_1dof
+from flexteleop.onedof.simulate import SimulationResult, check_simulation_1dof, simulate_1dof
 from flexteleop.onedof.spec import LoopSpec
 from flexteleop.operators import OperatorForce
 from flexteleop.scenarios import SCENARIO_KINDS
@@ -170,6 +170,9 @@ class Scenario:
     source: str = "<string>"
 
     kind: ClassVar[str] = "1dof"
+    #: Settling band of :meth:`SimulationResult.settling_time_s` in a campaign, as a
+    #: fraction of the final master position (dimensionless).
+    settling_fraction: ClassVar[float] = 0.02
 
     def with_duration(self, duration_s: float) -> Scenario:
         """The same scenario run for ``duration_s`` seconds."""
@@ -187,6 +190,13 @@ class Scenario:
         """Simulate this scenario with :func:`simulate_1dof`."""
         return simulate_1dof(self.spec, self.operator, duration_s=self.duration_s,
                              output_dt_s=self.output_dt_s, progress=progress)
+
+    def check(self) -> None:
+        """Raise what :meth:`run` would refuse before it computes anything (the rate, the
+        output step, the run's size), without running
+        (:func:`~flexteleop.onedof.simulate.check_simulation_1dof`)."""
+        check_simulation_1dof(self.spec, self.operator, duration_s=self.duration_s,
+                              output_dt_s=self.output_dt_s)
 
 
 def parse_1dof_scenario(data: Mapping[str, Any], source: str = "<string>",

@@ -59,7 +59,8 @@ from flexteleop.onedof.sensor import measure
 from flexteleop.onedof.spec import LoopSpec
 from flexteleop.operators import OperatorForce
 
-__all__ = ["DIVERGENCE_BOUND", "SimulationResult", "simulate_1dof"]
+__all__ = ["DIVERGENCE_BOUND", "SimulationPlan", "SimulationResult", "check_simulation_1dof",
+           "simulate_1dof"]
 
 #: A plant position (m) or velocity (m/s) beyond this magnitude means divergence.
 DIVERGENCE_BOUND: float = 1e3
@@ -136,6 +137,51 @@ class SimulationResult:
     def save_npz(self, path: str | os.PathLike[str]) -> Path:
         """Write :meth:`to_columns` to a compressed NPZ file atomically."""
         return write_npz(path, self.to_columns())
+
+    # What a campaign's metrics read of a run (flexteleop.campaigns._metrics.CampaignResult).
+    def speed_m_s(self) -> FloatArray:
+        """``|(ṗ, q̇2)|`` per sample, shape (n,), m/s: the speed whose envelope shows a
+        growing mode of master or tip."""
+        return np.asarray(np.hypot(self.v_m_s, self.v2_m_s))
+
+    def tracking_error_m(self) -> FloatArray:
+        """``|p − q2|`` per sample, shape (n,), m."""
+        return np.asarray(np.abs(self.p_m - self.q2_m))
+
+    def tip_force_norm_N(self) -> FloatArray:
+        """``|fe|`` per sample, shape (n,), N."""
+        return np.asarray(np.abs(self.fe_N))
+
+    def health_flagged(self) -> bool:
+        """False: a 1-DOF run has no run-health monitor (a divergence raises instead)."""
+        return False
+
+    def steady_slopes(self) -> Any:
+        """Least-squares slopes over the second half of the run
+        (:func:`~flexteleop.onedof.analysis.force_displacement.force_displacement`), or
+        None when nothing moves in that window."""
+        from flexteleop.onedof.analysis.force_displacement import force_displacement
+
+        try:
+            return force_displacement(self, t_start_s=0.5 * float(self.t_s[-1]))
+        except ParameterError:  # no motion in the window: no slope
+            return None
+
+    def force_ratio_1(self) -> float | None:
+        """Slope of ``fh`` on ``−fe`` over the second half of the run, dimensionless;
+        None when the tissue force is constant there (free space, a held contact)."""
+        if np.ptp(self.fe_N[self.t_s >= 0.5 * self.t_s[-1]]) == 0.0:
+            return None
+        fd = self.steady_slopes()
+        return None if fd is None else float(fd.force_ratio)
+
+    def settling_time_s(self, fraction: float) -> float:
+        """First time after which ``|p − p_end| <= fraction |p_end|`` to the end, s
+        (``inf``: never)."""
+        from flexteleop.spatial.metrics import settling_time
+
+        end = float(self.p_m[-1])
+        return settling_time(self.t_s, self.p_m, end, fraction * abs(end))
 
 
 class _Stats:
@@ -347,6 +393,76 @@ def _setup(spec: LoopSpec, law: ContactLaw, h: float | None) -> _Setup:
     return setup
 
 
+@dataclass(frozen=True)
+class SimulationPlan:
+    """What :func:`check_simulation_1dof` found: the run :func:`simulate_1dof` will make.
+
+    Attributes
+    ----------
+    law : ContactLaw
+        The environment's contact law.
+    step_s : float
+        Grid step, s: ``output_dt_s`` (continuous) or one period (digital).
+    n_steps : int
+        Grid steps of the run.
+    stride : int
+        Periods per output sample (digital; 1 in continuous time).
+    """
+
+    law: ContactLaw
+    step_s: float
+    n_steps: int
+    stride: int
+
+
+def check_simulation_1dof(spec: LoopSpec, operator: OperatorForce, *, duration_s: float,
+                          output_dt_s: float | None = None) -> SimulationPlan:
+    """Every check :func:`simulate_1dof` makes before it computes anything.
+
+    Cheap (no closed loop is built), so a campaign can ask it of every case when it
+    loads.
+
+    Raises
+    ------
+    ParameterError
+        What :func:`simulate_1dof` would raise for these settings.
+    """
+    if not isinstance(spec, LoopSpec):
+        raise ParameterError("spec", f"must be a LoopSpec, got {type(spec).__name__}")
+    if spec.environment is None:
+        raise ParameterError("environment", "the spec has no environment; give "
+                             "LoopSpec(..., environment=LinearSpring(500.0)) or FreeSpace1DOF()")
+    rate_hz = spec.rate_hz
+    if rate_hz is not None and rate_hz > MAX_SIMULATION_RATE_HZ:
+        raise ParameterError(
+            "rate_hz", f"the time simulation is accurate up to {MAX_SIMULATION_RATE_HZ:g} Hz "
+            f"(rounding of backward differences of positions), got {rate_hz:g} Hz; the "
+            "linear analysis (flexteleop analyze digital-stability) holds at any rate")
+    law = _check_inputs(spec.params, spec.environment, operator)
+    duration = check_positive("duration_s", duration_s)
+    if rate_hz is None:
+        h = 1e-3 if output_dt_s is None else check_positive("output_dt_s", output_dt_s)
+        n = int(math.floor(duration / h + 1e-9))
+        if n < 1:
+            raise ParameterError("duration_s", f"shorter than one output step ({h} s)")
+        check_allocation("duration_s", n + 1, 2 * len(_COLUMNS),
+                         hint="shorten duration_s or raise output_dt_s")
+        return SimulationPlan(law, h, n, 1)
+    period = 1.0 / rate_hz
+    stride = 1
+    if output_dt_s is not None:
+        ratio = check_positive("output_dt_s", output_dt_s) / period
+        stride = round(ratio)
+        if stride < 1 or abs(ratio - stride) > 1e-6 * max(1.0, stride):
+            raise ParameterError("output_dt_s", "must be a whole number of periods")
+    n = int(math.floor(duration * rate_hz + 1e-9))
+    if n < 1:
+        raise ParameterError("duration_s", f"shorter than one period ({period} s)")
+    check_allocation("rate_hz", n + 1, 2 + math.ceil(2 * len(_COLUMNS) / stride),
+                     hint="lower rate_hz, shorten duration_s or raise output_dt_s")
+    return SimulationPlan(law, period, n, stride)
+
+
 def simulate_1dof(
     spec: LoopSpec,
     operator: OperatorForce,
@@ -393,28 +509,13 @@ def simulate_1dof(
     714.286
     """
     wall0 = time.perf_counter()
-    if not isinstance(spec, LoopSpec):
-        raise ParameterError("spec", f"must be a LoopSpec, got {type(spec).__name__}")
-    if spec.environment is None:
-        raise ParameterError("environment", "the spec has no environment; give "
-                             "LoopSpec(..., environment=LinearSpring(500.0)) or FreeSpace1DOF()")
-    params, rate_hz = spec.params, spec.rate_hz
-    if rate_hz is not None and rate_hz > MAX_SIMULATION_RATE_HZ:
-        raise ParameterError(
-            "rate_hz", f"the time simulation is accurate up to {MAX_SIMULATION_RATE_HZ:g} Hz "
-            f"(rounding of backward differences of positions), got {rate_hz:g} Hz; the "
-            "linear analysis (flexteleop analyze digital-stability) holds at any rate")
-    law = _check_inputs(params, spec.environment, operator)
-    duration = check_positive("duration_s", duration_s)
+    plan = check_simulation_1dof(spec, operator, duration_s=duration_s,
+                                 output_dt_s=output_dt_s)
+    law, n, stride, rate_hz = plan.law, plan.n_steps, plan.stride, spec.rate_hz
     stats = _Stats()
 
     if rate_hz is None:
-        h = 1e-3 if output_dt_s is None else check_positive("output_dt_s", output_dt_s)
-        n = int(math.floor(duration / h + 1e-9))
-        if n < 1:
-            raise ParameterError("duration_s", f"shorter than one output step ({h} s)")
-        check_allocation("duration_s", n + 1, 2 * len(_COLUMNS),
-                         hint="shorten duration_s or raise output_dt_s")
+        h = plan.step_s
         setup = _setup(spec, law, h)
         cl, pam = setup.loop, setup.pam
         assert isinstance(cl, ContinuousClosedLoop)
@@ -436,18 +537,7 @@ def simulate_1dof(
         fe = law.force(x[:, Q2], x[:, DQ2]) + 0.0  # no negative zeros in files
         u = _rows_times(z, cl.Ku) + np.outer(fh, cl.kuh) + np.outer(fe, cl.kue)
     else:
-        period = 1.0 / rate_hz
-        stride = 1
-        if output_dt_s is not None:
-            ratio = check_positive("output_dt_s", output_dt_s) / period
-            stride = round(ratio)
-            if stride < 1 or abs(ratio - stride) > 1e-6 * max(1.0, stride):
-                raise ParameterError("output_dt_s", "must be a whole number of periods")
-        n = int(math.floor(duration * rate_hz + 1e-9))
-        if n < 1:
-            raise ParameterError("duration_s", f"shorter than one period ({period} s)")
-        check_allocation("rate_hz", n + 1, 2 + math.ceil(2 * len(_COLUMNS) / stride),
-                         hint="lower rate_hz, shorten duration_s or raise output_dt_s")
+        period = plan.step_s
         setup = _setup(spec, law, None)
         dcl, pam = setup.loop, setup.pam
         assert isinstance(dcl, DigitalClosedLoop)

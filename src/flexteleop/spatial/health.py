@@ -336,6 +336,10 @@ class _RunRecord(Protocol):
     def master_position_m(self) -> Array: ...
     @property
     def tip_position_m(self) -> Array: ...
+    @property
+    def t_s(self) -> Array: ...
+    @property
+    def tip_force_N(self) -> Array: ...
 
 
 class RunVerdict:
@@ -352,3 +356,21 @@ class RunVerdict:
     def tip_error_m(self: _RunRecord) -> Array:
         """``|p − q|`` per tick, shape (n,), m."""
         return np.asarray(np.linalg.norm(self.master_position_m - self.tip_position_m, axis=1))
+
+    # What a campaign's metrics read of a run (flexteleop.campaigns._metrics.CampaignResult).
+    def speed_m_s(self: _RunRecord) -> Array:
+        """Tip speed by backward differences, shape (n,), m/s (0 at the first tick)."""
+        v = np.linalg.norm(np.diff(self.tip_position_m, axis=0), axis=1) / np.diff(self.t_s)
+        return np.concatenate([[0.0], v])
+
+    def tracking_error_m(self: _RunRecord) -> Array:
+        """``|p − q|`` per tick, shape (n,), m (:attr:`tip_error_m`)."""
+        return np.asarray(np.linalg.norm(self.master_position_m - self.tip_position_m, axis=1))
+
+    def tip_force_norm_N(self: _RunRecord) -> Array:
+        """``|fe|`` per tick, shape (n,), N."""
+        return np.asarray(np.linalg.norm(self.tip_force_N, axis=1))
+
+    def health_flagged(self: _RunRecord) -> bool:
+        """The run-health monitor stopped the run as diverging or oscillating."""
+        return not self.health.ok
