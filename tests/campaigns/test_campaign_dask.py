@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import re
+from pathlib import Path
 
 import pytest
 
@@ -168,6 +170,55 @@ def test_cli_json_against_a_scheduler_address(client, tmp_path, capsys):
     png = out / "tracking_rms_m__environment-ke__params-kc3.png"
     assert doc["png"] == str(png) and png.read_bytes()[:4] == b"\x89PNG"
 
+
+
+def test_tables_and_plots_carry_the_provenance_of_the_command(client, tmp_path, capsys):
+    from PIL import Image
+
+    import flexteleop
+
+    path = _campaign_file(tmp_path, kes=[100.0, 1000.0])
+    out = tmp_path / "out"
+    main(["-q", "campaign", str(path), "--out", str(out), "--scheduler",
+          client.scheduler.address, "--json"])
+    capsys.readouterr()
+    parquets = [out / "results.parquet", *sorted((out / "parts").glob("*.parquet"))]
+    blocks = [json.loads(pq.read_schema(f).metadata[b"provenance"]) for f in parquets]
+    for name in ("campaign.json", "summary.json"):  # the CSV's sidecars
+        blocks.append(json.loads((out / name).read_text())["provenance"])
+    for prov in blocks:
+        assert prov["version"] == flexteleop.__version__
+        assert prov["command"] == "flexteleop campaign run"
+        assert prov["parameters"]["file_or_name"] == str(path)
+        assert prov["parameters"]["out_dir"] == str(out)
+        assert prov["scenario"]["toml"] == path.read_text()  # the input, verbatim
+        assert prov["scenario"]["base_scenario"] == "fig3.toml" and prov["seed"] == 0
+        assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", prov["created_utc"])
+    main(["-q", "campaign", "plot", str(out), "--metric", "tracking_rms_m", "--json"])
+    png = Path(json.loads(capsys.readouterr().out)["png"])
+    with Image.open(png) as im:
+        text = dict(im.text)
+    assert text["Software"] == f"flexteleop {flexteleop.__version__}"
+    prov = json.loads(text["Description"])
+    assert prov["command"] == "flexteleop campaign plot" and prov["files"] == [png.name]
+    assert prov["scenario"]["toml"] == path.read_text()
+    assert prov["parameters"]["metric"] == "tracking_rms_m" and prov["parameters"]["rows"] == 4
+
+
+def test_a_campaign_whose_every_case_failed_does_not_exit_0(client, tmp_path, capsys):
+    path = _campaign_file(tmp_path, {"raise_ke": 100.0}, kes=[100.0])
+    with pytest.raises(SystemExit) as exc:
+        main(["-q", "campaign", str(path), "--out", str(tmp_path / "out"), "--scheduler",
+              client.scheduler.address])
+    assert exc.value.code == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["error: all 2 cases failed; the first: RuntimeError: deliberate failure "
+                   "of this case"]
+    # one good case among failed ones is a result: exit 0
+    path = _campaign_file(tmp_path, {"raise_ke": 100.0}, kes=[100.0, 200.0], name="mixed")
+    main(["-q", "campaign", str(path), "--out", str(tmp_path / "mixed"), "--scheduler",
+          client.scheduler.address])
+    assert "2 failed" in capsys.readouterr().out
 
 # Last: it leaves workers restarting.
 def test_a_case_that_always_kills_its_worker_is_a_failed_row(client, tmp_path):

@@ -13,6 +13,7 @@ from __future__ import annotations
 import importlib.resources
 import tomllib
 
+import numpy as np
 import pytest
 
 from flexteleop.campaigns import campaign_plot_data, parse_campaign, run_campaign, run_case
@@ -64,7 +65,12 @@ def test_simulated_stability_agrees_with_the_discrete_poles_on_both_sides(reduce
             assert row["spectral_radius_1"] == pytest.approx(margin, abs=1e-6)
 
 
-def test_plot_data_of_a_small_digital_campaign_carries_the_analytic_boundary(tmp_path):
+def _must_not_run(*args, **kwargs):
+    raise AssertionError("the boundary was computed again")
+
+
+def test_plot_data_of_a_small_digital_campaign_carries_the_analytic_boundary(tmp_path,
+                                                                             monkeypatch):
     data = _shipped()
     data["axes"] = {"environment.ke": {"log": {"start": 300.0, "stop": 30000.0, "num": 3}},
                     "controller.rate_hz": [1000.0, 4000.0]}
@@ -74,7 +80,11 @@ def test_plot_data_of_a_small_digital_campaign_carries_the_analytic_boundary(tmp
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                       dashboard_address=None) as cluster, Client(cluster) as client:
         run_campaign(camp, tmp_path, scheduler=client)
-    pdata = campaign_plot_data(tmp_path)
+    seen = []
+    pdata = campaign_plot_data(tmp_path, progress=lambda done, total: seen.append((done, total)))
+    # progress counts every rate of the boundary, to the total announced
+    assert seen and seen[-1][0] == seen[-1][1] == len(pdata.panels[0].boundary_y)
+    assert [d for d, _ in seen] == list(range(1, len(seen) + 1))
     assert (pdata.metric, pdata.x, pdata.y) == ("stable_bool", "environment.ke",
                                                  "controller.rate_hz")
     (panel,) = pdata.panels
@@ -83,6 +93,14 @@ def test_plot_data_of_a_small_digital_campaign_carries_the_analytic_boundary(tmp
     for ke_b, rate in zip(panel.boundary_x, panel.boundary_y, strict=True):
         ref = max_stable_stiffness(LoopSpec.from_options(params, rate_hz=float(rate)))
         assert ke_b == pytest.approx(ref, rel=2e-3)
+    # computed once: a second plot of the folder reads DIR/boundary-cache.json, whatever
+    # the analysis would say now
+    monkeypatch.setattr("flexteleop.onedof.analysis.stability.max_stable_stiffness",
+                        _must_not_run)
+    again = campaign_plot_data(tmp_path, progress=lambda done, total: seen.append(done))
+    assert len(seen) == len(pdata.panels[0].boundary_y)  # nothing left to compute
+    np.testing.assert_array_equal(again.panels[0].boundary_x, panel.boundary_x)
+    np.testing.assert_array_equal(again.panels[0].boundary_y, panel.boundary_y)
     from flexteleop.plotting.campaign import plot_campaign
 
     fig = plot_campaign(pdata)

@@ -82,9 +82,12 @@ def test_latin_hypercube_sample_has_one_point_per_stratum_and_is_seeded():
     ({"campaign": {"metrics": ["nope_m"]}}, "t.toml: [campaign] metrics: unknown metric"),
     ({"campaign": {"metrics": ["tip_settling_time_s"]}}, "is not defined for 1dof"),
     ({"campaign": {"scenario": "no-such-scenario"}}, "t.toml: [campaign] scenario:"),
-    ({"axes": {"environment.kee": [1.0]}}, "t.toml: [axes]: the first case (first value "
-                                           "of every axis) is refused: fig3.toml: "
-                                           "[environment] kee: unknown key"),
+    ({"axes": {"environment.kee": [1.0]}}, "t.toml: [axes] environment.kee: value 1.0 is "
+                                           "refused: fig3.toml: [environment] kee: unknown "
+                                           "key"),
+    ({"axes": {"environment.kee": [1.0], "params.kc3": [300.0]}},
+     "t.toml: [axes]: the first case (environment.kee = 1.0, params.kc3 = 300.0) is refused: "
+     "fig3.toml: [environment] kee: unknown key"),
     ({"axes": {"environment.ke": [1.0, -2.0]}}, "t.toml: [axes] environment.ke: value -2.0 "
                                                 "is refused"),
     ({"axes": {"environment.ke": [-5.0]}}, "[environment] ke: must be > 0, got -5.0"),

@@ -39,7 +39,7 @@ import os
 import statistics
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +47,9 @@ from flexteleop.campaigns._metrics import METRICS
 from flexteleop.campaigns._run import _cell, _version, run_batch, warm_up
 from flexteleop.campaigns._spec import Campaign, Case
 from flexteleop.campaigns._table import (
+    PARQUET_PROVENANCE_KEY,
+    RESULTS_CSV,
+    RESULTS_PARQUET,
     consolidate,
     next_sequence,
     read_parts,
@@ -54,10 +57,10 @@ from flexteleop.campaigns._table import (
     write_part,
 )
 from flexteleop.errors import ParameterError
-from flexteleop.files import check_output_dir, write_json
+from flexteleop.files import check_output_dir, dumps_json, provenance, write_json
 
-__all__ = ["CampaignInterrupted", "CampaignSummary", "dask_setup", "run_campaign",
-           "write_campaign_json"]
+__all__ = ["CampaignInterrupted", "CampaignSummary", "campaign_provenance", "dask_setup",
+           "run_campaign", "write_campaign_json"]
 
 #: Largest share of compute time that scheduling may take.
 OVERHEAD_TARGET = 0.1
@@ -167,8 +170,32 @@ def _schema(campaign: Campaign) -> Any:
     return schema_for([(a.key, a.values) for a in campaign.axes], metric_types)
 
 
-def write_campaign_json(campaign: Campaign, out_dir: Path) -> Path:
-    """``DIR/campaign.json``: what ``campaign plot`` needs (axes, metrics, base scenario)."""
+def campaign_provenance(campaign: Campaign, *, command: str | None = None,
+                        parameters: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The provenance block (:func:`flexteleop.files.provenance`) of a campaign's outputs.
+
+    ``scenario`` holds the campaign file (``source``, ``toml``: its text) and the base
+    scenario's name; ``seed`` is the campaign's seed when it has one, else None (its
+    seeds are in ``campaign.json``).
+    """
+    return provenance(
+        command=command or "flexteleop.campaigns.run_campaign",
+        parameters=parameters, seed=campaign.seeds[0] if len(campaign.seeds) == 1 else None,
+        scenario={"source": campaign.source, "toml": campaign.text,
+                  "base_scenario": campaign.scenario_source},
+        files=[RESULTS_PARQUET, RESULTS_CSV, "campaign.json", "summary.json", "parts/"])
+
+
+def _with_provenance(schema: Any, prov: Mapping[str, Any]) -> Any:
+    """``schema`` with the provenance block as JSON in its metadata (key ``provenance``)."""
+    return schema.with_metadata({**(schema.metadata or {}),
+                                 PARQUET_PROVENANCE_KEY: dumps_json(prov).encode("utf-8")})
+
+
+def write_campaign_json(campaign: Campaign, out_dir: Path,
+                        prov: Mapping[str, Any] | None = None) -> Path:
+    """``DIR/campaign.json``: what ``campaign plot`` needs (axes, metrics, base scenario),
+    and the provenance block."""
     doc = {
         "name": campaign.name, "description": campaign.description, "kind": campaign.kind,
         "source": campaign.source, "scenario_source": campaign.scenario_source,
@@ -177,6 +204,7 @@ def write_campaign_json(campaign: Campaign, out_dir: Path) -> Path:
                   "sampled": a in campaign.sample_axes} for a in campaign.axes],
         "metrics": list(campaign.metrics), "seeds": list(campaign.seeds),
         "plot": dataclasses.asdict(campaign.plot),
+        "provenance": dict(prov) if prov is not None else campaign_provenance(campaign),
     }
     return write_json(out_dir / "campaign.json", doc)
 
@@ -277,6 +305,7 @@ def run_campaign(
     max_cases: int | None = None,
     retry_failed: bool = False,
     progress: Callable[[int, int], object] | None = None,
+    provenance: Mapping[str, Any] | None = None,
 ) -> CampaignSummary:
     """Run the cases of ``campaign`` that ``out_dir`` has no row for, on Dask.
 
@@ -295,6 +324,15 @@ def run_campaign(
         Rerun cases whose row says ``failed``.
     progress : callable(done, total), optional
         Called as batches finish (``done`` counts finished rows of this run).
+    provenance : mapping, optional
+        The provenance block of the outputs (default :func:`campaign_provenance`): in
+        ``campaign.json`` and ``summary.json`` (the CSV's sidecars) and in the schema
+        metadata of every Parquet file (key ``provenance``, JSON).
+
+    Raises
+    ------
+    CampaignInterrupted
+        On KeyboardInterrupt (the rows finished so far are kept).
 
     Returns
     -------
@@ -306,8 +344,9 @@ def run_campaign(
     if max_cases is not None and max_cases < 1:
         raise ParameterError("max_cases", f"must be >= 1, got {max_cases}")
     cases = campaign.cases(max_cases)
-    schema = _schema(campaign)
-    write_campaign_json(campaign, out)
+    prov = dict(provenance) if provenance is not None else campaign_provenance(campaign)
+    schema = _with_provenance(_schema(campaign), prov)
+    write_campaign_json(campaign, out, prov)
     existing, _ = read_parts(out)
     todo = [c for c in cases if c.id not in existing or (
         retry_failed and existing[c.id]["status"] == "failed")]
@@ -336,7 +375,7 @@ def run_campaign(
                               stats["task_overhead_s"], frac, time.perf_counter() - t_start,
                               stats["workers"], first_error)
     doc = dataclasses.asdict(summary)
-    doc.update(table=str(pq_path), csv=str(csv_path))
+    doc.update(table=str(pq_path), csv=str(csv_path), provenance=prov)
     write_json(out / "summary.json", doc)
     return summary
 

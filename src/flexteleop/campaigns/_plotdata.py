@@ -9,15 +9,20 @@ cell is stable only if every seed's run is). With ``[plot] boundary =
 panel also carries the analytic boundary: the largest stable stiffness against the
 rate from the closed-loop poles
 (:func:`~flexteleop.onedof.analysis.stability.max_stable_stiffness`, the numbers of
-``flexteleop analyze digital-stability``), for that panel's parameters.
+``flexteleop analyze digital-stability``), for that panel's parameters. A boundary is
+computed once: it is kept in ``DIR/boundary-cache.json`` under a hash of everything it
+depends on (the panel's base scenario, the axis values, the flexteleop version), and a
+later plot of the same folder reads it back.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -133,7 +138,9 @@ def _key(v: Any) -> Any:
 
 
 def campaign_plot_data(directory: str | Path, *, metric: str | None = None,
-                       x: str | None = None, y: str | None = None) -> CampaignPlotData:
+                       x: str | None = None, y: str | None = None,
+                       progress: Callable[[int, int], object] | None = None
+                       ) -> CampaignPlotData:
     """Collect a metric over two axes from a results folder (module docstring).
 
     Parameters
@@ -145,6 +152,8 @@ def campaign_plot_data(directory: str | Path, *, metric: str | None = None,
         if collected, else the first metric.
     x, y : str, optional
         Axis keys; default ``[plot] x`` / ``y``, else the first two axes.
+    progress : callable(done, total), optional
+        Called as the panels' analytic boundaries are evaluated (rates done, of all).
 
     Raises
     ------
@@ -200,6 +209,10 @@ def campaign_plot_data(directory: str | Path, *, metric: str | None = None,
     def order(g: tuple[Any, ...]) -> list[tuple[int, float, str]]:
         return [(0, float(v), "") if _numeric([v]) else (1, 0.0, str(v)) for v in g]
 
+    cache = _BoundaryCache(Path(directory), progress)
+    if boundary == "digital-stability":
+        for gkey in groups:
+            cache.plan(meta, tuple(zip(others, gkey, strict=True)), x, xs, ys)
     for gkey in sorted(groups, key=order):
         grp = groups[gkey]
         acc: dict[tuple[int, int], list[float]] = defaultdict(list)
@@ -223,7 +236,7 @@ def campaign_plot_data(directory: str | Path, *, metric: str | None = None,
         title = ", ".join(f"{k}={v}" for k, v in fixed)
         bx = by = None
         if boundary == "digital-stability":
-            bx, by = _digital_boundary(meta, fixed, x, xs, ys)
+            bx, by = cache.get(fixed, x)
         panels.append(Panel(title, fixed, _pos(xs, x_labels), _pos(ys, y_labels), value,
                             stable, len(seen) == len(xs) * len(ys), bx, by))
     def log_scale(key: str, which: str, labels: list[str] | None, vals: list[Any]) -> bool:
@@ -233,6 +246,7 @@ def campaign_plot_data(directory: str | Path, *, metric: str | None = None,
         wanted = by_key[key]["log"] if given is None else given
         return bool(wanted) and labels is None and all(float(v) > 0 for v in vals)
 
+    cache.save()
     return CampaignPlotData(meta["name"], metric, x, y, panels,
                             log_scale(x, "x", x_labels, xs), log_scale(y, "y", y_labels, ys),
                             x_labels, y_labels, boundary, len(rows))
@@ -248,11 +262,85 @@ def _pos(vals: list[Any], labels: list[str] | None) -> FloatArray:
     return np.asarray(vals, dtype=np.float64)
 
 
-def _digital_boundary(meta: dict[str, Any], fixed: tuple[tuple[str, Any], ...], x: str,
-                      xs: list[Any], ys: list[Any]
-                      ) -> tuple[FloatArray, FloatArray]:
-    """Largest stable ke against rate for this panel's parameters (x, y order)."""
-    from flexteleop.onedof.analysis.stability import max_stable_stiffness
+#: File of a results folder that keeps the analytic boundaries already computed.
+BOUNDARY_CACHE = "boundary-cache.json"
+
+
+class _BoundaryCache:
+    """The boundaries of one plot: read from, and added to, ``DIR/boundary-cache.json``.
+
+    :meth:`plan` takes every panel first, so that progress can count the rates still to
+    compute; :meth:`get` then gives each panel's boundary.
+    """
+
+    def __init__(self, directory: Path,
+                 progress: Callable[[int, int], object] | None) -> None:
+        self.path = directory / BOUNDARY_CACHE
+        self.progress = progress
+        self.done = self.total = 0
+        self.dirty = False
+        self.planned: dict[Any, tuple[str, Any, FloatArray, tuple[float, float]]] = {}
+        try:
+            self.entries: dict[str, Any] = json.loads(self.path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):  # none yet, or unreadable: compute again
+            self.entries = {}
+        if not isinstance(self.entries, dict):
+            self.entries = {}
+
+    def plan(self, meta: dict[str, Any], fixed: tuple[tuple[str, Any], ...], x: str,
+             xs: list[Any], ys: list[Any]) -> None:
+        """Note a panel's boundary (its key; its rates count as work unless kept)."""
+        from flexteleop import __version__
+
+        sc, data, rates, ke_range = _boundary_inputs(meta, fixed, x, xs, ys)
+        key = hashlib.sha256(json.dumps(
+            {"base": data, "rates": rates.tolist(), "ke_range": ke_range,
+             "source": meta.get("scenario_source"), "base_dir": meta.get("base_dir"),
+             "version": __version__}, sort_keys=True).encode("utf-8")).hexdigest()[:24]
+        self.planned[fixed] = (key, sc, rates, ke_range)
+        if not self._kept(key, rates.size):
+            self.total += rates.size
+
+    def _kept(self, key: str, n: int) -> bool:
+        kept = self.entries.get(key)
+        return isinstance(kept, list) and len(kept) == n
+
+    def get(self, fixed: tuple[tuple[str, Any], ...], x: str
+            ) -> tuple[FloatArray, FloatArray]:
+        """The panel's boundary (x, y order), computed unless kept."""
+        key, sc, rates, ke_range = self.planned[fixed]
+        if self._kept(key, rates.size):
+            ke_max = np.array([np.nan if v is None else float(v) for v in self.entries[key]])
+        else:
+            ke_max = _ke_max(sc, rates, ke_range, self._tick)
+            self.entries[key] = [float(v) if math.isfinite(v) else None for v in ke_max]
+            self.dirty = True
+        if x == "environment.ke":
+            return ke_max, rates
+        return rates, ke_max
+
+    def _tick(self) -> None:
+        self.done += 1
+        if self.progress is not None:
+            self.progress(self.done, self.total)
+
+    def save(self) -> None:
+        """Write the cache back if it grew (a read-only folder just keeps no cache)."""
+        if not self.dirty:
+            return
+        from flexteleop.files import write_json
+
+        try:
+            write_json(self.path, self.entries)
+        except OSError:
+            pass
+
+
+def _boundary_inputs(meta: dict[str, Any], fixed: tuple[tuple[str, Any], ...], x: str,
+                     xs: list[Any], ys: list[Any]
+                     ) -> tuple[Any, dict[str, Any], FloatArray, tuple[float, float]]:
+    """The panel's scenario and its data, the rates (Hz) and the stiffness range (N/m)
+    scanned."""
     from flexteleop.scenarios import parse_scenario
 
     rate_vals = ys if x == "environment.ke" else xs
@@ -271,6 +359,14 @@ def _digital_boundary(meta: dict[str, Any], fixed: tuple[tuple[str, Any], ...], 
     else:
         n = max(2, int(math.ceil(_BOUNDARY_POINTS * max(math.log10(hi_r / lo_r), 0.2))))
         rates = np.geomspace(lo_r, hi_r, n) if hi_r > lo_r else np.array([lo_r])
+    return sc, data, rates, ke_range
+
+
+def _ke_max(sc: Any, rates: FloatArray, ke_range: tuple[float, float],
+            tick: Callable[[], None]) -> FloatArray:
+    """Largest stable ke (N/m) at each rate; NaN where none (clipped to the scan)."""
+    from flexteleop.onedof.analysis.stability import max_stable_stiffness
+
     ke_max = np.empty(rates.size)
     for i, r in enumerate(rates):
         try:
@@ -280,8 +376,6 @@ def _digital_boundary(meta: dict[str, Any], fixed: tuple[tuple[str, Any], ...], 
                 rtol=1e-3)
         except ParameterError:  # the delay is not a whole number of periods at this rate
             ke_max[i] = np.nan
+        tick()
     # 0: unstable from the softest stiffness; inf: stable beyond the scan (clip to plot)
-    ke_max = np.where(ke_max <= 0.0, np.nan, np.minimum(ke_max, ke_range[1]))
-    if x == "environment.ke":
-        return ke_max, rates
-    return rates, ke_max
+    return np.where(ke_max <= 0.0, np.nan, np.minimum(ke_max, ke_range[1]))

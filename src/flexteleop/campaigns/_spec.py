@@ -14,7 +14,7 @@ builds and runs the scenario. The file format is in ``docs/campaigns.md``::
     metrics = ["stable_bool", "spectral_radius_1", "tracking_rms_m"]
     seeds = [0]                        # or repeats = 3 (seeds 0, 1, 2); default [0]
     seed_key = "sensor.seed"           # scenario key that receives the seed (CTR default)
-    # runner = "package.module:function"   # optional, replaces the kind's runner
+    # runner = "package.module:function"   # optional, replaces running the scenario
     # runner_options = { ... }             # passed to that runner
 
     [fixed]                            # overrides applied to every case
@@ -132,7 +132,7 @@ class Case:
     metrics : tuple of str
         Metric names (:data:`flexteleop.campaigns.METRICS`).
     runner : str or None
-        ``"module:function"`` replacing the kind's runner (see :func:`run_case`).
+        ``"module:function"`` replacing the scenario's run (see :func:`run_case`).
     runner_options : dict
         Passed to a custom runner.
     base_digest : str
@@ -254,7 +254,8 @@ class PlotSpec:
 
 @dataclasses.dataclass(frozen=True)
 class Campaign:
-    """A validated campaign (module docstring). :meth:`cases` expands it."""
+    """A validated campaign (module docstring). :meth:`cases` expands it; ``text`` is the
+    file's text when it was loaded from one (:func:`load_campaign`)."""
 
     name: str
     description: str
@@ -271,6 +272,7 @@ class Campaign:
     runner_options: dict[str, Any]
     plot: PlotSpec
     source: str
+    text: str = ""  # the campaign file's text (for the outputs' provenance)
 
     @property
     def axes(self) -> tuple[Axis, ...]:
@@ -329,7 +331,7 @@ def load_campaign(path_or_name: str | os.PathLike[str]) -> Campaign:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
-    return parse_campaign(data, source, base)
+    return dataclasses.replace(parse_campaign(data, source, base), text=text)
 
 
 class _CampaignReader(ScenarioReader):
@@ -610,8 +612,10 @@ def _check_values(rd: ScenarioReader, kind: str, base: Mapping[str, Any],
     if not axes:
         return
     firsts = [(a.key, a.values[0]) for a in axes]
-    _check_scenario(rd, "axes", None, kind, apply_overrides(base, firsts), source,
-                    base_dir, "the first case (first value of every axis) is refused", runs)
+    if len(axes) > 1:  # (one axis: its first value is checked below, under its key)
+        what = ", ".join(f"{k} = {v!r}" for k, v in firsts)
+        _check_scenario(rd, "axes", None, kind, apply_overrides(base, firsts), source,
+                        base_dir, f"the first case ({what}) is refused", runs)
     section = {a.key: "axes" if a in grid_axes else "sample.axes" for a in axes}
     # Each value alone first, so that a refused value is named with its own key.
     for j, a in enumerate(axes):

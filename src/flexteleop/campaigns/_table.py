@@ -7,6 +7,13 @@ Folder layout (``DIR``)::
     DIR/results.csv         the same table as CSV
     DIR/campaign.json       the campaign that wrote it (axes, metrics, base scenario)
     DIR/summary.json        counters of the last run (batch size, overhead, times)
+    DIR/boundary-cache.json analytic boundaries computed by ``campaign plot``
+    DIR/<metric>__<x>__<y>.png   plots (``campaign plot``)
+
+The Parquet files carry the provenance block of the run that wrote them in their
+schema metadata (:data:`PARQUET_PROVENANCE_KEY`); ``campaign.json`` and
+``summary.json`` carry it as a ``provenance`` key (the CSV's sidecars), and a plot in
+its PNG text chunks.
     DIR/parts/part-<seq>-<tag>.parquet   rows as they arrived (the resume state)
 
 Every file is written atomically (temporary name, then rename), so a crash leaves
@@ -25,11 +32,14 @@ from typing import Any
 
 from flexteleop.files import atomic_path
 
-__all__ = ["RESULTS_CSV", "RESULTS_PARQUET", "consolidate", "read_parts", "schema_for",
-           "write_part"]
+__all__ = ["PARQUET_PROVENANCE_KEY", "RESULTS_CSV", "RESULTS_PARQUET", "consolidate",
+           "read_parts", "schema_for", "write_part"]
 
 RESULTS_PARQUET = "results.parquet"
 RESULTS_CSV = "results.csv"
+#: Schema-metadata key of every Parquet file that holds the provenance block (JSON bytes):
+#: ``json.loads(pq.read_schema(path).metadata[b"provenance"])``.
+PARQUET_PROVENANCE_KEY = b"provenance"
 _PART = re.compile(r"^part-(\d{8})-[0-9a-z]+\.parquet$")
 
 

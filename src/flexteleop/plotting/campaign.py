@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -120,8 +121,13 @@ def plot_campaign(data: Any, fig: Any = None) -> Any:
     return fig
 
 
-def save_campaign_plot(data: Any, path: str | os.PathLike[str]) -> Path:
-    """Draw ``data`` and write it as a PNG atomically; return the path."""
+def save_campaign_plot(data: Any, path: str | os.PathLike[str],
+                       metadata: Mapping[str, str] | None = None) -> Path:
+    """Draw ``data`` and write it as a PNG atomically; return the path.
+
+    ``metadata`` becomes the PNG's text chunks (e.g. ``Software``, and ``Description``
+    holding the provenance block as JSON, docs/outputs.md).
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -130,7 +136,7 @@ def save_campaign_plot(data: Any, path: str | os.PathLike[str]) -> Path:
     fig = plot_campaign(data)
     try:
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png", dpi=110)
+            fig.savefig(tmp, format="png", dpi=110, metadata=dict(metadata or {}))
     finally:
         plt.close(fig)
     return Path(path)
