@@ -233,3 +233,18 @@ def test_cases_with_a_limit_makes_only_the_first():
     c = parse_campaign(_data(axes={"environment.ke": [100.0, 200.0, 400.0],
                                    "params.kc3": [300.0, 600.0]}), "t.toml")
     assert c.cases(4) == c.cases()[:4] and len(c.cases(100)) == c.n_cases == 6
+
+
+def test_the_default_seed_key_is_where_the_base_scenario_takes_a_seed():
+    # the CTR scenarios take [sensor] seed: repeats vary the sensor noise there
+    ctr = load_campaign("ctr5-gains")
+    assert ctr.seed_key == "sensor.seed"
+    # a 1-DOF scenario has no [sensor] table (its runs are deterministic): no seed key,
+    # and the seed is not written into the scenario
+    one = parse_campaign(_data(campaign={"repeats": 2}), "t.toml")
+    assert one.seed_key is None
+    assert one.cases()[0].scenario_data() == one.cases()[1].scenario_data()
+    # a seed key the scenario does not take is refused, naming it
+    with pytest.raises(ScenarioError, match=r"\[campaign\] seed_key: sensor.seed does not "
+                       r"take a seed"):
+        parse_campaign(_data(campaign={"seed_key": "sensor.seed"}), "t.toml")

@@ -18,7 +18,8 @@ _LAZY = {
     **dict.fromkeys(["METRICS", "GROWTH_LIMIT", "CampaignResult", "Metric", "RunOutcome"],
                     "flexteleop.campaigns._metrics"),
     **dict.fromkeys(["run_batch", "run_case", "run_scenario"], "flexteleop.campaigns._run"),
-    **dict.fromkeys(["CampaignSummary", "run_campaign"], "flexteleop.campaigns._execute"),
+    **dict.fromkeys(["CampaignInterrupted", "CampaignSummary", "campaign_provenance",
+                     "run_campaign"], "flexteleop.campaigns._execute"),
     **dict.fromkeys(["CampaignPlotData", "campaign_plot_data", "read_results"],
                     "flexteleop.campaigns._plotdata"),
 }

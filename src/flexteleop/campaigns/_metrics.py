@@ -145,7 +145,7 @@ def _tip_force(o: RunOutcome) -> np.ndarray:
     return np.asarray(r.tip_force_norm_N())
 
 
-# -- the linear 1-DOF analyses (results with steady_slopes(); scenarios with a spec) -------
+# -- metrics of the results with steady_slopes() ------------------------------------------
 def _felt(o: RunOutcome) -> float | None:
     r = o.result
     if np.ptp(r.fh_N[r.t_s >= 0.5 * r.t_s[-1]]) == 0.0:  # a held force: no slope to fit
@@ -157,34 +157,6 @@ def _felt(o: RunOutcome) -> float | None:
 def _env_slope(o: RunOutcome) -> float | None:
     fd = o.result.steady_slopes()
     return None if fd is None else fd.environment_slope_N_per_m
-
-
-def _linear_env(o: RunOutcome) -> tuple[float, float] | None:
-    law = o.scenario.environment.contact_law()
-    if law.unilateral:
-        return None
-    return float(law.ke), float(law.be)
-
-
-def _stable_poles(o: RunOutcome) -> bool | None:
-    from flexteleop.onedof.analysis.stability import closed_loop_poles
-
-    env = _linear_env(o)
-    if env is None:
-        return None
-    return closed_loop_poles(o.scenario.spec, ke=env[0], be=env[1]).stable
-
-
-def _contrast_1dof(o: RunOutcome) -> float | None:
-    from flexteleop.onedof.analysis.steady_state import analytic_steady_state
-
-    env = _linear_env(o)
-    s = o.scenario
-    if env is None or env[0] <= 0 or s.controller not in ("proposed", "conventional"):
-        return None
-    kb = analytic_steady_state(s.params, env[0], s.controller).kt_N_per_m
-    ki = analytic_steady_state(s.params, 2.0 * env[0], s.controller).kt_N_per_m
-    return ki / kb - 1.0
 
 
 _BOTH = ("1dof", "ctr")
@@ -219,7 +191,7 @@ _LIST = [
            lambda o: o.result.spectral_radius),
     Metric("stable_poles_bool", ("1dof",), bool,
            "closed-loop poles stable (analysis.stability.closed_loop_poles; linear "
-           "environments only, else empty)", _stable_poles),
+           "environments only, else empty)", lambda o: o.scenario.stable_poles()),
     Metric("felt_stiffness_N_per_m", ("1dof",), float,
            "least-squares slope of fh on p over the second half of the run "
            "(analysis.force_displacement)", _felt),
@@ -236,7 +208,7 @@ _LIST = [
     Metric("contrast_1", ("1dof",), float,
            "felt-stiffness contrast of an inclusion twice as stiff as the environment, "
            "kt(2 ke) / kt(ke) - 1, closed-form steady state (analysis.steady_state)",
-           _contrast_1dof),
+           lambda o: o.scenario.stiffness_contrast_1()),
     # CTR
     Metric("tip_settling_time_s", ("ctr",), float,
            "time after which |q - q_end| <= settling band (CtrRunMetrics)",

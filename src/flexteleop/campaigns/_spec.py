@@ -13,7 +13,8 @@ builds and runs the scenario. The file format is in ``docs/campaigns.md``::
                                        # this file)
     metrics = ["stable_bool", "spectral_radius_1", "tracking_rms_m"]
     seeds = [0]                        # or repeats = 3 (seeds 0, 1, 2); default [0]
-    seed_key = "sensor.seed"           # scenario key that receives the seed (CTR default)
+    seed_key = "sensor.seed"           # scenario key that receives the seed (default:
+                                       # sensor.seed if the scenario takes one there)
     # runner = "package.module:function"   # optional, replaces running the scenario
     # runner_options = { ... }             # passed to that runner
 
@@ -73,9 +74,9 @@ _SECTIONS = ("campaign", "fixed", "axes", "sample", "plot")
 _CAMPAIGN_KEYS = ("name", "description", "scenario", "metrics", "seeds", "repeats",
                   "seed_key", "runner", "runner_options")
 _PLOT_KEYS = ("metric", "x", "y", "boundary", "log_x", "log_y")
-#: Default ``seed_key`` per scenario kind (None: the kind has no randomness).
-DEFAULT_SEED_KEYS: dict[str, str | None] = {"1dof": None, "ctr": "sensor.seed",
-                                             "ctr5": "sensor.seed"}
+#: ``seed_key`` of a campaign that names none, when its base scenario takes a seed there
+#: (a scenario that refuses it has no randomness: no seed key).
+DEFAULT_SEED_KEY = "sensor.seed"
 #: Analytic boundaries a ``[plot] boundary`` may name.
 BOUNDARIES = ("digital-stability",)
 _MAX_CASES = 2_000_000
@@ -479,6 +480,17 @@ def _check_scenario(rd: ScenarioReader, section: str, key: str | None, kind: str
         raise rd.fail(section, key, f"{what}: {exc}") from None
 
 
+def _takes(kind: str, data: Mapping[str, Any], source: str, base_dir: str | None) -> bool:
+    """The scenario parser accepts ``data``."""
+    from flexteleop.scenarios import parse_scenario
+
+    try:
+        parse_scenario(data, source, base_dir, kind=kind)
+    except FlexTeleopError:
+        return False
+    return True
+
+
 def parse_campaign(data: Mapping[str, Any], source: str = "<string>",
                    base_dir: str | os.PathLike[str] | None = None) -> Campaign:
     """Check a parsed campaign mapping and build a :class:`Campaign`.
@@ -551,7 +563,7 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<string>",
         metrics.append(m)
 
     seeds = _seeds(rd, sec)
-    seed_key = DEFAULT_SEED_KEYS.get(kind)
+    seed_key: str | None = None
     if "seed_key" in sec:
         seed_key = rd.key_path("campaign", rd.string("campaign", "seed_key", sec["seed_key"]))
 
@@ -563,6 +575,9 @@ def parse_campaign(data: Mapping[str, Any], source: str = "<string>",
         raise rd.fail("fixed", None, str(exc)) from None
     _check_scenario(rd, "fixed", None, kind, base, ssource, sbase_s,
                     "the base scenario with these overrides is refused", runner is None)
+    if "seed_key" not in sec and _takes(kind, apply_overrides(base, [(DEFAULT_SEED_KEY, 0)]),
+                                        ssource, sbase_s):
+        seed_key = DEFAULT_SEED_KEY
 
     axes_tab = rd.table("axes", data.get("axes", {}), None)
     grid_axes = tuple(rd.axis(k, v) for k, v in axes_tab.items())

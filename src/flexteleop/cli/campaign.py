@@ -81,7 +81,7 @@ def run(file_or_name: str | None, out_dir: str | None, scheduler: str | None,
     if scheduler is not None and workers is not None:
         raise click.UsageError("--workers sizes the local cluster; with --scheduler the "
                                "cluster's workers are used")
-    from flexteleop.campaigns._execute import campaign_provenance
+    from flexteleop.campaigns import campaign_provenance
     from flexteleop.files import check_output_dir
 
     check_output_dir(out_dir)
@@ -133,8 +133,7 @@ def _run_reporting_signals(camp: Any, out_dir: str, **kwargs: Any) -> Any:
     """:func:`~flexteleop.campaigns.run_campaign` with a progress bar (unless
     ``--quiet``); a signal ends the command with one line saying what the folder keeps,
     and the status 130 (SIGINT) or 143 (SIGTERM)."""
-    from flexteleop.campaigns import run_campaign
-    from flexteleop.campaigns._execute import CampaignInterrupted
+    from flexteleop.campaigns import CampaignInterrupted, run_campaign
 
     received: list[int] = []
     try:

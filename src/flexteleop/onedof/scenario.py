@@ -198,6 +198,39 @@ class Scenario:
         check_simulation_1dof(self.spec, self.operator, duration_s=self.duration_s,
                               output_dt_s=self.output_dt_s)
 
+    # What a campaign's 1-DOF metrics ask of the scenario (the linear analyses).
+    def _linear_environment(self) -> tuple[float, float] | None:
+        """(ke N/m, be N s/m) of a linear (bilateral) environment, else None."""
+        law = self.environment.contact_law()
+        if law.unilateral:
+            return None
+        return float(law.ke), float(law.be)
+
+    def stable_poles(self) -> bool | None:
+        """The closed-loop poles are stable
+        (:func:`~flexteleop.onedof.analysis.stability.closed_loop_poles`); None for a
+        unilateral environment (no linear loop)."""
+        from flexteleop.onedof.analysis.stability import closed_loop_poles
+
+        env = self._linear_environment()
+        if env is None:
+            return None
+        return bool(closed_loop_poles(self.spec, ke=env[0], be=env[1]).stable)
+
+    def stiffness_contrast_1(self) -> float | None:
+        """Felt-stiffness contrast of an inclusion twice as stiff as the environment,
+        ``kt(2 ke) / kt(ke) − 1``, dimensionless, from the closed-form steady state
+        (:func:`~flexteleop.onedof.analysis.steady_state.analytic_steady_state`); None
+        for a unilateral environment, ``ke <= 0`` or a controller without one."""
+        from flexteleop.onedof.analysis.steady_state import analytic_steady_state
+
+        env = self._linear_environment()
+        if env is None or env[0] <= 0 or self.controller not in ("proposed", "conventional"):
+            return None
+        kb = analytic_steady_state(self.params, env[0], self.controller).kt_N_per_m
+        ki = analytic_steady_state(self.params, 2.0 * env[0], self.controller).kt_N_per_m
+        return float(ki / kb - 1.0)
+
 
 def parse_1dof_scenario(data: Mapping[str, Any], source: str = "<string>",
                         base_dir: str | os.PathLike[str] | None = None) -> Scenario:
