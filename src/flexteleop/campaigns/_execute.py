@@ -16,6 +16,12 @@
 * **Resume.** A case whose id (content hash) already has a row in the folder is
   skipped: a rerun runs only the missing cases. Failed rows are kept unless
   ``retry_failed``.
+* **Interrupts.** A KeyboardInterrupt (Ctrl-C; the CLI turns SIGTERM into one too)
+  stops the loop, closes the LocalCluster cleanly and is re-raised as
+  :class:`CampaignInterrupted`, which says how many cases the folder keeps (their part
+  files; a rerun resumes from them). The LocalCluster's worker processes ignore SIGINT
+  (:func:`dask_setup`), so a Ctrl-C at the terminal, which reaches the whole process
+  group, stops the campaign and not its workers mid-task.
 * **Worker faults.** A worker that dies takes its running batch with it; the scheduler
   resubmits that batch to another worker (up to ``distributed.scheduler.allowed-failures``
   times). If a batch still cannot finish (``KilledWorker``), its cases are resubmitted
@@ -33,7 +39,7 @@ import os
 import statistics
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +47,9 @@ from flexteleop.campaigns._metrics import METRICS
 from flexteleop.campaigns._run import _cell, _version, run_batch, warm_up
 from flexteleop.campaigns._spec import Campaign, Case
 from flexteleop.campaigns._table import (
+    PARQUET_PROVENANCE_KEY,
+    RESULTS_CSV,
+    RESULTS_PARQUET,
     consolidate,
     next_sequence,
     read_parts,
@@ -48,9 +57,10 @@ from flexteleop.campaigns._table import (
     write_part,
 )
 from flexteleop.errors import ParameterError
-from flexteleop.files import check_output_dir, write_json
+from flexteleop.files import check_output_dir, dumps_json, provenance, write_json
 
-__all__ = ["CampaignSummary", "run_campaign", "write_campaign_json"]
+__all__ = ["CampaignInterrupted", "CampaignSummary", "campaign_provenance", "dask_setup",
+           "run_campaign", "write_campaign_json"]
 
 #: Largest share of compute time that scheduling may take.
 OVERHEAD_TARGET = 0.1
@@ -95,6 +105,8 @@ class CampaignSummary:
         Elapsed time of the call, s.
     workers : int
         Workers at the start.
+    first_error : str
+        The message of the first selected case with a ``failed`` row (empty if none).
     """
 
     cases: int
@@ -110,11 +122,46 @@ class CampaignSummary:
     overhead_fraction: float = 0.0
     wall_s: float = 0.0
     workers: int = 0
+    first_error: str = ""
 
     def as_json(self) -> dict[str, Any]:
         """``{"cases", "done", "failed", "skipped", "table"}`` (the CLI's ``--json``)."""
         return {"cases": self.cases, "done": self.done, "failed": self.failed,
                 "skipped": self.skipped, "table": str(self.table)}
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """:func:`run_campaign` was interrupted; what the results folder keeps.
+
+    A KeyboardInterrupt still, so that code which stops on Ctrl-C stops here too.
+
+    Attributes
+    ----------
+    kept : int
+        Selected cases whose row is in the folder's part files (this run's and earlier).
+    total : int
+        Cases selected.
+    parts : Path
+        The part files' folder (``DIR/parts``).
+    """
+
+    def __init__(self, kept: int, total: int, parts: Path) -> None:
+        super().__init__(f"{kept} of {total} cases kept in {parts}")
+        self.kept, self.total, self.parts = kept, total, parts
+
+
+def dask_setup(worker: Any) -> None:
+    """Worker preload of the campaign's LocalCluster: ignore SIGINT.
+
+    A Ctrl-C at the terminal goes to the whole process group; the campaign process
+    stops its workers itself (cleanly, by closing the cluster), so a worker must not
+    die of it mid-task with a traceback.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _schema(campaign: Campaign) -> Any:
@@ -123,8 +170,32 @@ def _schema(campaign: Campaign) -> Any:
     return schema_for([(a.key, a.values) for a in campaign.axes], metric_types)
 
 
-def write_campaign_json(campaign: Campaign, out_dir: Path) -> Path:
-    """``DIR/campaign.json``: what ``campaign plot`` needs (axes, metrics, base scenario)."""
+def campaign_provenance(campaign: Campaign, *, command: str | None = None,
+                        parameters: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The provenance block (:func:`flexteleop.files.provenance`) of a campaign's outputs.
+
+    ``scenario`` holds the campaign file (``source``, ``toml``: its text) and the base
+    scenario's name; ``seed`` is the campaign's seed when it has one, else None (its
+    seeds are in ``campaign.json``).
+    """
+    return provenance(
+        command=command or "flexteleop.campaigns.run_campaign",
+        parameters=parameters, seed=campaign.seeds[0] if len(campaign.seeds) == 1 else None,
+        scenario={"source": campaign.source, "toml": campaign.text,
+                  "base_scenario": campaign.scenario_source},
+        files=[RESULTS_PARQUET, RESULTS_CSV, "campaign.json", "summary.json", "parts/"])
+
+
+def _with_provenance(schema: Any, prov: Mapping[str, Any]) -> Any:
+    """``schema`` with the provenance block as JSON in its metadata (key ``provenance``)."""
+    return schema.with_metadata({**(schema.metadata or {}),
+                                 PARQUET_PROVENANCE_KEY: dumps_json(prov).encode("utf-8")})
+
+
+def write_campaign_json(campaign: Campaign, out_dir: Path,
+                        prov: Mapping[str, Any] | None = None) -> Path:
+    """``DIR/campaign.json``: what ``campaign plot`` needs (axes, metrics, base scenario),
+    and the provenance block."""
     doc = {
         "name": campaign.name, "description": campaign.description, "kind": campaign.kind,
         "source": campaign.source, "scenario_source": campaign.scenario_source,
@@ -133,6 +204,7 @@ def write_campaign_json(campaign: Campaign, out_dir: Path) -> Path:
                   "sampled": a in campaign.sample_axes} for a in campaign.axes],
         "metrics": list(campaign.metrics), "seeds": list(campaign.seeds),
         "plot": dataclasses.asdict(campaign.plot),
+        "provenance": dict(prov) if prov is not None else campaign_provenance(campaign),
     }
     return write_json(out_dir / "campaign.json", doc)
 
@@ -186,7 +258,7 @@ class _Client:
         env.update(WORKER_ENV)
         with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                        dashboard_address=None,
+                                        dashboard_address=None, preload=[__name__],
                                         silence_logs=logging.ERROR if quiet_logs else
                                         logging.WARNING)
         self.client = Client(self.cluster)
@@ -233,6 +305,7 @@ def run_campaign(
     max_cases: int | None = None,
     retry_failed: bool = False,
     progress: Callable[[int, int], object] | None = None,
+    provenance: Mapping[str, Any] | None = None,
 ) -> CampaignSummary:
     """Run the cases of ``campaign`` that ``out_dir`` has no row for, on Dask.
 
@@ -251,6 +324,15 @@ def run_campaign(
         Rerun cases whose row says ``failed``.
     progress : callable(done, total), optional
         Called as batches finish (``done`` counts finished rows of this run).
+    provenance : mapping, optional
+        The provenance block of the outputs (default :func:`campaign_provenance`): in
+        ``campaign.json`` and ``summary.json`` (the CSV's sidecars) and in the schema
+        metadata of every Parquet file (key ``provenance``, JSON).
+
+    Raises
+    ------
+    CampaignInterrupted
+        On KeyboardInterrupt (the rows finished so far are kept).
 
     Returns
     -------
@@ -259,13 +341,12 @@ def run_campaign(
     t_start = time.perf_counter()
     out = check_output_dir(out_dir, "out_dir")
     out.mkdir(parents=True, exist_ok=True)
-    cases = campaign.cases()
-    if max_cases is not None:
-        if max_cases < 1:
-            raise ParameterError("max_cases", f"must be >= 1, got {max_cases}")
-        cases = cases[:max_cases]
-    schema = _schema(campaign)
-    write_campaign_json(campaign, out)
+    if max_cases is not None and max_cases < 1:
+        raise ParameterError("max_cases", f"must be >= 1, got {max_cases}")
+    cases = campaign.cases(max_cases)
+    prov = dict(provenance) if provenance is not None else campaign_provenance(campaign)
+    schema = _with_provenance(_schema(campaign), prov)
+    write_campaign_json(campaign, out, prov)
     existing, _ = read_parts(out)
     todo = [c for c in cases if c.id not in existing or (
         retry_failed and existing[c.id]["status"] == "failed")]
@@ -273,21 +354,28 @@ def run_campaign(
     stats: dict[str, Any] = {"batch_size": 0, "n_tasks": 0, "compute_s": 0.0,
                              "task_overhead_s": 0.0, "workers": 0}
     if todo:
-        _execute(todo, out, schema, scheduler, workers, progress, stats)
+        try:
+            _execute(todo, out, schema, scheduler, workers, progress, stats)
+        except KeyboardInterrupt as exc:  # the cluster is closed by now (_execute)
+            rows, _ = read_parts(out)
+            kept = sum(1 for c in cases if c.id in rows)
+            raise CampaignInterrupted(kept, len(cases), out / "parts") from exc
     all_ids = [c.id for c in campaign.cases()]
     pq_path, csv_path, _ = consolidate(out, all_ids, schema)
     rows, _ = read_parts(out)
     selected = [rows.get(c.id) for c in cases]
     failed = sum(1 for r in selected if r is not None and r["status"] == "failed")
     done = sum(1 for r in selected if r is not None and r["status"] != "failed")
+    first_error = next((str(r["error"]) for r in selected
+                        if r is not None and r["status"] == "failed"), "")
     frac = (stats["n_tasks"] * stats["task_overhead_s"] / stats["compute_s"]
             if stats["compute_s"] > 0 else 0.0)
     summary = CampaignSummary(len(cases), done, failed, skipped, pq_path, csv_path,
                               stats["batch_size"], stats["n_tasks"], stats["compute_s"],
                               stats["task_overhead_s"], frac, time.perf_counter() - t_start,
-                              stats["workers"])
+                              stats["workers"], first_error)
     doc = dataclasses.asdict(summary)
-    doc.update(table=str(pq_path), csv=str(csv_path))
+    doc.update(table=str(pq_path), csv=str(csv_path), provenance=prov)
     write_json(out / "summary.json", doc)
     return summary
 

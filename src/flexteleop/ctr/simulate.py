@@ -16,6 +16,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,10 @@ from flexteleop.files import write_csv, write_npz
 from flexteleop.spatial.health import HealthLimits, RunHealth, RunVerdict
 from flexteleop.spatial.interfaces import Array, CtrController, Master, ShapeSensor, Slave
 from flexteleop.spatial.simulate import SpatialRecorder, run_spatial
+from flexteleop.spatial.simulate import check_run_size as spatial_run_size
+
+if TYPE_CHECKING:
+    from flexteleop.ctr.scenario import CtrRunMetrics
 
 __all__ = ["CtrGroundTruthRecorder", "CtrSimulationResult",
            "simulate_ctr_teleop"]
@@ -120,9 +125,46 @@ class CtrSimulationResult(RunVerdict):
         return write_npz(path, {**self.to_columns(), "snapshot_times_s": self.snapshot_times_s,
                                 "snapshots_m": self.snapshots_m})
 
+    # What a campaign's metrics read of a run (flexteleop.campaigns._metrics).
+    def run_metrics(self, settling_fraction: float = 0.02) -> CtrRunMetrics:
+        """Settling times and final errors and forces
+        (:func:`flexteleop.ctr.scenario.ctr_run_metrics`)."""
+        from flexteleop.ctr.scenario import ctr_run_metrics
+
+        return ctr_run_metrics(self, settling_fraction)
+
+    def force_ratio_1(self) -> float | None:
+        """``|fs| / |fe|`` at the end of the run, dimensionless; None without contact force."""
+        fe = float(np.linalg.norm(self.tip_force_N[-1]))
+        if fe == 0.0:
+            return None
+        return float(np.linalg.norm(self.master_force_N[-1])) / fe
+
+    def settling_time_s(self, fraction: float) -> float:
+        """First time after which ``|p − q| <= fraction × step`` to the end, s (``inf``:
+        never; :class:`~flexteleop.ctr.scenario.CtrRunMetrics`)."""
+        return float(self.run_metrics(fraction).settling_time_s)
+
 
 #: The tube pair's recorder is the spatial one (one recorder for every tube model).
 CtrGroundTruthRecorder = SpatialRecorder
+
+
+#: Values the recorder keeps per tick (the memory check before a run).
+_FLOATS_PER_TICK = 25
+
+
+def check_run_size(duration_s: float, rate_hz: float) -> float:
+    """The checks :func:`simulate_ctr_teleop` makes of its length before it builds anything;
+    returns the period, s.
+
+    Raises
+    ------
+    ParameterError
+        ``duration_s`` (s) or ``rate_hz`` (Hz) not positive, or the run's ticks would not
+        fit in memory (:func:`~flexteleop._validation.check_allocation`).
+    """
+    return spatial_run_size(duration_s, rate_hz, _FLOATS_PER_TICK)
 
 
 def simulate_ctr_teleop(
@@ -183,7 +225,8 @@ def simulate_ctr_teleop(
     ConvergenceError
         From the controller (see its documentation).
     """
-    run = run_spatial(slave, sensor, master, controller, duration_s, floats_per_tick=25,
+    run = run_spatial(slave, sensor, master, controller, duration_s,
+                      floats_per_tick=_FLOATS_PER_TICK,
                       label="CTR teleoperator", snapshot_times_s=snapshot_times_s,
                       divergence_bound=divergence_bound, progress=progress, health=health)
     v = run.v3

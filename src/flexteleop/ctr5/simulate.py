@@ -20,6 +20,7 @@ from flexteleop.files import write_csv
 from flexteleop.spatial.health import HealthLimits, RunHealth, RunVerdict
 from flexteleop.spatial.interfaces import Array, Master, ShapeSensor, Slave
 from flexteleop.spatial.simulate import SpatialRecorder, run_spatial
+from flexteleop.spatial.simulate import check_run_size as spatial_run_size
 
 __all__ = ["Ctr5Recorder", "Ctr5SimulationResult", "simulate_ctr5_teleop"]
 
@@ -93,6 +94,25 @@ class Ctr5SimulationResult(RunVerdict):
 Ctr5Recorder = SpatialRecorder
 
 
+def check_ctr5_run_size(duration_s: float, rate_hz: float, n_joints: int) -> float:
+    """The checks :func:`simulate_ctr5_teleop` makes of its length before it builds
+    anything; returns the period, s.
+
+    Raises
+    ------
+    ParameterError
+        ``duration_s`` (s) or ``rate_hz`` (Hz) not positive, or the run's ticks would not
+        fit in memory (:func:`~flexteleop._validation.check_allocation`).
+    """
+    return spatial_run_size(duration_s, rate_hz, _floats_per_tick(n_joints),
+                            "shorten the duration or lower rate_hz")
+
+
+def _floats_per_tick(n_joints: int) -> int:
+    # recorded per tick: six 3-vectors, joints and targets, flags, margin and time
+    return 18 + 2 * n_joints + 4
+
+
 def simulate_ctr5_teleop(slave: Slave, sensor: ShapeSensor, master: Master, controller: Any,
                          duration_s: float, *, divergence_bound: float = 1.0,
                          progress: Progress | None = None, health: HealthLimits | None = None
@@ -133,9 +153,8 @@ def simulate_ctr5_teleop(slave: Slave, sensor: ShapeSensor, master: Master, cont
     robot = getattr(slave, "robot", None)
     names = list(getattr(robot, "joint_names", [f"joint_{j + 1}" for j in range(nj)]))
     n_rot = int(getattr(robot, "n_tubes", max(nj - 1, 0)))
-    # recorded per tick: six 3-vectors, joints and targets, flags, margin and time
     run = run_spatial(slave, sensor, master, controller, duration_s,
-                      floats_per_tick=18 + 2 * nj + 4, label="ctr5 teleoperator",
+                      floats_per_tick=_floats_per_tick(nj), label="ctr5 teleoperator",
                       divergence_bound=divergence_bound, progress=progress, health=health,
                       monitor_options={"n_joints": nj, "rotations": n_rot,
                                        "rotation_names": names[:n_rot]},

@@ -153,6 +153,24 @@ def _counters(*parts: object) -> dict[str, int]:
     return out
 
 
+def check_run_size(duration_s: float, rate_hz: float, floats_per_tick: int,
+                   hint: str = "shorten the duration") -> float:
+    """The checks :func:`run_spatial` makes of a run's length before it builds anything
+    (a campaign asks them of every case at load); returns the period, s.
+
+    Raises
+    ------
+    ParameterError
+        ``duration_s`` (s) or ``rate_hz`` (Hz) not positive, or the run's ticks
+        (``floats_per_tick`` recorded values each) would not fit in memory
+        (:func:`~flexteleop._validation.check_allocation`).
+    """
+    duration_s = check_positive("duration_s", duration_s)
+    h = 1.0 / check_positive("rate_hz", rate_hz)
+    check_allocation("duration_s", duration_s / h + 1, floats_per_tick, hint=hint)
+    return h
+
+
 def run_spatial(slave: Slave, sensor: ShapeSensor, master: Master, controller: Any,
                 duration_s: float, *, floats_per_tick: int, label: str,
                 snapshot_times_s: Sequence[float] = (), divergence_bound: float = 1.0,
@@ -196,9 +214,7 @@ def run_spatial(slave: Slave, sensor: ShapeSensor, master: Master, controller: A
     SimulationDivergedError
         Non-finite or unbounded state, with the time.
     """
-    duration_s = check_positive("duration_s", duration_s)
-    h = 1.0 / check_positive("rate_hz", controller.rate_hz)
-    check_allocation("duration_s", duration_s / h + 1, floats_per_tick, hint=allocation_hint)
+    h = check_run_size(duration_s, controller.rate_hz, floats_per_tick, allocation_hint)
     n = int(round(duration_s / h)) + 1
     check_positive("divergence_bound", divergence_bound)
     snap_times = as_finite_array("snapshot_times_s", list(snapshot_times_s), (None,))
