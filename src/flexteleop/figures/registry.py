@@ -14,7 +14,8 @@ from flexteleop._validation import check_seed
 from flexteleop.core.registry import Registry
 from flexteleop.core.reprs import short_repr
 
-__all__ = ["FIGURES", "FigureConfig", "FigureResult", "figure_names", "get_figure", "register"]
+__all__ = ["EXPECTED_S", "FIGURES", "SHARED_WORK", "FigureConfig", "FigureResult",
+           "expected_s", "figure_names", "get_figure", "register", "work_groups"]
 
 # Modules that define figures, in report order. Each registers its figures on import.
 _FIGURE_MODULES: tuple[str, ...] = (
@@ -99,3 +100,60 @@ def figure_names() -> list[str]:
 def get_figure(name: str) -> FigureFunction:
     """Return the figure function for ``name``; raise :class:`UnknownNameError` if unknown."""
     return FIGURES[name]
+
+
+#: Figures that reuse one computation through an in-process cache, so that a parallel
+#: ``reproduce`` runs each group in one process, in this order (found by profiling
+#: ``reproduce``; fig11 and fig12 share the free-space run of ``free_space_run``).
+SHARED_WORK: tuple[tuple[str, ...], ...] = (
+    ("fig11", "fig12"),
+)
+
+#: Rough time of each figure alone, s, on one core of a 2-core machine with the numba
+#: cache warm: ``reproduce`` starts the longest first and estimates the time left from
+#: these. Only an estimate; a figure not listed counts as :data:`DEFAULT_EXPECTED_S`.
+EXPECTED_S: dict[str, float] = {
+    "fig3": 4.0, "fig4": 0.5, "transparency": 0.8, "passivity": 8.0, "gain-tradeoff": 22.0,
+    "stability-map": 2.0, "digital-stability": 10.0, "palpation": 5.0,
+    "force-scale-free": 5.0, "fig11": 5.0, "fig12": 5.0, "ctr-palpation": 10.0,
+    "tubes-torsion": 10.0, "ctr5-tracking": 10.0, "ctr5-stability": 40.0,
+    "torsion-cost": 10.0, "ctr5-palpation": 20.0,
+}
+DEFAULT_EXPECTED_S = 5.0
+
+
+def expected_s(name: str) -> float:
+    """The rough time of figure ``name`` alone, s (:data:`EXPECTED_S`)."""
+    return EXPECTED_S.get(name, DEFAULT_EXPECTED_S)
+
+
+def work_groups(names: list[str]) -> list[tuple[str, ...]]:
+    """Split figure ``names`` into groups to run in one process each, longest first.
+
+    Figures of one :data:`SHARED_WORK` group that are both asked for go together (in
+    that group's order); every other figure is a group of its own. Groups are sorted by
+    their summed :func:`expected_s`, longest first (ties keep report order), which is
+    the classic longest-processing-time rule for spreading them over workers.
+
+    Parameters
+    ----------
+    names : list of str
+        Figure names, each at most once.
+
+    Returns
+    -------
+    list of tuple of str
+        Every name exactly once.
+    """
+    asked = set(names)
+    groups: list[tuple[str, ...]] = []
+    placed: set[str] = set()
+    for name in names:
+        if name in placed:
+            continue
+        group = next((tuple(n for n in g if n in asked) for g in SHARED_WORK if name in g),
+                     (name,))
+        groups.append(group)
+        placed.update(group)
+    order = {g: i for i, g in enumerate(groups)}
+    return sorted(groups, key=lambda g: (-sum(expected_s(n) for n in g), order[g]))
