@@ -204,6 +204,25 @@ def _signals_stop() -> Iterator[None]:
             signal.signal(signum, old)
 
 
+#: Thread pools of numpy's BLAS and of numba, one thread each in a worker process: the
+#: workers already use every core, more threads would only take turns (set by the user,
+#: these variables are left as they are).
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                     "NUMBA_NUM_THREADS")
+
+
+@contextmanager
+def _one_thread_each() -> Iterator[None]:
+    """Environment of the worker processes started inside the block (see above)."""
+    added = [v for v in _THREAD_VARIABLES if v not in os.environ]
+    os.environ.update(dict.fromkeys(added, "1"))
+    try:
+        yield
+    finally:
+        for v in added:
+            os.environ.pop(v, None)
+
+
 def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
@@ -309,8 +328,9 @@ def _run_in_workers(out: Path, fns: list[tuple[str, FigureFunction]], jobs: int,
         # so: a Ctrl-C while they import would print their tracebacks.
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
         try:
-            for w in workers:
-                w.start()
+            with _one_thread_each():
+                for w in workers:
+                    w.start()
         finally:
             if previous is not None:
                 signal.signal(signal.SIGINT, previous)
