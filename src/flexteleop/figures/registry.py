@@ -109,15 +109,16 @@ SHARED_WORK: tuple[tuple[str, ...], ...] = (
     ("fig11", "fig12"),
 )
 
-#: Rough time of each figure alone, s, on one core of a 2-core machine with the numba
-#: cache warm: ``reproduce`` starts the longest first and estimates the time left from
-#: these. Only an estimate; a figure not listed counts as :data:`DEFAULT_EXPECTED_S`.
+#: Rough CPU time of each figure alone, s, on a 2-core machine with the numba cache warm
+#: (from a timed serial run, 240 s in all): ``reproduce`` starts the longest first and
+#: estimates the time left from these. Only an estimate; a figure not listed counts as
+#: :data:`DEFAULT_EXPECTED_S`.
 EXPECTED_S: dict[str, float] = {
-    "fig3": 4.0, "fig4": 0.5, "transparency": 0.8, "passivity": 8.0, "gain-tradeoff": 22.0,
-    "stability-map": 2.0, "digital-stability": 10.0, "palpation": 5.0,
-    "force-scale-free": 5.0, "fig11": 5.0, "fig12": 5.0, "ctr-palpation": 10.0,
-    "tubes-torsion": 10.0, "ctr5-tracking": 10.0, "ctr5-stability": 40.0,
-    "torsion-cost": 10.0, "ctr5-palpation": 20.0,
+    "fig3": 4.0, "fig4": 0.5, "transparency": 0.8, "passivity": 8.0, "gain-tradeoff": 25.0,
+    "stability-map": 2.0, "digital-stability": 65.0, "palpation": 4.0,
+    "force-scale-free": 5.0, "fig11": 8.0, "fig12": 1.0, "ctr-palpation": 55.0,
+    "tubes-torsion": 5.0, "ctr5-tracking": 6.0, "ctr5-stability": 45.0,
+    "torsion-cost": 3.0, "ctr5-palpation": 45.0,
 }
 DEFAULT_EXPECTED_S = 5.0
 
