@@ -427,13 +427,20 @@ def reproduce(
         summary = rebuild_summary_and_report(out, prov)
         what = ("interrupted" if stop.signum == signal.SIGINT else "terminated") + \
             f" ({stop})"
-        kept = ", ".join(progress.done) or "none"
-        click.echo(f"error: {what} after {len(progress.done)} of {len(names)} figure(s) "
+        # What this run wrote, read back from the sidecars: a worker may have committed a
+        # figure whose "done" message had not arrived yet.
+        per_figure = summary[PROVENANCE_KEY]["figures"]
+        done = [n for n in names
+                if per_figure.get(n, {}).get("created_utc") == prov.get("created_utc")]
+        kept = ", ".join(done) or "none"
+        click.echo(f"error: {what} after {len(done)} of {len(names)} figure(s) "
                    f"(finished: {kept}); summary.json and REPORT.md in {out} rebuilt for "
                    f"the {len(summary) - 1} figure(s) there", err=True)
         raise click.exceptions.Exit(128 + stop.signum) from None
     except Exception:
-        if progress.done:  # the figures already written stay consistent with the summary
+        # the figures already written stay consistent with the summary (a worker may have
+        # written one whose "done" message had not arrived)
+        if progress.done or any((out / f"{n}.json").exists() for n in names):
             rebuild_summary_and_report(out, prov)
         raise
     summary = rebuild_summary_and_report(out, prov)
