@@ -72,7 +72,8 @@ def test_plot_data_of_a_small_digital_campaign_carries_the_analytic_boundary(tmp
     from distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"}
+                      ) as cluster, Client(cluster) as client:  # no fixed port (xdist)
         run_campaign(camp, tmp_path, scheduler=client)
     pdata = campaign_plot_data(tmp_path)
     assert (pdata.metric, pdata.x, pdata.y) == ("stable_bool", "environment.ke",

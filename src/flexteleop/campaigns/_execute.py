@@ -185,8 +185,11 @@ class _Client:
         env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
         env.update(WORKER_ENV)
         with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+            # No dashboard; the scheduler's HTTP server (it starts one anyway) on a free
+            # port, not its fixed default 8787, so two campaigns can run at once.
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                         dashboard_address=None,
+                                        scheduler_kwargs={"dashboard_address": ":0"},
                                         silence_logs=logging.ERROR if quiet_logs else
                                         logging.WARNING)
         self.client = Client(self.cluster)
