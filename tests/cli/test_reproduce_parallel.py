@@ -105,6 +105,7 @@ def test_a_failing_figure_in_a_worker_is_one_error_line(tmp_path, fake_table):
 def test_work_groups_keep_shared_work_together_longest_first(monkeypatch):
     monkeypatch.setattr(reg, "SHARED_WORK", (("b", "a"), ("x", "y", "z")))
     monkeypatch.setattr(reg, "EXPECTED_S", {"a": 1.0, "b": 1.0, "c": 5.0, "y": 0.5, "z": 9.0})
+    monkeypatch.setattr(reg, "DEFAULT_EXPECTED_S", 5.0)
     groups = reg.work_groups(["a", "b", "c", "z", "y", "q"])
     assert groups == [("y", "z"), ("c",), ("q",), ("b", "a")]  # 9.5, 5, 5 (default; a tie
     # keeps the order asked), 2 s

@@ -109,18 +109,18 @@ SHARED_WORK: tuple[tuple[str, ...], ...] = (
     ("fig11", "fig12"),
 )
 
-#: Rough CPU time of each figure alone, s, on a 2-core machine with the numba cache warm
-#: (from a timed serial run, 240 s in all): ``reproduce`` starts the longest first and
-#: estimates the time left from these. Only an estimate; a figure not listed counts as
-#: :data:`DEFAULT_EXPECTED_S`.
+#: Rough time of each figure alone, s, in one worker process (one thread) of a 2-core
+#: machine with the numba cache warm (measured on a mostly idle machine, 113 s in all):
+#: ``reproduce`` starts the longest first and estimates the time left from these. Only
+#: an estimate; a figure not listed counts as :data:`DEFAULT_EXPECTED_S`.
 EXPECTED_S: dict[str, float] = {
-    "fig3": 4.0, "fig4": 0.5, "transparency": 0.8, "passivity": 8.0, "gain-tradeoff": 25.0,
-    "stability-map": 2.0, "digital-stability": 65.0, "palpation": 4.0,
-    "force-scale-free": 5.0, "fig11": 8.0, "fig12": 1.0, "ctr-palpation": 55.0,
-    "tubes-torsion": 5.0, "ctr5-tracking": 6.0, "ctr5-stability": 45.0,
-    "torsion-cost": 3.0, "ctr5-palpation": 45.0,
+    "fig3": 0.4, "fig4": 0.3, "transparency": 0.6, "passivity": 5.3, "gain-tradeoff": 17.0,
+    "stability-map": 1.5, "digital-stability": 24.0, "palpation": 0.4,
+    "force-scale-free": 0.4, "fig11": 1.1, "fig12": 0.2, "ctr-palpation": 21.0,
+    "tubes-torsion": 1.6, "ctr5-tracking": 2.5, "ctr5-stability": 18.0,
+    "torsion-cost": 1.2, "ctr5-palpation": 15.0,
 }
-DEFAULT_EXPECTED_S = 5.0
+DEFAULT_EXPECTED_S = 2.0
 
 
 def expected_s(name: str) -> float:
