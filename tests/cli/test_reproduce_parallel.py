@@ -168,3 +168,15 @@ def test_interrupted_reproduce_rebuilds_summary_for_the_finished(tmp_path, sig, 
     assert side["report"] in report and "gain-tradeoff" not in report
     assert not (out / "gain-tradeoff.json").exists()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary left
+
+
+def test_a_parallel_run_in_a_real_process_prints_nothing_else(tmp_path):
+    # the workers' own stderr is the terminal's: nothing may reach it (no traceback from
+    # a worker stopped while it exits)
+    proc = subprocess.run(
+        [sys.executable, "-m", "flexteleop.cli.main", "-q", "reproduce", "--out",
+         str(tmp_path), "-j", "2", "fig4", "transparency"],
+        capture_output=True, text=True, check=False, timeout=600)
+    assert proc.returncode == 0 and proc.stderr == "" and proc.stdout == "", proc.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert list(summary) == ["fig4", "transparency", "provenance"]

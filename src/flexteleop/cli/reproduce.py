@@ -155,6 +155,14 @@ def _worker(tasks: Any, events: Any, out: Path, config: FigureConfig,
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, stop)
+    try:
+        _work(tasks, events, out, config, prov)
+    finally:  # exiting now: a SIGTERM must not raise inside the atexit callbacks
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _work(tasks: Any, events: Any, out: Path, config: FigureConfig,
+          prov: dict[str, Any]) -> None:
     parent = multiprocessing.parent_process()
     while True:
         try:
@@ -323,6 +331,7 @@ def _run_in_workers(out: Path, fns: list[tuple[str, FigureFunction]], jobs: int,
     for _ in workers:
         tasks.put(None)
     pending = set(by_name)
+    finished = False
     try:
         # Started with SIGINT ignored, which the new interpreters keep until _worker says
         # so: a Ctrl-C while they import would print their tracebacks.
@@ -354,8 +363,11 @@ def _run_in_workers(out: Path, fns: list[tuple[str, FigureFunction]], jobs: int,
                 if os.environ.get("FLEXTELEOP_TRACEBACK"):
                     click.echo(text, err=True, nl=False)
                 raise exc
+        finished = True
     finally:
         for w in workers:
+            if finished:  # each has its end-of-work marker: let it exit by itself
+                w.join(timeout=10.0)
             if w.is_alive():
                 w.terminate()  # SIGTERM: a worker in the middle of a commit finishes it
         for w in workers:
