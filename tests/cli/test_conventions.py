@@ -28,7 +28,7 @@ DIMENSIONLESS = {
     "--out", "--seed", "--controller", "--param", "--derivative", "--profile", "--n-sites",
     "--weber-fraction", "--n-omega", "--x", "--y", "--x-range", "--y-range", "--n",
     "--nodes", "--method", "--repeats", "--listen", "--connect", "--overrun-streak",
-    "--cpu", "--rt-priority", "--metric", "--scheduler", "--workers", "--max-cases",
+    "--cpu", "--rt-priority", "--metric", "--scheduler", "--workers", "--max-cases", "--jobs",
 }
 
 #: Arguments that make each leaf command valid and quick, so that one bad value is the
