@@ -345,7 +345,7 @@ def _run_in_workers(out: Path, fns: list[tuple[str, FigureFunction]], jobs: int,
                 signal.signal(signal.SIGINT, previous)
         while pending:
             try:
-                kind, name, data = events.get(timeout=0.5)
+                event, name, data = events.get(timeout=0.5)
             except queue.Empty:
                 if not any(w.is_alive() for w in workers) and events.empty():
                     codes = ", ".join(str(w.exitcode) for w in workers)
@@ -353,9 +353,9 @@ def _run_in_workers(out: Path, fns: list[tuple[str, FigureFunction]], jobs: int,
                         f"reproduce: the worker processes ended (exit codes {codes}) before "
                         f"figure(s) {', '.join(sorted(pending))} were written") from None
                 continue
-            if kind == "start":
+            if event == "start":
                 progress.start(name)
-            elif kind == "done":
+            elif event == "done":
                 pending.discard(name)
                 progress.finish(name, data)
             else:
