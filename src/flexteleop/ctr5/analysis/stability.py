@@ -672,7 +672,8 @@ def tick_map_jacobian_fd(robot: TubeRobot, theta: ArrayLike, tip_prev: ArrayLike
     return out
 
 
-def tip_modes(a: Array, tip_map: Array, n_tubes: int = 3) -> tuple[float, float, Array]:
+def tip_modes(a: Array, tip_map: Array, n_tubes: int = 3
+              ) -> tuple[float, float, NDArray[np.complex128]]:
     """Split the eigenvalues of a tick Jacobian ``a`` (J + 3 square) into tip modes and the
     J − 3 null-space modes: among the eigenvalues within 0.05 of 1, the J − 3 whose
     eigenvectors move the tip least per weighted joint motion, ``|M_q v_θ| / |W⁻¹ v_θ|``

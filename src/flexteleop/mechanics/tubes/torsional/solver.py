@@ -66,7 +66,7 @@ class _Problem:
         cap = int(a.max_breaks)
         # the backbone (TubeSolution) stores every node of the longest exposed length: a
         # tiny max_step_m is refused here instead of exhausting memory (and time)
-        check_allocation("max_step_m", float(self.length.max()) / self.h + cap,
+        check_allocation("max_step_m", float(np.max(self.length)) / self.h + cap,
                          K.NODE_WIDTH_BASE + 2 * self.n, hint="increase max_step_m")
         self.seg_s = np.zeros(cap)
         self.seg_n = np.zeros(cap - 1, dtype=np.int64)
