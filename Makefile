@@ -13,7 +13,7 @@ OUT    ?= results
 LOCK_ARGS := pyproject.toml requirements/build.in --extra dev --universal \
              --python-version 3.11 --generate-hashes --no-header -o $(LOCK)
 
-.PHONY: demo test bench lint docs lock clean
+.PHONY: demo test bench lint docs lock mutate clean
 
 $(STAMP): $(LOCK) pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "flexteleop needs Python >= 3.11")'
@@ -40,6 +40,12 @@ lint: $(STAMP)
 
 docs: $(STAMP)
 	$(BIN)/mkdocs build --strict --site-dir site
+
+# Single-line mutations of the controllers, safety layer, datagram checks and campaign
+# resume, each against the tests that should notice (docs/mutation-testing.md). It edits
+# the source files it mutates (and restores them): run it where nothing else is testing.
+mutate: $(STAMP)
+	$(BIN)/python scripts/mutate.py
 
 # Maintainers: refresh the lock to the newest versions pyproject.toml allows, reinstall,
 # and run the suite. Do this when a dependency's range changes or to take up new
