@@ -23,10 +23,9 @@ from flexteleop.core.system import (
     LoopParts,
     RunOutputs,
     SafetyLimits,
-    check_served_rate,
 )
 from flexteleop.errors import SimulationDivergedError
-from flexteleop.spatial.serve import JointBinding, joint_speed_limits
+from flexteleop.spatial.serve import JointBinding, ScenarioRateSystem, joint_speed_limits
 
 __all__ = ["CtrSystem"]
 
@@ -77,15 +76,11 @@ def _run_summary(sc: Any, res: Any, wall_time_s: float) -> dict[str, Any]:
     }
 
 
-class CtrSystem:
+class CtrSystem(ScenarioRateSystem):
     """The tube pair of Sec. IV (:class:`~flexteleop.core.system.System`)."""
 
     name = "ctr"
     description = "concentric tube pair, 3 joints (Sec. IV)"
-
-    def served_rate(self, scenario: Any, rate_hz: float | None) -> float:
-        """``rate_hz``, else the scenario's ``[controller] rate_hz``, Hz."""
-        return check_served_rate(scenario.rate_hz if rate_hz is None else rate_hz)
 
     def loop_parts(self, scenario: Any, clock: Clock, limits: SafetyLimits) -> LoopParts:
         """The scenario's slave, sensor and controller at the clock's rate."""

@@ -21,9 +21,8 @@ from flexteleop.core.system import (
     LoopParts,
     RunOutputs,
     SafetyLimits,
-    check_served_rate,
 )
-from flexteleop.spatial.serve import JointBinding, joint_speed_limits
+from flexteleop.spatial.serve import JointBinding, ScenarioRateSystem, joint_speed_limits
 
 __all__ = ["Ctr5System", "joint_columns"]
 
@@ -34,15 +33,11 @@ def joint_columns(robot: Any) -> list[str]:
     return [f"{name}_rad" if i < n else f"{name}_m" for i, name in enumerate(robot.joint_names)]
 
 
-class Ctr5System:
+class Ctr5System(ScenarioRateSystem):
     """The torsionally compliant N-tube robot (:class:`~flexteleop.core.system.System`)."""
 
     name = "ctr5"
     description = "N-tube torsional robot, J joints (the 5-DOF fig5 robot)"
-
-    def served_rate(self, scenario: Any, rate_hz: float | None) -> float:
-        """``rate_hz``, else the scenario's ``[controller] rate_hz``, Hz."""
-        return check_served_rate(scenario.rate_hz if rate_hz is None else rate_hz)
 
     def loop_parts(self, scenario: Any, clock: Clock, limits: SafetyLimits) -> LoopParts:
         """The scenario's slave, sensor and controller at the clock's rate; the hold PD

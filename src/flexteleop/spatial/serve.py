@@ -17,11 +17,20 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from flexteleop.core.interfaces import Array
-from flexteleop.core.system import SafetyLimits, clip_norm
+from flexteleop.core.system import SafetyLimits, check_served_rate, clip_norm
 from flexteleop.errors import ParameterError
 from flexteleop.spatial.interfaces import CtrCommand, JointCommand
 
-__all__ = ["JointBinding", "joint_speed_limits"]
+__all__ = ["JointBinding", "ScenarioRateSystem", "joint_speed_limits"]
+
+
+class ScenarioRateSystem:
+    """The served rate of a spatial system whose scenario always has one (``[controller]
+    rate_hz``); the base of both spatial :class:`~flexteleop.core.system.System` classes."""
+
+    def served_rate(self, scenario: Any, rate_hz: float | None) -> float:
+        """``rate_hz``, else the scenario's ``[controller] rate_hz``, Hz."""
+        return check_served_rate(scenario.rate_hz if rate_hz is None else rate_hz)
 
 
 def joint_speed_limits(limits: SafetyLimits, rotations: Sequence[bool]) -> Array:
