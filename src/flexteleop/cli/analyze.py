@@ -94,6 +94,26 @@ def _common(fn: Callable[..., Any]) -> Callable[..., Any]:
     return fn
 
 
+def _omega_options(n_omega: int) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """``--omega-min-rad-s``, ``--omega-max-rad-s`` (rad/s) and ``--n-omega`` (default
+    ``n_omega``) of a command over a frequency grid."""
+    opts = [
+        option("--omega-min-rad-s", "omega_min", aliases=("--omega-min",), type=float,
+               default=None, help="Lowest frequency, rad/s."),
+        option("--omega-max-rad-s", "omega_max", aliases=("--omega-max",), type=float,
+               default=None, help="Highest frequency, rad/s."),
+        click.option("--n-omega", type=int, default=n_omega, show_default=True,
+                     help="Grid points."),
+    ]
+
+    def add(fn: Callable[..., Any]) -> Callable[..., Any]:
+        for o in reversed(opts):
+            fn = o(fn)
+        return fn
+
+    return add
+
+
 def _check_tau(derivative: str) -> None:
     """``--tau-d-s`` given on the command line without ``--derivative filtered``: refused."""
     from click.core import ParameterSource
@@ -146,11 +166,7 @@ def analyze() -> None:
 
 @analyze.command()
 @_common
-@option("--omega-min-rad-s", "omega_min", aliases=("--omega-min",), type=float, default=None,
-        help="Lowest frequency, rad/s.")
-@option("--omega-max-rad-s", "omega_max", aliases=("--omega-max",), type=float, default=None,
-        help="Highest frequency, rad/s.")
-@click.option("--n-omega", type=int, default=400, show_default=True, help="Grid points.")
+@_omega_options(n_omega=400)
 @option("--tolerance-dB", "tolerance_db", aliases=("--tolerance-db",), type=float, default=3.0,
         show_default=True,
         help="Band for the transparency bandwidth, dB.")
@@ -199,11 +215,7 @@ def transparency(controller: str, params: tuple[str, ...], rate_hz: float | None
 
 @analyze.command()
 @_common
-@option("--omega-min-rad-s", "omega_min", aliases=("--omega-min",), type=float, default=None,
-        help="Lowest frequency, rad/s.")
-@option("--omega-max-rad-s", "omega_max", aliases=("--omega-max",), type=float, default=None,
-        help="Highest frequency, rad/s.")
-@click.option("--n-omega", type=int, default=600, show_default=True, help="Grid points.")
+@_omega_options(n_omega=600)
 def passivity(controller: str, params: tuple[str, ...], rate_hz: float | None,
               delay_s: float, derivative: str, tau_d_s: float, as_json: bool,
               out: Path | None, omega_min: float | None, omega_max: float | None,
