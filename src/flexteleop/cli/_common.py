@@ -8,7 +8,7 @@ import io
 import os
 import signal
 import threading
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any, NoReturn, TypeVar
 
@@ -29,6 +29,7 @@ __all__ = [
     "parse_vector",
     "png_bytes",
     "progress",
+    "signals_call",
 ]
 
 T = TypeVar("T")
@@ -142,6 +143,24 @@ def png_bytes(fig: Any, prov: Mapping[str, Any] | None = None, dpi: int = 130) -
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata=meta)
     return buf.getvalue()
+
+
+@contextlib.contextmanager
+def signals_call(handler: Callable[[int, Any], None]) -> Iterator[None]:
+    """For the duration, SIGINT and SIGTERM call ``handler(signum, frame)``; off the main
+    thread (where Python cannot set a handler) the dispositions are left as they are.
+    The previous handlers are restored on the way out."""
+    previous: dict[int, Any] = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, handler)
+    except ValueError:  # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for signum, old in previous.items():
+            signal.signal(signum, old)
 
 
 @contextlib.contextmanager

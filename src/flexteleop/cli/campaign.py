@@ -15,7 +15,13 @@ from typing import Any
 
 import click
 
-from flexteleop.cli._common import cli_parameters, cli_provenance, emit_json, is_quiet
+from flexteleop.cli._common import (
+    cli_parameters,
+    cli_provenance,
+    emit_json,
+    is_quiet,
+    signals_call,
+)
 
 #: Exit statuses after SIGINT and SIGTERM (128 + the signal, as ``flexteleop.cli.main``).
 EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
@@ -117,16 +123,8 @@ def _signals_raise(received: list[int]) -> Iterator[None]:
         received.append(signum)
         raise KeyboardInterrupt
 
-    try:
-        previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    except ValueError:  # not the main thread: leave the dispositions as they are
+    with signals_call(handler):
         yield
-        return
-    try:
-        yield
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
 
 
 def _run_reporting_signals(camp: Any, out_dir: str, **kwargs: Any) -> Any:

@@ -33,7 +33,14 @@ from typing import Any
 import click
 
 from flexteleop._validation import MAX_SEED, check_seed
-from flexteleop.cli._common import check_out, cli_provenance, emit_json, is_quiet, png_bytes
+from flexteleop.cli._common import (
+    check_out,
+    cli_provenance,
+    emit_json,
+    is_quiet,
+    png_bytes,
+    signals_call,
+)
 from flexteleop.errors import FlexTeleopError
 from flexteleop.figures import FigureConfig, FigureResult, figure_names, get_figure
 from flexteleop.figures.registry import FigureFunction, expected_s, work_groups
@@ -199,17 +206,8 @@ def _signals_stop() -> Iterator[None]:
     def handler(signum: int, frame: object) -> None:
         raise _Stopped(signum)
 
-    previous: dict[int, Any] = {}
-    try:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, handler)
-    except ValueError:  # not the main thread
-        pass
-    try:
+    with signals_call(handler):
         yield
-    finally:
-        for signum, old in previous.items():
-            signal.signal(signum, old)
 
 
 #: Thread pools of numpy's BLAS and of numba, one thread each in a worker process: the
