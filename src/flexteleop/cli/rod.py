@@ -65,17 +65,17 @@ def rod(
         click.echo(f"warning: rod solution is {sol.status}: {sol.message}", err=True)
     if as_json:
         emit_json({
-            "tip_position_m": sol.tip_position.tolist(),
+            "tip_position_m": sol.tip_position_m.tolist(),
             "tip_rotation": sol.tip_rotation.tolist(),
-            "base_force_N": sol.internal_force[0].tolist(),
-            "base_moment_N_m": sol.internal_moment[0].tolist(),
+            "base_force_N": sol.internal_force_N[0].tolist(),
+            "base_moment_N_m": sol.internal_moment_Nm[0].tolist(),
             "method": sol.method,
             "status": sol.status,
             "converged": bool(sol.converged),
             "stable": sol.stable,
             "stability_index": sol.stability_index,
             "iterations": int(sol.iterations),
-            "residual_rad": float(sol.residual),
+            "residual_rad": float(sol.residual_rad),
             "n_integrations": int(sol.n_integrations),
             "n_continuation_steps": int(sol.n_continuation_steps),
             "n_rejected_steps": int(sol.n_rejected_steps),
@@ -83,7 +83,7 @@ def rod(
             "message": sol.message,
         })
         return
-    p = sol.tip_position
+    p = sol.tip_position_m
     click.echo(f"tip position [m]: {p[0]:.9g} {p[1]:.9g} {p[2]:.9g}")
     click.echo("tip rotation (rows):")
     for row in sol.tip_rotation:

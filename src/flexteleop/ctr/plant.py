@@ -299,7 +299,7 @@ class CtrSlave(SlaveStateAccess):
         except ConvergenceError as exc:
             raise self._fail(force, exc) from exc
         return SlaveBackbone(
-            np.asarray(sol.s), np.asarray(sol.positions), np.asarray(sol.rotations)
+            np.asarray(sol.s_m), np.asarray(sol.positions_m), np.asarray(sol.rotations)
         )
 
     def _solve_backbone(self) -> None:

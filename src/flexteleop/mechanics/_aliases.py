@@ -9,9 +9,12 @@ warn: the test suite runs with ``-W error`` and the callers are being moved over
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
-__all__ = ["deprecated_alias"]
+__all__ = ["deprecated_alias", "deprecated_aliases"]
+
+T = TypeVar("T", bound=type)
 
 
 def deprecated_alias(new_name: str) -> Any:
@@ -32,3 +35,33 @@ def deprecated_alias(new_name: str) -> Any:
         return getattr(self, new_name)
 
     return property(get, doc=f"Deprecated alias of :attr:`{new_name}` (read-only).")
+
+
+def deprecated_aliases(**table: str) -> Callable[[T], T]:
+    """Class decorator: one :func:`deprecated_alias` property per ``old="new"`` entry.
+
+    Raises
+    ------
+    TypeError
+        If the class already has an attribute named like an alias (it would be hidden).
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> @deprecated_aliases(positions="positions_m", s="s_m")
+    ... @dataclass(frozen=True)
+    ... class R:
+    ...     positions_m: float
+    ...     s_m: float
+    >>> R(1.0, 2.0).positions, R(1.0, 2.0).s
+    (1.0, 2.0)
+    """
+
+    def add(cls: T) -> T:
+        for old, new in table.items():
+            if old in vars(cls):
+                raise TypeError(f"{cls.__name__}.{old} exists; it cannot be an alias of {new}")
+            setattr(cls, old, deprecated_alias(new))
+        return cls
+
+    return add

@@ -13,7 +13,7 @@ from flexteleop._validation import as_finite_array, check_positive
 from flexteleop.core.reprs import short_repr
 from flexteleop.core.types import FloatArray
 from flexteleop.errors import ConvergenceError, ParameterError, UnknownNameError
-from flexteleop.mechanics._aliases import deprecated_alias
+from flexteleop.mechanics._aliases import deprecated_aliases
 from flexteleop.mechanics.rod import _kernels as K
 from flexteleop.mechanics.rod._rod import Rod
 
@@ -54,6 +54,11 @@ STATUSES = ("converged", "approximate", "unstable", "not_unique", "failed")
 STABILITY_MARGIN = 1e-6
 
 
+@deprecated_aliases(
+    s="s_m", positions="positions_m", internal_force="internal_force_N",
+    internal_moment="internal_moment_Nm", curvature="curvature_per_m", residual="residual_rad",
+    max_rotation_per_element="max_rotation_per_element_rad", tip_position="tip_position_m",
+    internal_force_body="internal_force_body_N", internal_moment_body="internal_moment_body_Nm")
 @short_repr
 @dataclass(frozen=True, eq=False)
 class RodSolution:
@@ -149,15 +154,6 @@ class RodSolution:
     n_bifurcations: int = 0
     bifurcation_load_fraction: float | None = None
 
-    s = deprecated_alias("s_m")
-    positions = deprecated_alias("positions_m")
-    internal_force = deprecated_alias("internal_force_N")
-    internal_moment = deprecated_alias("internal_moment_Nm")
-    curvature = deprecated_alias("curvature_per_m")
-    residual = deprecated_alias("residual_rad")
-    max_rotation_per_element = deprecated_alias("max_rotation_per_element_rad")
-    tip_position = deprecated_alias("tip_position_m")
-
     @property
     def tip_position_m(self) -> FloatArray:
         """r(L), shape (3,), m."""
@@ -182,9 +178,6 @@ class RodSolution:
     def u(self) -> FloatArray:
         """Alias of :attr:`curvature_per_m` (body frame, 1/m)."""
         return self.curvature_per_m
-
-    internal_force_body = deprecated_alias("internal_force_body_N")
-    internal_moment_body = deprecated_alias("internal_moment_body_Nm")
 
     @property
     def internal_force_body_N(self) -> FloatArray:

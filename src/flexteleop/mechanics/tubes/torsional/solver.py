@@ -19,7 +19,7 @@ from flexteleop.core.types import BoolArray, FloatArray
 
 from ...._validation import as_vector, check_allocation, check_positive
 from ....errors import ConvergenceError, ParameterError
-from ..._aliases import deprecated_alias
+from ..._aliases import deprecated_aliases
 from ...rod._solve import _check_max_iter
 from . import _kernels as K
 
@@ -270,6 +270,11 @@ def _stability(pb: _Problem, x: FloatArray, RL0: FloatArray
     return int(crossings) == 0, float(np.min(d)), s[:m].copy(), d
 
 
+@deprecated_aliases(
+    s="s_m", positions="positions_m", tube_angles="tube_angles_rad",
+    tube_torsions="tube_torsions_rad_per_m", curvature="curvature_per_m",
+    internal_force="internal_force_N", internal_moment="internal_moment_Nm",
+    residual="residual_rad", stability_s="stability_s_m")
 @short_repr
 @dataclass(frozen=True, eq=False)
 class TubeSolution:
@@ -353,16 +358,6 @@ class TubeSolution:
     stability_s_m: FloatArray = field(repr=False, default_factory=lambda: np.zeros(0))
     stability_det: FloatArray = field(repr=False, default_factory=lambda: np.zeros(0))
     _ctx: Any = field(repr=False, default=None)
-
-    s = deprecated_alias("s_m")
-    positions = deprecated_alias("positions_m")
-    tube_angles = deprecated_alias("tube_angles_rad")
-    tube_torsions = deprecated_alias("tube_torsions_rad_per_m")
-    curvature = deprecated_alias("curvature_per_m")
-    internal_force = deprecated_alias("internal_force_N")
-    internal_moment = deprecated_alias("internal_moment_Nm")
-    residual = deprecated_alias("residual_rad")
-    stability_s = deprecated_alias("stability_s_m")
 
     @property
     def backbone_m(self) -> FloatArray:
