@@ -36,6 +36,20 @@ def _out_of_bounds(z, n_plant, bound):  # pragma: no cover - jitted
 
 
 @njit(cache=True)
+def _tick_status(
+    znew, r, iq2, idq2, unilateral, ke, be, surface, bound, n_plant
+):  # pragma: no cover - jitted
+    """How tick k ends, from ``znew`` = z_{k+1} and the regime ``r`` of z_k: ``DIVERGED``
+    (non-finite or beyond ``bound``), ``SWITCH`` (the regime of z_{k+1} differs), else
+    ``DONE`` (row k+1 stands and the run goes on)."""
+    if _out_of_bounds(znew, n_plant, bound):
+        return DIVERGED
+    if _regime(znew, iq2, idq2, unilateral, ke, be, surface) != r:
+        return SWITCH
+    return DONE
+
+
+@njit(cache=True)
 def run_piecewise_affine(
     phi, g0, g1, g, fh, z_out, k0, k1, iq2, idq2, unilateral, ke, be, surface, bound, n_plant
 ):  # pragma: no cover - jitted
@@ -56,12 +70,11 @@ def run_piecewise_affine(
             for j in range(n):
                 acc += phi[r, i, j] * z[j]
             znew[i] = acc
-        if _out_of_bounds(znew, n_plant, bound):
+        status = _tick_status(znew, r, iq2, idq2, unilateral, ke, be, surface, bound, n_plant)
+        if status != SWITCH:  # a diverged row is kept too (what the caller reports)
             z_out[k + 1] = znew
-            return k, DIVERGED
-        if _regime(znew, iq2, idq2, unilateral, ke, be, surface) != r:
-            return k, SWITCH
-        z_out[k + 1] = znew
+        if status != DONE:
+            return k, status
     return k1, DONE
 
 
@@ -92,11 +105,10 @@ def run_piecewise_affine_t(
             zj = zk[j]
             for i in range(n):
                 znew[i] += phi_t[r, j, i] * zj
-        if _out_of_bounds(znew, n_plant, bound):
+        status = _tick_status(znew, r, iq2, idq2, unilateral, ke, be, surface, bound, n_plant)
+        if status != SWITCH:  # a diverged row is kept too (what the caller reports)
             z_out[k + 1] = znew
-            return k, DIVERGED
-        if _regime(znew, iq2, idq2, unilateral, ke, be, surface) != r:
-            return k, SWITCH
-        z_out[k + 1] = znew
+        if status != DONE:
+            return k, status
         zk[:] = znew
     return k1, DONE
