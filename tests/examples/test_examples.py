@@ -155,17 +155,45 @@ def test_every_example_is_tested_and_listed():
 
 @pytest.mark.parametrize("name", sorted(TOLERANCES))
 def test_example_runs_and_matches_its_formulas(name, tmp_path):
-    stdout = run_example(name, tmp_path)
+    for attempt in range(1, REAL_TIME_ATTEMPTS + 1 if name in REAL_TIME else 2):
+        stdout = run_example(name, tmp_path / f"attempt{attempt}")
+        failures = _failed_checks(name, stdout)
+        if not failures or name not in REAL_TIME or _missed_fraction(stdout) <= MAX_MISSED:
+            break
+    assert not failures, f"{name}: {failures}\n{stdout}"
+    extra = EXTRA_CHECKS.get(name)
+    if extra is not None:
+        extra(stdout)
+
+
+#: Examples that run a session on the wall clock. On an overloaded machine (the suite's
+#: other workers share its cores) the server misses deadlines and reuses stale poses, and
+#: the 1-DOF loop then behaves like a slower, unstable one: such a session is no real-time
+#: measurement. It is run again, at most REAL_TIME_ATTEMPTS times in all, but only while
+#: it missed more than MAX_MISSED of its deadlines; with the deadlines kept, a wrong
+#: number fails at once.
+REAL_TIME = {"serve_with_bridge.py"}
+REAL_TIME_ATTEMPTS = 3
+MAX_MISSED = 0.02
+
+
+def _missed_fraction(stdout: str) -> float:
+    m = re.search(r"^server: (\d+) ticks at \S+ Hz, (\d+) deadline misses", stdout, re.M)
+    assert m is not None, stdout
+    return int(m[2]) / int(m[1])
+
+
+def _failed_checks(name: str, stdout: str) -> list[str]:
     checks = {m["label"]: m for m in CHECK.finditer(stdout)}
     assert set(checks) == set(TOLERANCES[name]), stdout
+    failed = []
     for label, tol in TOLERANCES[name].items():
         m = checks[label]
         measured, analytic = float(m["m"]), float(m["a"])
         scale = abs(analytic) if m["kind"] == "rel" else 1.0
-        assert abs(measured - analytic) <= tol * scale, f"{name}: {label}\n{stdout}"
-    extra = EXTRA_CHECKS.get(name)
-    if extra is not None:
-        extra(stdout)
+        if not abs(measured - analytic) <= tol * scale:
+            failed.append(label)
+    return failed
 
 
 def _custom_controller(stdout: str) -> None:
