@@ -15,7 +15,8 @@ FIG5_JOINTS = "0,0.5,3,-0.15,-0.12"          # alpha_1..3 (rad), beta_1, beta_2_
 FIG5_ROT, FIG5_TRANS = "0,0.5,3", "-0.15,-0.12,-0.12"
 
 
-def _run(capsys, *args):  # type: ignore[no-untyped-def]
+def run_tubes_cli(capsys, *args):  # type: ignore[no-untyped-def]
+    """Run `flexteleop tubes ARGS...`; return (exit code, stdout, stderr)."""
     try:
         main(["tubes", *args])
         code = 0
@@ -26,11 +27,11 @@ def _run(capsys, *args):  # type: ignore[no-untyped-def]
 
 
 def test_tubes_cli_robot_joints_equal_the_per_tube_form(capsys) -> None:  # type: ignore[no-untyped-def]
-    code, out, err = _run(capsys, "solve", "fig5", "--joints-rad-m", FIG5_JOINTS,
+    code, out, err = run_tubes_cli(capsys, "solve", "fig5", "--joints-rad-m", FIG5_JOINTS,
                           "--tip-force-N", "0,0.05,0", "--json")
     assert code == 0, err
     d = json.loads(out)
-    code, out2, err = _run(capsys, "solve", "fig5", "--rotations-rad", FIG5_ROT,
+    code, out2, err = run_tubes_cli(capsys, "solve", "fig5", "--rotations-rad", FIG5_ROT,
                            "--translations-m", FIG5_TRANS, "--tip-force-N", "0,0.05,0",
                            "--json")
     assert code == 0, err
@@ -55,13 +56,14 @@ def test_tubes_cli_robot_joints_equal_the_per_tube_form(capsys) -> None:  # type
     ((), "alpha_1, alpha_2, alpha_3, beta_1, beta_2_3"),
 ])
 def test_tubes_cli_joint_errors_name_the_option(capsys, args, msg) -> None:  # type: ignore[no-untyped-def]
-    code, _, err = _run(capsys, "solve", "fig5", *args)
+    code, _, err = run_tubes_cli(capsys, "solve", "fig5", *args)
     assert code == 1 and err.startswith("error:") and msg in err
 
 
 def test_tubes_cli_out_writes_the_backbone_with_provenance(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "bb"
-    code, _, err = _run(capsys, "solve", "fig5", "--joints", FIG5_JOINTS, "--out", str(out))
+    code, _, err = run_tubes_cli(capsys, "solve", "fig5", "--joints", FIG5_JOINTS,
+                                 "--out", str(out))
     assert code == 0, err
     names = sorted(p.name for p in out.iterdir())
     assert names == ["tubes_solve_fig5.json", "tubes_solve_fig5.npz", "tubes_solve_fig5_tube1.csv",
@@ -87,36 +89,36 @@ def test_tubes_cli_out_writes_the_backbone_with_provenance(tmp_path: Path, capsy
 def test_tubes_cli_out_is_checked_before_the_robot_is_read(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     f = tmp_path / "a_file"
     f.write_text("x")
-    code, _, err = _run(capsys, "solve", "no_such_robot", "--joints", "0", "--out", str(f))
+    code, _, err = run_tubes_cli(capsys, "solve", "no_such_robot", "--joints", "0", "--out", str(f))
     assert code == 1 and "--out" in err and "no_such_robot" not in err
 
 
 def test_tubes_cli_list_and_help_name_the_shipped_robots(capsys) -> None:  # type: ignore[no-untyped-def]
-    code, out, _ = _run(capsys, "list", "--json")
+    code, out, _ = run_tubes_cli(capsys, "list", "--json")
     assert code == 0
     rows = json.loads(out)["robots"]
     assert [r["name"] for r in rows] == shipped_robots()
     assert {"rucker2010", "timclab_3tube"} <= {r["name"] for r in rows}
     fig5 = next(r for r in rows if r["name"] == "fig5")
     assert fig5["joint_names"][-1] == "beta_2_3" and fig5["n_tubes"] == 3
-    code, out, _ = _run(capsys, "--help")
+    code, out, _ = run_tubes_cli(capsys, "--help")
     assert code == 0 and all(name in out for name in shipped_robots())
 
 
 def test_tubes_cli_ik_start_joints_choose_the_nearest_solution(capsys) -> None:  # type: ignore[no-untyped-def]
     """Rotating every actuator by 2π gives the same robot: started there, the IK returns
     the solution 2π away (the one nearest its start), not the one found from α = 0."""
-    code, out, err = _run(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.15", "--json")
+    code, out, err = run_tubes_cli(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.15", "--json")
     assert code == 0, err
     q = np.array(json.loads(out)["robot_joints"])
     start = q.copy()
     start[:3] += 2 * np.pi
-    code, out, err = _run(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.15", "--json",
+    code, out, err = run_tubes_cli(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.15", "--json",
                           "--start-joints-rad-m", ",".join(repr(float(v)) for v in start))
     assert code == 0, err
     d = json.loads(out)
     assert d["reached"] and d["tip_error_m"] < 1e-6
     np.testing.assert_allclose(d["robot_joints"], start, atol=1e-6)
-    code, _, err = _run(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.15",
+    code, _, err = run_tubes_cli(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.15",
                         "--start-joints", "0,0,0,0.01,-0.1")
     assert code == 1 and "beta_1" in err

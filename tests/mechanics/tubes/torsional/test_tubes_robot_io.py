@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexteleop.cli.main import main
 from flexteleop.errors import ScenarioError, UnknownNameError
 from flexteleop.mechanics.tubes.torsional import TubeRobot, shipped_robots
+from tests.cli.test_tubes_cli import run_tubes_cli
 
 TUBE = """
 [[tube]]
@@ -80,18 +80,8 @@ def test_tubes_robot_from_file(tmp_path: Path) -> None:
         TubeRobot.from_toml(tmp_path / "missing.toml")
 
 
-def _run(capsys, *args):  # type: ignore[no-untyped-def]
-    try:
-        main(["tubes", *args])
-        code = 0
-    except SystemExit as exc:
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
 def test_tubes_cli_solve_json_matches_library(capsys) -> None:  # type: ignore[no-untyped-def]
-    code, out, err = _run(capsys, "solve", "fig5", "--rotations-rad", "0,0.5,3",
+    code, out, err = run_tubes_cli(capsys, "solve", "fig5", "--rotations-rad", "0,0.5,3",
                           "--translations-m", "-0.15,-0.12,-0.12", "--tip-force-N", "0,0.05,0",
                           "--json")
     assert code == 0, err
@@ -112,7 +102,7 @@ def test_tubes_cli_solve_json_matches_library(capsys) -> None:  # type: ignore[n
       "--tip-force-N", "1e6,0,0"), "no equilibrium"),
 ])
 def test_tubes_cli_errors(capsys, args, msg) -> None:  # type: ignore[no-untyped-def]
-    code, _, err = _run(capsys, "solve", "fig5", *args)
+    code, _, err = run_tubes_cli(capsys, "solve", "fig5", *args)
     assert code == 1
     assert err.startswith("error:") and msg in err
 
@@ -129,22 +119,23 @@ def test_tubes_cli_unstable_load_is_an_error(capsys) -> None:  # type: ignore[no
 
         t = TubeRobot.from_toml(p).tubes[0]
         pc = np.pi**2 * t.bending_stiffness / (4 * 0.163**2)
-        code, _, err = _run(capsys, "solve", str(p), "--rotations-rad", "0",
+        code, _, err = run_tubes_cli(capsys, "solve", str(p), "--rotations-rad", "0",
                             "--translations-m", "0", "--tip-force-N", f"0,0,{-1.2 * pc}")
         assert isinstance(t, Tube)
     assert code == 1 and "unstable" in err
 
 
 def test_tubes_cli_ik(capsys) -> None:  # type: ignore[no-untyped-def]
-    code, out, err = _run(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.15", "--json")
+    code, out, err = run_tubes_cli(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.15", "--json")
     assert code == 0, err
     d = json.loads(out)
     assert d["tip_error_m"] < 1e-6 and d["stable"]
     sol = TubeRobot.from_toml("fig5").solve(d["rotations_rad"], d["translations_m"])
     assert np.linalg.norm(sol.tip_position_m - [0.02, 0.01, 0.15]) < 1e-6
-    code, _, err = _run(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.5")
+    code, _, err = run_tubes_cli(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.5")
     assert code == 1 and "nearest point" in err
-    code, out, _ = _run(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.5", "--nearest", "--json")
+    code, out, _ = run_tubes_cli(capsys, "ik", "fig5", "--tip-m", "0.02,0.01,0.5", "--nearest",
+                                 "--json")
     assert code == 0 and not json.loads(out)["reached"]
 
 
